@@ -1,0 +1,26 @@
+"""routhlab: planar multibody spacecraft in central gravity — mechanics, Routh reduction,
+relative equilibria, stability and structure-preserving simulation.
+
+Sanyal, Bloch & McClamroch, Dynamical Systems 19(4), 2004, in general form.
+"""
+
+__version__ = "0.1.0"
+
+# model layer
+from . import model as models
+from .model import (Angle, Model, ModelError, ModelFileError, PointMass, RigidBody, Segment, TorsionSpring,
+                    load_model)
+
+# mechanics layer
+from .mechanics import (ConfigurationError, Mechanics, Reduced, SingularConfigurationError, SingularDirection,
+                        mechanics)
+
+__all__ = [
+    "__version__",
+    # model
+    "models", "Angle", "Model", "ModelError", "ModelFileError", "PointMass", "RigidBody", "Segment",
+    "TorsionSpring", "load_model",
+    # mechanics
+    "mechanics", "Mechanics", "Reduced", "ConfigurationError", "SingularConfigurationError",
+    "SingularDirection",
+]

@@ -1,0 +1,164 @@
+"""The ``routhlab`` command: a thin layer over the public API.
+
+MODEL is a builder name followed by its options (``hinged-pair --length 0.005 --metric paper
+--hinge-mass 0.1``) or the path of a TOML model file. Vectors are comma-separated.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+import sys
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .model import BUILDERS, Model, ModelError, load_model
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="routhlab: planar multibody spacecraft in central gravity.")
+_EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
+
+
+class UsageError(Exception):
+    pass
+
+
+def _parse_value(text: str, default):
+    if isinstance(default, str):
+        return text
+    if isinstance(default, (list, tuple)) or "," in text:
+        try:
+            return [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise UsageError(f"expected comma-separated numbers (got {text!r})") from None
+    if text.lower() in {"pi", "π"}:
+        return math.pi
+    try:
+        return float(text)
+    except ValueError:
+        raise UsageError(f"expected a number (got {text!r})") from None
+
+
+def parse_model(spec: str, options: list[str]) -> Model:
+    """Build the model named by ``spec`` (builder name or TOML path) with CLI ``options``."""
+    path = Path(spec)
+    if spec.endswith(".toml") or path.is_file():
+        if options:
+            raise UsageError(f"a model file takes no builder options (got {' '.join(options)})")
+        return load_model(path)
+    name = spec.replace("-", "_")
+    if name not in BUILDERS:
+        raise UsageError(f"unknown model {spec!r}: give a TOML file or one of "
+                         f"{', '.join(b.replace('_', '-') for b in BUILDERS)}")
+    fn = BUILDERS[name]
+    params = inspect.signature(fn).parameters
+    kwargs = {}
+    i = 0
+    while i < len(options):
+        opt = options[i]
+        if not opt.startswith("--"):
+            raise UsageError(f"unexpected argument {opt!r} for model {spec!r}")
+        key, _, val = opt[2:].partition("=")
+        if not val:
+            if i + 1 >= len(options):
+                raise UsageError(f"option --{key} of model {spec!r} needs a value")
+            val = options[i + 1]
+            i += 1
+        i += 1
+        arg = key.replace("-", "_")
+        if arg not in params:
+            valid = ", ".join("--" + p.replace("_", "-") for p in params)
+            raise UsageError(f"model {spec!r} has no option --{key}; its options are {valid}")
+        kwargs[arg] = _parse_value(val, params[arg].default)
+    return fn(**kwargs)
+
+
+def _fail(msg: str, code: int = 2):
+    Console(stderr=True).print(f"[bold red]error:[/] {msg}", highlight=False)
+    raise typer.Exit(code)
+
+
+def _model(ctx: typer.Context, spec: str) -> Model:
+    try:
+        return parse_model(spec, list(ctx.args))
+    except (UsageError, ModelError) as exc:
+        _fail(str(exc))
+
+
+@app.command(context_settings=_EXTRA)
+def show(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file")):
+    """What the model is: coordinates, parts, parameters."""
+    m = _model(ctx, model)
+    con = Console()
+    con.print(f"[bold]{m.name}[/]  μ = {m.mu:g}   reduced coordinates x = ({', '.join(m.coordinates)}),"
+              f" full q = ({', '.join(m.q_names)})", highlight=False)
+    if m.parameters:
+        con.print("parameters: " + ", ".join(f"{k}={v}" for k, v in m.parameters.items()), highlight=False)
+    t = Table(title="parts")
+    for col in ("kind", "name", "value", "where (orbit frame, from the base point)"):
+        t.add_column(col)
+    for pm in m.masses:
+        path = " + ".join(f"{s.length:g}·u({_angle(s.angle)})" for s in pm.path) or "base point"
+        t.add_row("point mass", pm.name, f"m = {pm.mass:g}", path)
+    for b in m.bodies:
+        t.add_row("rigid body", b.name, f"I = {b.inertia:g}", f"angle {_angle(b.angle)}")
+    for s in m.springs:
+        t.add_row("torsion spring", s.name, f"k = {s.stiffness:g}", f"½k({_angle(s.angle)} − {s.rest_angle:g})²")
+    for k, v in m.coordinate_inertia.items():
+        t.add_row("coordinate inertia", k, f"{v:g}", f"½·{v:g}·{k}'² (paper-printed metric)")
+    con.print(t)
+    con.print(f"total mass {m.total_mass:g}, extent {m.extent:g}, model key {m.key}", highlight=False)
+
+
+def _angle(a) -> str:
+    terms = []
+    for k, c in a.coefficients.items():
+        terms.append(k if c == 1 else f"-{k}" if c == -1 else f"{c:g}·{k}")
+    s = " + ".join(terms).replace("+ -", "- ") or "0"
+    if a.offset:
+        s += f" + {a.offset:.6g}"
+    return s
+
+
+@app.command(context_settings=_EXTRA)
+def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+             latex: bool = typer.Option(False, "--latex", help="print LaTeX"),
+             as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
+             simplify: bool = typer.Option(True, "--simplify/--no-simplify", help="simplify the closed forms")):
+    """Closed forms: M, V, p, g_νν, and the Routh-reduced h, A, B, V_p."""
+    import sympy as sp
+
+    from .mechanics.symbolic import derive
+
+    m = _model(ctx, model)
+    S = derive(m)
+    forms = S.closed_forms(simplify=simplify)
+    names = {"M": "M", "V": "V", "p": "p", "g_nunu": r"g_{\nu\nu}", "A": "A", "h": "h", "B": "B", "V_p": "V_p"}
+    if as_json:
+        doc = {"model": m.name, "coordinates": list(m.coordinates), "q": list(m.q_names),
+               "parameters": {str(k): v for k, v in S.params.items()},
+               "formulas": {k: {"latex": sp.latex(v), "text": str(v)} for k, v in forms.items()}}
+        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        return
+    if latex:
+        for k, v in forms.items():
+            sys.stdout.write(f"{names[k]} = {sp.latex(v)}\n\n")
+        return
+    con = Console()
+    con.print(f"[bold]{m.name}[/]: q = ({', '.join(m.q_names)}); parameters "
+              + ", ".join(f"{k} = {v:g}" for k, v in S.params.items()), highlight=False)
+    for k, v in forms.items():
+        con.rule(names[k].replace("\\", "").replace("{", "").replace("}", ""))
+        con.print(sp.pretty(v, use_unicode=True, wrap_line=False), highlight=False, soft_wrap=True)
+
+
+def main() -> None:
+    app()
+
+
+if __name__ == "__main__":
+    main()

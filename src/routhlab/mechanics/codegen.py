@@ -1,0 +1,314 @@
+"""Compiled kernels generated from the symbolic derivation, cached on disk keyed by the model.
+
+For each model a self-contained Python module of scalar Numba kernels is written into the
+cache directory (``$ROUTHLAB_CACHE``, else ``$XDG_CACHE_HOME/routhlab``, else
+``~/.cache/routhlab``): the model-specific primitives (metric blocks and their first
+derivatives, V and its derivatives, ∂²g_νν, squared radii), each CSE'd, followed by generic
+kernels that assemble from them the Routh-reduced quantities and both equations of motion.
+Numba's own cache (``cache=True``) stores the machine code beside it, so a second process
+neither derives nor compiles. Files are written atomically (temporary file + rename).
+
+Reduced quantities are assembled numerically from exact primitives rather than derived as
+closed rational functions: the result is the same to rounding, derivation stays cheap for
+long chains, and the reduced metric is never differentiated symbolically as a whole.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from types import ModuleType
+
+from ..model.core import Model
+
+__all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
+
+CODEGEN_VERSION = "1"
+
+
+def cache_dir() -> Path:
+    """Where generated kernels live."""
+    root = os.environ.get("ROUTHLAB_CACHE")
+    if root:
+        return Path(root)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "routhlab"
+
+
+def _module_key(model: Model) -> str:
+    from .. import __version__
+
+    return f"{model.key}-{CODEGEN_VERSION}-{__version__.replace('.', '_')}"
+
+
+def _fn(name: str, args: str, targets: list[str], exprs: list, sub: dict, ret: str | None = None) -> str:
+    import sympy as sp
+    from sympy.printing.pycode import PythonCodePrinter
+
+    printer = PythonCodePrinter({"fully_qualified_modules": True, "standard": "python3"})
+    exprs = [sp.sympify(e).xreplace(sub) for e in exprs]
+    reps, red = sp.cse(exprs, symbols=sp.numbered_symbols("_t"), order="none")
+    lines = ["@njit(cache=True, nogil=True)", f"def {name}({args}):"]
+    body = []
+    for s, e in reps:
+        body.append(f"    {s} = {printer.doprint(e)}")
+    for t, e in zip(targets, red):
+        body.append(f"    {t} = {printer.doprint(e)}")
+    if ret is not None:
+        body.append(f"    return {ret}")
+    if not body:
+        body.append("    pass")
+    return "\n".join(lines + ["{unpack}"] + body) + "\n"
+
+
+def generate_source(model: Model, symbolic=None) -> str:
+    """The Python source of the kernel module for ``model``."""
+    import sympy as sp
+
+    from .symbolic import derive
+
+    S = symbolic if symbolic is not None else derive(model)
+    n = len(S.x)
+    xs = [sp.Symbol(f"_x{i}") for i in range(n)]
+    sub = dict(zip(S.x, xs))
+    consts = []
+    for k, (sym, val) in enumerate(sorted(S.params.items(), key=lambda kv: str(kv[0]))):
+        c = sp.Symbol(f"_P{k}")
+        sub[sym] = c
+        consts.append(f"_P{k} = {float(val)!r}  # {sym}")
+    M = S.M
+    nq = n + 1
+    unpack = "\n".join(f"    _x{i} = x[{i}]" for i in range(n))
+    V = S.V
+    gnn = S.gnn
+    dV = [sp.diff(V, s) for s in S.x]
+    dg = [sp.diff(gnn, s) for s in S.x]
+    parts = []
+
+    def add(name, args, targets, exprs, ret=None):
+        parts.append(_fn(name, args, targets, exprs, sub, ret).replace("{unpack}", unpack))
+
+    # metric: full M in q order
+    tg, ex = [], []
+    for i in range(nq):
+        for j in range(nq):
+            tg.append(f"M[{i}, {j}]")
+            ex.append(M[min(i, j), max(i, j)])
+    add("metric", "x, M", tg, ex)
+    tg, ex = [], []
+    for k, s in enumerate(S.x):
+        for i in range(nq):
+            for j in range(nq):
+                tg.append(f"dM[{k}, {i}, {j}]")
+                ex.append(sp.diff(M[min(i, j), max(i, j)], s))
+    add("metric_d1", "x, dM", tg, ex)
+    # basic: M, ∇V, ∇g_νν and V in one CSE (the hot path of the reduced quantities)
+    tg = [f"M[{i}, {j}]" for i in range(nq) for j in range(nq)] + [f"dV[{i}]" for i in range(n)] + \
+         [f"dg[{i}]" for i in range(n)] + ["_V"]
+    ex = [M[min(i, j), max(i, j)] for i in range(nq) for j in range(nq)] + dV + dg + [V]
+    add("basic", "x, M, dV, dg", tg, ex, ret="_V")
+    add("potential", "x", ["_V"], [V], ret="_V")
+    add("potential_d1", "x, g", [f"g[{i}]" for i in range(n)], dV)
+    add("potential_d2", "x, H", [f"H[{i}, {j}]" for i in range(n) for j in range(n)],
+        [sp.diff(dV[min(i, j)], S.x[max(i, j)]) for i in range(n) for j in range(n)])
+    add("gnn_d2", "x, G", [f"G[{i}, {j}]" for i in range(n) for j in range(n)],
+        [sp.diff(dg[min(i, j)], S.x[max(i, j)]) for i in range(n) for j in range(n)])
+    add("radii2", "x, out", [f"out[{i}]" for i in range(len(S.positions))],
+        [X**2 + Y**2 for X, Y in S.positions])
+    header = [
+        f"# Generated by routhlab (codegen {CODEGEN_VERSION}) for model {model.name!r}, key {model.key}.",
+        "# Do not edit: regenerated from the symbolic derivation when the model changes.",
+        "import math",
+        "import numpy as np",
+        "from numba import njit",
+        "",
+        f"N = {n}",
+        f"NQ = {nq}",
+        f"NMASS = {len(S.positions)}",
+        f"XQ = np.array({[0] + list(range(2, nq))}, dtype=np.int64)",
+        *consts,
+        "",
+    ]
+    return "\n".join(header) + "\n\n".join(parts) + "\n" + _GENERIC
+
+
+def kernel_module(model: Model, symbolic=None) -> ModuleType:
+    """Import (generating first if needed) the compiled-kernel module of ``model``."""
+    key = _module_key(model)
+    modname = f"routhlab_kernels_{key.replace('-', '_')}"
+    if modname in sys.modules:
+        return sys.modules[modname]
+    d = cache_dir() / "kernels"
+    path = d / f"{modname}.py"
+    if not path.is_file():
+        src = generate_source(model, symbolic)
+        d.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(src)
+        os.replace(tmp, path)
+        meta = d / f"{modname}.json"
+        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(model.to_data(), f, indent=1, default=repr)
+        os.replace(tmp, meta)
+    spec = importlib.util.spec_from_file_location(modname, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[modname] = mod
+    try:
+        spec.loader.exec_module(mod)
+    except Exception:
+        del sys.modules[modname]
+        raise
+    return mod
+
+
+# Generic kernels, appended to every generated module. They use only the primitives above.
+_GENERIC = r'''
+
+@njit(cache=True, nogil=True)
+def chol_solve(A, b, out, tol):
+    """Solve A out = b for symmetric positive-definite A by Cholesky. Returns False (and
+    leaves out undefined) when a pivot falls to tol times its diagonal entry: A is singular
+    to that relative tolerance."""
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > tol * abs(A[j, j])):
+            return False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * out[k]
+        out[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * out[k]
+        out[i] = s / L[i, i]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def reduced_basic(x, p, h, A, g):
+    """h, A and grad V_p into the given arrays; returns V_p."""
+    M = np.empty((NQ, NQ))
+    dV = np.empty(N)
+    dg = np.empty(N)
+    V = basic(x, M, dV, dg)
+    gnn = M[1, 1]
+    for i in range(N):
+        qi = XQ[i]
+        A[i] = M[qi, 1] / gnn
+        g[i] = dV[i] - 0.5 * p * p * dg[i] / (gnn * gnn)
+        for j in range(N):
+            h[i, j] = M[qi, XQ[j]] - M[qi, 1] * M[XQ[j], 1] / gnn
+    return V + 0.5 * p * p / gnn
+
+
+@njit(cache=True, nogil=True)
+def reduced_geometry(x, h, dh, A, B):
+    """Reduced metric h, its derivatives dh[k] = dh/dx_k, connection A, curvature B."""
+    M = np.empty((NQ, NQ))
+    dM = np.empty((N, NQ, NQ))
+    metric(x, M)
+    metric_d1(x, dM)
+    gnn = M[1, 1]
+    dA = np.empty((N, N))
+    for i in range(N):
+        qi = XQ[i]
+        A[i] = M[qi, 1] / gnn
+        for k in range(N):
+            dA[i, k] = dM[k, qi, 1] / gnn - M[qi, 1] * dM[k, 1, 1] / (gnn * gnn)
+        for j in range(N):
+            qj = XQ[j]
+            h[i, j] = M[qi, qj] - M[qi, 1] * M[qj, 1] / gnn
+            for k in range(N):
+                dh[k, i, j] = (dM[k, qi, qj] - (dM[k, qi, 1] * M[qj, 1] + M[qi, 1] * dM[k, qj, 1]) / gnn
+                               + M[qi, 1] * M[qj, 1] * dM[k, 1, 1] / (gnn * gnn))
+    for i in range(N):
+        for j in range(N):
+            B[i, j] = dA[i, j] - dA[j, i]
+
+
+@njit(cache=True, nogil=True)
+def amended_hessian(x, p, K):
+    """K = Hessian of V_p = V + p^2 / (2 g_nunu)."""
+    M = np.empty((NQ, NQ))
+    dV = np.empty(N)
+    dg = np.empty(N)
+    basic(x, M, dV, dg)
+    gnn = M[1, 1]
+    G = np.empty((N, N))
+    gnn_d2(x, G)
+    potential_d2(x, K)
+    c = 0.5 * p * p
+    for i in range(N):
+        for j in range(N):
+            K[i, j] += c * (2.0 * dg[i] * dg[j] / gnn**3 - G[i, j] / gnn**2)
+
+
+@njit(cache=True, nogil=True)
+def routh_accel(x, xdot, p, out, tol):
+    """Lagrange-Routh accelerations: h xdd = -hdot xd + 1/2 d_x(xd h xd) - grad V_p - p B xd.
+    Returns False when h is singular (relative pivot tolerance tol)."""
+    h = np.empty((N, N))
+    dh = np.empty((N, N, N))
+    A = np.empty(N)
+    B = np.empty((N, N))
+    reduced_geometry(x, h, dh, A, B)
+    hh = np.empty((N, N))
+    AA = np.empty(N)
+    g = np.empty(N)
+    reduced_basic(x, p, hh, AA, g)
+    rhs = np.empty(N)
+    for i in range(N):
+        s = -g[i]
+        for j in range(N):
+            s -= p * B[i, j] * xdot[j]
+            for k in range(N):
+                s += (0.5 * dh[i, j, k] - dh[k, i, j]) * xdot[j] * xdot[k]
+        rhs[i] = s
+    return chol_solve(h, rhs, out, tol)
+
+
+@njit(cache=True, nogil=True)
+def full_accel(x, qdot, out, tol):
+    """Euler-Lagrange accelerations of the unreduced system, q = (r, nu, attitude, shape...):
+    M qdd = -Mdot qd + 1/2 d_q(qd M qd) - grad V. Returns False when M is singular."""
+    M = np.empty((NQ, NQ))
+    dM = np.empty((N, NQ, NQ))
+    metric(x, M)
+    metric_d1(x, dM)
+    dV = np.empty(N)
+    potential_d1(x, dV)
+    rhs = np.zeros(NQ)
+    for i in range(NQ):
+        s = 0.0
+        for k in range(N):
+            vk = qdot[XQ[k]]
+            for j in range(NQ):
+                s -= dM[k, i, j] * vk * qdot[j]
+        rhs[i] = s
+    for k in range(N):
+        qk = XQ[k]
+        s = 0.0
+        for i in range(NQ):
+            for j in range(NQ):
+                s += dM[k, i, j] * qdot[i] * qdot[j]
+        rhs[qk] += 0.5 * s - dV[k]
+    return chol_solve(M, rhs, out, tol)
+'''

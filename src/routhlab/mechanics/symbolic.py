@@ -1,0 +1,285 @@
+"""One SymPy derivation per model: metric blocks, potential, Routh-reduced quantities, LaTeX.
+
+The single source of truth for every number routhlab computes about a model. Parameters
+(masses, lengths, μ, inertias, stiffnesses) enter as symbols — equal values share one
+symbol, so the hinged pair reads in the paper's m, l, μ — and :meth:`Symbolic.numeric`
+substitutes their values for code generation.
+
+Planar vectors are kept as sums ``Σ c·u(φ)``; inner products are then
+``Σ cₐ c_b cos(φₐ − φ_b)``, which gives the compact trigonometric forms of the paper
+directly instead of expanded products of sines and cosines.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import sympy as sp
+
+from ..model.core import Angle, Model
+
+__all__ = ["Symbolic", "derive"]
+
+class _Params:
+    """Assigns a symbol to each distinct numeric value of a kind (m, l, I, k, θ₀)."""
+
+    def __init__(self) -> None:
+        self.values: dict[sp.Symbol, float] = {}
+        self._by_kind: dict[str, dict[float, sp.Symbol]] = {}
+
+    def get(self, kind: str, value: float) -> sp.Symbol:
+        table = self._by_kind.setdefault(kind, {})
+        if value not in table:
+            name = kind if not table else f"{kind}_{len(table) + 1}"
+            sym = sp.Symbol(name, positive=kind != "theta0", real=True)
+            table[value] = sym
+            self.values[sym] = value
+        return table[value]
+
+
+def _vec_dot(a, b):
+    return sp.Add(*[ca * cb * sp.cos(pa - pb) for ca, pa in a for cb, pb in b])
+
+
+def _vec_diff(a, s):
+    out = []
+    for c, phi in a:
+        dc = sp.diff(c, s)
+        if dc != 0:
+            out.append((dc, phi))
+        dphi = sp.diff(phi, s)
+        if dphi != 0:
+            out.append((c * dphi, phi + sp.pi / 2))
+    return out
+
+
+def _rot90(a):
+    return [(c, phi + sp.pi / 2) for c, phi in a]
+
+
+@dataclass(frozen=True, eq=False)
+class Symbolic:
+    """The symbolic mechanics of a model.
+
+    Attributes: ``x`` (reduced coordinate symbols), ``xdot``, ``nu``, ``nudot``, ``p``
+    (momentum symbol), ``mu``, ``params`` (symbol → value), ``positions`` (orbit-frame
+    position of each mass, as (X, Y)), ``gxx`` (n×n), ``gxn`` (n×1), ``gnn``, ``V``.
+    """
+
+    model: Model
+    x: tuple
+    xdot: tuple
+    nu: sp.Symbol
+    nudot: sp.Symbol
+    p: sp.Symbol
+    mu: sp.Symbol
+    params: dict
+    positions: tuple
+    gxx: sp.Matrix
+    gxn: sp.Matrix
+    gnn: sp.Expr
+    V: sp.Expr
+
+    # ----------------------------------------------------------------- full system
+    @cached_property
+    def q(self) -> tuple:
+        return (self.x[0], self.nu) + tuple(self.x[1:])
+
+    @cached_property
+    def qdot(self) -> tuple:
+        return (self.xdot[0], self.nudot) + tuple(self.xdot[1:])
+
+    @cached_property
+    def M(self) -> sp.Matrix:
+        """Full inertia matrix in q = (r, ν, attitude, shape…) order (paper eq. 49)."""
+        n = len(self.x)
+        idx = [0] + list(range(2, n + 1))
+        M = sp.zeros(n + 1, n + 1)
+        for a, i in enumerate(idx):
+            for b, j in enumerate(idx):
+                M[i, j] = self.gxx[a, b]
+            M[i, 1] = M[1, i] = self.gxn[a]
+        M[1, 1] = self.gnn
+        return M
+
+    @cached_property
+    def kinetic(self) -> sp.Expr:
+        qd = sp.Matrix(self.qdot)
+        return (qd.T * self.M * qd)[0, 0] / 2
+
+    @cached_property
+    def lagrangian(self) -> sp.Expr:
+        return self.kinetic - self.V
+
+    @cached_property
+    def energy(self) -> sp.Expr:
+        """E = T + V (paper eq. 48)."""
+        return self.kinetic + self.V
+
+    @cached_property
+    def momentum(self) -> sp.Expr:
+        """p = ∂L/∂ν̇ (paper eqs. 5, 47)."""
+        return sp.expand((self.M[1, :] * sp.Matrix(self.qdot))[0, 0])
+
+    @cached_property
+    def grad_V(self) -> sp.Matrix:
+        """∂V/∂q (paper eq. 50); the ν entry is zero."""
+        return sp.Matrix([sp.diff(self.V, s) for s in self.q])
+
+    # ------------------------------------------------------------- Routh reduction
+    @cached_property
+    def connection(self) -> sp.Matrix:
+        """A = g_xν / g_νν (paper eqs. 11, 67)."""
+        return self.gxn / self.gnn
+
+    @cached_property
+    def reduced_metric(self) -> sp.Matrix:
+        """h = g_xx − g_xν g_xνᵀ / g_νν (paper eqs. 12, 65–66)."""
+        return self.gxx - self.gxn * self.gxn.T / self.gnn
+
+    @cached_property
+    def curvature(self) -> sp.Matrix:
+        """B_ij = ∂A_i/∂x_j − ∂A_j/∂x_i (paper eq. 13)."""
+        A = self.connection
+        n = len(self.x)
+        return sp.Matrix(n, n, lambda i, j: sp.diff(A[i], self.x[j]) - sp.diff(A[j], self.x[i]))
+
+    @cached_property
+    def amended_potential(self) -> sp.Expr:
+        """V_p = V + p² / (2 g_νν) (paper eq. 69)."""
+        return self.V + self.p**2 / (2 * self.gnn)
+
+    @cached_property
+    def amended_potential_gradient(self) -> sp.Matrix:
+        return sp.Matrix([sp.diff(self.amended_potential, s) for s in self.x])
+
+    def numeric(self, expr):
+        """``expr`` with the parameter values substituted."""
+        return expr.xreplace(self.params) if hasattr(expr, "xreplace") else expr
+
+    # -------------------------------------------------------------------- printing
+    def closed_forms(self, simplify: bool = True) -> dict:
+        """The model's closed forms, name → SymPy object.
+
+        Blocks of M, V and g_νν are simplified entry by entry; h, A and V_p are then written
+        in the paper's structure (g_xx − g_xν g_xνᵀ/g_νν, g_xν/g_νν, V + p²/2g_νν) from
+        those simplified pieces, and B in full (cancelled, trigonometrically simplified).
+        ``simplify=False`` (automatic for n > 3) skips the expensive simplifications.
+        """
+        full = simplify and len(self.x) <= 3
+        simp = _simplifier(full)
+        M = self.M.applyfunc(simp)
+        n = len(self.x)
+        idx = [0] + list(range(2, n + 1))
+        gxn = sp.Matrix([M[i, 1] for i in idx])
+        gnn = M[1, 1]
+        h = sp.Matrix(n, n, lambda a, b: sp.factor_terms(M[idx[a], idx[b]] - gxn[a] * gxn[b] / gnn))
+        V = simp(self.V)
+        return {
+            "M": M,
+            "V": V,
+            "p": simp(self.momentum) if full else self.momentum,
+            "g_nunu": gnn,
+            "A": gxn / gnn,
+            "h": h,
+            "B": self.curvature.applyfunc(simp),
+            "V_p": V + self.p**2 / (2 * gnn),
+        }
+
+
+def _simplifier(full: bool):
+    def simp(e):
+        e = sp.sympify(e)
+        if full:
+            e = sp.factor_terms(sp.trigsimp(sp.cancel(sp.together(e))))
+        else:
+            e = sp.factor_terms(e)
+        return e
+    return simp
+
+
+def derive(model: Model) -> Symbolic:
+    """Derive the symbolic mechanics of ``model`` (metric blocks of DESIGN §2 and V)."""
+    pr = _Params()
+    names = model.coordinates
+    # SymPy's printers turn "alpha" into α and a "dot" suffix into an accent (α̇, \dot{\alpha}).
+    x = tuple(sp.Symbol(c, real=True) if c != "r" else sp.Symbol("r", positive=True) for c in names)
+    xdot = tuple(sp.Symbol(f"{c}dot", real=True) for c in names)
+    sym = dict(zip(names, x))
+    nu, nudot, p = sp.Symbol("nu", real=True), sp.Symbol("nudot", real=True), sp.Symbol("p", real=True)
+    mu = sp.Symbol("mu", positive=True)
+    pr.values[mu] = model.mu
+
+    def angle(a: Angle):
+        e = sp.Add(*[sp.nsimplify(c) * sym[k] for k, c in a.coefficients.items()])
+        return e + _nice(a.offset)
+
+    r = x[0]
+    positions = []
+    vectors = []
+    for pm in model.masses:
+        if pm.expression is not None:
+            X, Y = (sp.sympify(e).xreplace({sp.Symbol(k): sym[k] for k in names}) for e in pm.expression)
+            vec = [(r + X, sp.Integer(0)), (Y, sp.pi / 2)]
+        else:
+            vec = [(r, sp.Integer(0))] + [(pr.get("l", s.length), angle(s.angle)) for s in pm.path]
+        vectors.append((pr.get("m", pm.mass), vec))
+    n = len(x)
+    gxx = sp.zeros(n, n)
+    gxn = sp.zeros(n, 1)
+    gnn = sp.Integer(0)
+    V = sp.Integer(0)
+    for m, vec in vectors:
+        dv = [_vec_diff(vec, s) for s in x]
+        Jy = _rot90(vec)
+        for i in range(n):
+            for j in range(i, n):
+                gxx[i, j] += m * _vec_dot(dv[i], dv[j])
+            gxn[i] += m * _vec_dot(dv[i], Jy)
+        y2 = _vec_dot(vec, vec)
+        gnn += m * y2
+        V += -mu * m / sp.sqrt(y2)
+        positions.append((sp.Add(*[c * sp.cos(f) for c, f in vec]), sp.Add(*[c * sp.sin(f) for c, f in vec])))
+    for b in model.bodies:
+        inertia = pr.get("I", b.inertia)
+        grad = [sp.diff(angle(b.angle), s) for s in x]
+        for i in range(n):
+            for j in range(i, n):
+                gxx[i, j] += inertia * grad[i] * grad[j]
+            gxn[i] += inertia * grad[i]
+        gnn += inertia
+    for name, val in model.coordinate_inertia.items():
+        i = names.index(name)
+        gxx[i, i] += _coord_inertia(pr, model, name, val)
+    for s in model.springs:
+        k = pr.get("k", s.stiffness)
+        th0 = _nice(s.rest_angle)
+        V += k * (angle(s.angle) - th0) ** 2 / 2
+    for i in range(n):
+        for j in range(i):
+            gxx[i, j] = gxx[j, i]
+    return Symbolic(model, x, xdot, nu, nudot, p, mu, dict(pr.values), tuple(positions),
+                    gxx, gxn, gnn, V)
+
+
+def _coord_inertia(pr: _Params, model: Model, name: str, val: float):
+    """The extra inertia on one coordinate; written m·l² when it equals a tip mass times a
+    link length squared (the paper's printed metric), else a symbol of its own."""
+    for m_sym, m_val in list(pr.values.items()):
+        if not str(m_sym).startswith("m"):
+            continue
+        for l_sym, l_val in list(pr.values.items()):
+            if str(l_sym).startswith("l") and abs(m_val * l_val**2 - val) <= 1e-15 * max(val, 1e-300):
+                return m_sym * l_sym**2
+    return pr.get("I_c", val)
+
+
+def _nice(v: float):
+    """π-multiples as exact SymPy numbers (π, π/2 …), other offsets as floats."""
+    if v == 0:
+        return sp.Integer(0)
+    ratio = sp.nsimplify(v / float(sp.pi), rational=True, tolerance=1e-15)
+    if ratio.is_Rational and ratio.q <= 12 and abs(float(ratio) * float(sp.pi) - v) < 1e-14:
+        return ratio * sp.pi
+    return sp.Float(v)

@@ -1,0 +1,179 @@
+"""Builders for the standard models: the paper's hinged pair, a dumbbell, serial chains, Kepler."""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from .core import Angle, Model, ModelError, PointMass, RigidBody, Segment, TorsionSpring
+
+__all__ = ["hinged_pair", "dumbbell", "chain", "point_mass", "BUILDERS"]
+
+METRICS = ("lagrangian", "paper")
+
+
+def _num(fn: str, arg: str, value, *, positive=True, allow_zero=False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{fn}({arg}={value!r}): {arg} must be a real number (got {value!r})") from None
+    if not math.isfinite(v):
+        raise ModelError(f"{fn}({arg}={value!r}): {arg} must be finite (got {value!r})")
+    if positive and not allow_zero and v <= 0:
+        raise ModelError(f"{fn}({arg}={value!r}): {arg} must be > 0 (got {value!r})")
+    if positive and allow_zero and v < 0:
+        raise ModelError(f"{fn}({arg}={value!r}): {arg} must be >= 0 (got {value!r})")
+    return v
+
+
+def _pair(fn: str, arg: str, value, **kw) -> tuple[float, float]:
+    if isinstance(value, (list, tuple)):
+        if len(value) != 2:
+            raise ModelError(f"{fn}({arg}={value!r}): {arg} must be a number or a pair of numbers (got {len(value)} values)")
+        return (_num(fn, arg, value[0], **kw), _num(fn, arg, value[1], **kw))
+    v = _num(fn, arg, value, **kw)
+    return (v, v)
+
+
+def _seq(fn: str, arg: str, value, n: int, **kw) -> list[float]:
+    if isinstance(value, (list, tuple)):
+        if len(value) != n:
+            raise ModelError(f"{fn}({arg}={value!r}): {arg} needs {n} values, one per link (got {len(value)})")
+        return [_num(fn, arg, v, **kw) for v in value]
+    return [_num(fn, arg, value, **kw)] * n
+
+
+def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[float] = 1.0, mu: float = 1.0,
+                metric: str = "lagrangian", hinge_mass: float = 0.0, hinge_stiffness: float = 0.0,
+                hinge_rest_angle: float = math.pi, link_mass: float = 0.0) -> Model:
+    """Two links hinged at the base point, tip masses at their free ends (paper §5).
+
+    Coordinates x = (r, alpha, beta): the hinge is at radius r; link 1 points at orbit-frame
+    angle −α and link 2 at +β from the radial direction, so the tip masses sit at
+    r·u(0) + l₁·u(−α) and r·u(0) + l₂·u(β) (paper's x₁, x₂ of §5.1).
+
+    Arguments
+    ---------
+    length, mass: link lengths l and tip masses m (a number, or a pair for unequal links).
+    mu: gravitational parameter μ.
+    metric: ``"lagrangian"`` — the kinetic energy (46), physical; ``"paper"`` — the inertia
+        matrix as printed in (49), i.e. (46) plus ½·m·l²·(α̇² + β̇²) (DESIGN §4.1).
+    hinge_mass: a point mass at the hinge (regularises the collinear chart singularity).
+    hinge_stiffness, hinge_rest_angle: torsional spring ½k(α + β − rest)² on the opening
+        angle α + β between the links (rest π: straight).
+    link_mass: mass of each uniform link (a rigid body, inertia m_L l²/12 about its middle).
+    """
+    fn = "hinged_pair"
+    l1, l2 = _pair(fn, "length", length)
+    m1, m2 = _pair(fn, "mass", mass)
+    mu = _num(fn, "mu", mu)
+    if metric not in METRICS:
+        raise ModelError(f"{fn}(metric={metric!r}): metric must be 'lagrangian' or 'paper' (got {metric!r})")
+    hm = _num(fn, "hinge_mass", hinge_mass, allow_zero=True)
+    k = _num(fn, "hinge_stiffness", hinge_stiffness, allow_zero=True)
+    rest = _num(fn, "hinge_rest_angle", hinge_rest_angle, positive=False)
+    lm = _num(fn, "link_mass", link_mass, allow_zero=True)
+    a1, a2 = Angle({"alpha": -1.0}), Angle({"beta": 1.0})
+    masses = [PointMass(m1, (Segment(l1, a1),), "tip1"), PointMass(m2, (Segment(l2, a2),), "tip2")]
+    bodies = []
+    if hm > 0:
+        masses.append(PointMass(hm, (), "hinge"))
+    if lm > 0:
+        masses += [PointMass(lm, (Segment(l1 / 2, a1),), "link1"), PointMass(lm, (Segment(l2 / 2, a2),), "link2")]
+        bodies += [RigidBody(lm * l1**2 / 12, a1, "link1"), RigidBody(lm * l2**2 / 12, a2, "link2")]
+    springs = [TorsionSpring(k, Angle({"alpha": 1.0, "beta": 1.0}), rest, "hinge")] if k > 0 else []
+    ci = {"alpha": m1 * l1**2, "beta": m2 * l2**2} if metric == "paper" else {}
+    params = dict(length=length, mass=mass, mu=mu, metric=metric, hinge_mass=hm, hinge_stiffness=k,
+                  hinge_rest_angle=rest, link_mass=lm)
+    return Model("hinged_pair", ("r", "alpha", "beta"), tuple(masses), mu, tuple(bodies), tuple(springs), ci, params)
+
+
+def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: float = 1.0,
+             link_mass: float = 0.0) -> Model:
+    """A rigid dumbbell: one link of ``length`` with point masses at its ends.
+
+    Coordinates x = (r, alpha): r is the orbit radius of the centre of mass, α the angle of
+    the link (from mass 2 towards mass 1) to the radial direction. ``masses`` is a number or
+    a pair (m₁, m₂); ``link_mass`` adds a uniform rod.
+    """
+    fn = "dumbbell"
+    L = _num(fn, "length", length)
+    m1, m2 = _pair(fn, "masses", masses)
+    mu = _num(fn, "mu", mu)
+    lm = _num(fn, "link_mass", link_mass, allow_zero=True)
+    M = m1 + m2 + lm
+    # Distances from the centre of mass along the link; the rod's centre sits at the midpoint.
+    d1 = (m2 * L + lm * L / 2) / M
+    d2 = L - d1
+    pts = [PointMass(m1, (Segment(d1, Angle({"alpha": 1.0})),), "end1"),
+           PointMass(m2, (Segment(d2, Angle({"alpha": 1.0}, math.pi)),), "end2")]
+    bodies = []
+    if lm > 0:
+        mid = d1 - L / 2
+        pts.append(PointMass(lm, (Segment(abs(mid), Angle({"alpha": 1.0}, 0.0 if mid > 0 else math.pi)),) if mid != 0 else (), "rod"))
+        bodies.append(RigidBody(lm * L**2 / 12, Angle({"alpha": 1.0}), "rod"))
+    return Model("dumbbell", ("r", "alpha"), tuple(pts), mu, tuple(bodies), (), {},
+                 dict(length=L, masses=masses, mu=mu, link_mass=lm))
+
+
+def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | float = 0.005, mu: float = 1.0,
+          base_mass: float = 0.0, link_masses: Sequence[float] | float = 0.0,
+          stiffness: Sequence[float] | float = 0.0, rest_angles: Sequence[float] | float = 0.0) -> Model:
+    """A serial chain of n links from the base point, hinged tip to root.
+
+    Coordinates x = (r, alpha, s1 … s_{n−1}): r is the radius of the base point, α the
+    orbit-frame angle of link 1 to the radial direction, s_j the hinge angle between link j
+    and link j+1 (0: straight). Link k points at φ_k = α + s₁ + … + s_{k−1}.
+
+    Arguments
+    ---------
+    masses: tip mass of each link (n values, ≥ 0; the mass at a hinge between links is the
+        tip mass of the inner link). lengths: n link lengths (or one for all).
+    base_mass: a point mass at the base point. link_masses: uniform link masses.
+    stiffness, rest_angles: torsional springs ½k_j(s_j − rest_j)² at the n−1 hinges.
+    """
+    fn = "chain"
+    if not isinstance(masses, (list, tuple)) or len(masses) < 1:
+        raise ModelError(f"{fn}(masses={masses!r}): masses must be a list with one tip mass per link")
+    n = len(masses)
+    ms = [_num(fn, "masses", m, allow_zero=True) for m in masses]
+    ls = _seq(fn, "lengths", lengths, n)
+    mu = _num(fn, "mu", mu)
+    mb = _num(fn, "base_mass", base_mass, allow_zero=True)
+    lms = _seq(fn, "link_masses", link_masses, n, allow_zero=True)
+    ks = _seq(fn, "stiffness", stiffness, max(n - 1, 0), allow_zero=True) if n > 1 else []
+    rests = _seq(fn, "rest_angles", rest_angles, max(n - 1, 0), positive=False) if n > 1 else []
+    coords = ("r", "alpha") + tuple(f"s{j}" for j in range(1, n))
+    angles = []
+    for k in range(n):
+        c = {"alpha": 1.0}
+        c.update({f"s{j}": 1.0 for j in range(1, k + 1)})
+        angles.append(Angle(c))
+    pts, bodies = [], []
+    if mb > 0:
+        pts.append(PointMass(mb, (), "base"))
+    for k in range(n):
+        inner = tuple(Segment(ls[j], angles[j]) for j in range(k))
+        if ms[k] > 0:
+            pts.append(PointMass(ms[k], inner + (Segment(ls[k], angles[k]),), f"tip{k + 1}"))
+        if lms[k] > 0:
+            pts.append(PointMass(lms[k], inner + (Segment(ls[k] / 2, angles[k]),), f"link{k + 1}"))
+            bodies.append(RigidBody(lms[k] * ls[k] ** 2 / 12, angles[k], f"link{k + 1}"))
+    if not pts:
+        raise ModelError(f"{fn}(masses={masses!r}): the chain has no mass at all; give a tip, base or link mass > 0")
+    springs = [TorsionSpring(ks[j], Angle({f"s{j + 1}": 1.0}), rests[j], f"hinge{j + 1}")
+               for j in range(n - 1) if ks[j] > 0]
+    return Model("chain", coords, tuple(pts), mu, tuple(bodies), tuple(springs), {},
+                 dict(masses=list(ms), lengths=ls, mu=mu, base_mass=mb, link_masses=lms,
+                      stiffness=ks, rest_angles=rests))
+
+
+def point_mass(mass: float = 1.0, mu: float = 1.0) -> Model:
+    """A single point mass (the Kepler problem): coordinates x = (r,)."""
+    fn = "point_mass"
+    m = _num(fn, "mass", mass)
+    mu = _num(fn, "mu", mu)
+    return Model("point_mass", ("r",), (PointMass(m, (), "particle"),), mu, (), (), {}, dict(mass=m, mu=mu))
+
+
+BUILDERS = {"hinged_pair": hinged_pair, "dumbbell": dumbbell, "chain": chain, "point_mass": point_mass}

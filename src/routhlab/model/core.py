@@ -1,0 +1,316 @@
+"""What a planar multibody system is: point masses, rigid bodies, springs and μ, as pure data.
+
+Every position in a model is written in the *orbit frame* (the polar frame rotating with the
+true anomaly ν of the base point), as a sum of planar vectors ``c · u(φ)`` with
+``u(φ) = (cos φ, sin φ)``. The base point sits at ``r · u(0)``; a link of length ``l`` at
+orbit-frame angle ``φ`` adds ``l · u(φ)``. Angles are affine in the reduced coordinates
+``x = (r, attitude, shape…)``: ``φ = Σ_j c_j x_j + offset`` (``r`` never enters an angle).
+This covers links, hinges, chains and dumbbells exactly; arbitrary positions given as SymPy
+expressions are the escape hatch (:class:`PointMass` with ``expression``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any, Mapping
+
+__all__ = [
+    "Angle",
+    "Segment",
+    "PointMass",
+    "RigidBody",
+    "TorsionSpring",
+    "Model",
+    "ModelError",
+]
+
+
+class ModelError(ValueError):
+    """A model, or an argument used to build one, is invalid."""
+
+
+def _finite(value: Any, where: str) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ModelError(f"{where} must be a real number (got {value!r})") from None
+    if not math.isfinite(v):
+        raise ModelError(f"{where} must be finite (got {value!r})")
+    return v
+
+
+def _positive(value: Any, where: str) -> float:
+    v = _finite(value, where)
+    if v <= 0.0:
+        raise ModelError(f"{where} must be > 0 (got {value!r})")
+    return v
+
+
+def _nonnegative(value: Any, where: str) -> float:
+    v = _finite(value, where)
+    if v < 0.0:
+        raise ModelError(f"{where} must be >= 0 (got {value!r})")
+    return v
+
+
+@dataclass(frozen=True)
+class Angle:
+    """An orbit-frame angle affine in the reduced coordinates: Σ coefficients[name]·x_name + offset.
+
+    ``coefficients`` maps coordinate names (not ``r``) to real coefficients.
+    """
+
+    coefficients: Mapping[str, float] = field(default_factory=dict)
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        coeffs = {}
+        for k, v in dict(self.coefficients).items():
+            if not isinstance(k, str):
+                raise ModelError(f"Angle(coefficients=...): keys must be coordinate names (got {k!r})")
+            c = _finite(v, f"Angle(coefficients[{k!r}])")
+            if c != 0.0:
+                coeffs[k] = c
+        object.__setattr__(self, "coefficients", MappingProxyType(dict(sorted(coeffs.items()))))
+        object.__setattr__(self, "offset", _finite(self.offset, "Angle(offset)"))
+
+    def to_data(self) -> dict:
+        return {"coefficients": dict(self.coefficients), "offset": self.offset}
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One straight piece of a path from the base point: ``length · u(angle)``."""
+
+    length: float
+    angle: Angle
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "length", _positive(self.length, "Segment(length)"))
+        if not isinstance(self.angle, Angle):
+            raise ModelError(f"Segment(angle) must be an Angle (got {type(self.angle).__name__})")
+
+    def to_data(self) -> dict:
+        return {"length": self.length, "angle": self.angle.to_data()}
+
+
+@dataclass(frozen=True)
+class PointMass:
+    """A point mass at the base point plus the segments of ``path`` (orbit frame).
+
+    ``expression``, if given, replaces ``path`` with the orbit-frame position relative to the
+    base point as two SymPy expressions in the coordinate symbols (escape hatch for positions
+    that are not sums of links).
+    """
+
+    mass: float
+    path: tuple[Segment, ...] = ()
+    name: str = ""
+    expression: tuple[Any, Any] | None = None
+
+    def __post_init__(self) -> None:
+        label = f"PointMass({self.name!r})" if self.name else "PointMass"
+        object.__setattr__(self, "mass", _positive(self.mass, f"{label}(mass)"))
+        object.__setattr__(self, "path", tuple(self.path))
+        for seg in self.path:
+            if not isinstance(seg, Segment):
+                raise ModelError(f"{label}(path) must hold Segment objects (got {type(seg).__name__})")
+        if self.expression is not None:
+            if self.path:
+                raise ModelError(f"{label}: give either path or expression, not both")
+            if len(self.expression) != 2:
+                raise ModelError(f"{label}(expression) must be a pair (X, Y) of SymPy expressions")
+
+    def to_data(self) -> dict:
+        d: dict[str, Any] = {"mass": self.mass, "name": self.name,
+                             "path": [s.to_data() for s in self.path]}
+        if self.expression is not None:
+            import sympy
+
+            d["expression"] = [sympy.srepr(sympy.sympify(e)) for e in self.expression]
+        return d
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    """The rotational inertia of a planar rigid body: moment of inertia about its centre of
+    mass and its orbit-frame angle. Its mass is a :class:`PointMass` at its centre of mass
+    (the lumped-mass model of the paper, section 2.1)."""
+
+    inertia: float
+    angle: Angle
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        label = f"RigidBody({self.name!r})" if self.name else "RigidBody"
+        object.__setattr__(self, "inertia", _positive(self.inertia, f"{label}(inertia)"))
+        if not isinstance(self.angle, Angle):
+            raise ModelError(f"{label}(angle) must be an Angle")
+
+    def to_data(self) -> dict:
+        return {"inertia": self.inertia, "angle": self.angle.to_data(), "name": self.name}
+
+
+@dataclass(frozen=True)
+class TorsionSpring:
+    """A torsional spring V = ½·stiffness·(angle − rest_angle)² on an affine angle."""
+
+    stiffness: float
+    angle: Angle
+    rest_angle: float = 0.0
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        label = f"TorsionSpring({self.name!r})" if self.name else "TorsionSpring"
+        object.__setattr__(self, "stiffness", _nonnegative(self.stiffness, f"{label}(stiffness)"))
+        object.__setattr__(self, "rest_angle", _finite(self.rest_angle, f"{label}(rest_angle)"))
+        if not isinstance(self.angle, Angle):
+            raise ModelError(f"{label}(angle) must be an Angle")
+
+    def to_data(self) -> dict:
+        return {"stiffness": self.stiffness, "angle": self.angle.to_data(),
+                "rest_angle": self.rest_angle, "name": self.name}
+
+
+@dataclass(frozen=True)
+class Model:
+    """A planar multibody system in a central inverse-square field.
+
+    Attributes
+    ----------
+    name: a short label (``"hinged_pair"``).
+    coordinates: reduced coordinate names, ``("r", attitude, shape…)``; the cyclic true
+        anomaly ν is implicit and sits second in the full ``q = (r, ν, attitude, shape…)``.
+    masses, bodies, springs: the parts (see :class:`PointMass`, :class:`RigidBody`,
+        :class:`TorsionSpring`).
+    mu: gravitational parameter μ > 0.
+    coordinate_inertia: extra kinetic energy ½·I·ẋ_j² per named coordinate. Physical models
+        leave it empty; it reproduces the paper's printed inertia matrix (49), which carries
+        ml² more on α̇² and β̇² than its kinetic energy (46) (DESIGN §4.1).
+    parameters: the builder's arguments, for display, continuation and file round trips.
+    """
+
+    name: str
+    coordinates: tuple[str, ...]
+    masses: tuple[PointMass, ...]
+    mu: float = 1.0
+    bodies: tuple[RigidBody, ...] = ()
+    springs: tuple[TorsionSpring, ...] = ()
+    coordinate_inertia: Mapping[str, float] = field(default_factory=dict)
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "coordinates", tuple(self.coordinates))
+        object.__setattr__(self, "masses", tuple(self.masses))
+        object.__setattr__(self, "bodies", tuple(self.bodies))
+        object.__setattr__(self, "springs", tuple(self.springs))
+        object.__setattr__(self, "mu", _positive(self.mu, "Model(mu)"))
+        coords = self.coordinates
+        if len(coords) < 1 or coords[0] != "r":
+            raise ModelError(f"Model(coordinates) must start with 'r' (got {coords!r})")
+        if len(set(coords)) != len(coords):
+            raise ModelError(f"Model(coordinates) has repeated names (got {coords!r})")
+        if "nu" in coords:
+            raise ModelError("Model(coordinates): 'nu' is the cyclic true anomaly and is implicit; remove it")
+        for c in coords:
+            if not (isinstance(c, str) and c.isidentifier()):
+                raise ModelError(f"Model(coordinates): {c!r} is not a valid coordinate name")
+        if not self.masses:
+            raise ModelError("Model(masses) must hold at least one PointMass")
+        angle_coords = set(coords[1:])
+
+        def check_angle(angle: Angle, where: str) -> None:
+            for k in angle.coefficients:
+                if k not in angle_coords:
+                    raise ModelError(
+                        f"{where}: angle uses coordinate {k!r}, which is not one of the model's "
+                        f"angular coordinates {tuple(coords[1:])!r}")
+
+        for i, pm in enumerate(self.masses):
+            if not isinstance(pm, PointMass):
+                raise ModelError(f"Model(masses[{i}]) must be a PointMass (got {type(pm).__name__})")
+            for seg in pm.path:
+                check_angle(seg.angle, f"Model(masses[{i}])")
+        for i, b in enumerate(self.bodies):
+            if not isinstance(b, RigidBody):
+                raise ModelError(f"Model(bodies[{i}]) must be a RigidBody")
+            check_angle(b.angle, f"Model(bodies[{i}])")
+        for i, s in enumerate(self.springs):
+            if not isinstance(s, TorsionSpring):
+                raise ModelError(f"Model(springs[{i}]) must be a TorsionSpring")
+            check_angle(s.angle, f"Model(springs[{i}])")
+        ci = {}
+        for k, v in dict(self.coordinate_inertia).items():
+            if k not in coords:
+                raise ModelError(f"Model(coordinate_inertia): unknown coordinate {k!r}; expected one of {coords!r}")
+            ci[k] = _positive(v, f"Model(coordinate_inertia[{k!r}])")
+        object.__setattr__(self, "coordinate_inertia", MappingProxyType(ci))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    # ------------------------------------------------------------------ derived facts
+    @property
+    def n(self) -> int:
+        """Number of reduced coordinates (the dimension of x)."""
+        return len(self.coordinates)
+
+    @property
+    def q_names(self) -> tuple[str, ...]:
+        """Names of the full coordinates q = (r, nu, attitude, shape…)."""
+        return ("r", "nu") + self.coordinates[1:]
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(pm.mass for pm in self.masses))
+
+    @property
+    def extent(self) -> float:
+        """An upper bound on the distance of any mass from the base point (sum of its path)."""
+        return max((sum(s.length for s in pm.path) for pm in self.masses if pm.expression is None),
+                   default=0.0)
+
+    def to_data(self) -> dict:
+        """A JSON-able description of every number that defines the dynamics."""
+        return {
+            "name": self.name,
+            "coordinates": list(self.coordinates),
+            "mu": self.mu,
+            "masses": [m.to_data() for m in self.masses],
+            "bodies": [b.to_data() for b in self.bodies],
+            "springs": [s.to_data() for s in self.springs],
+            "coordinate_inertia": dict(self.coordinate_inertia),
+        }
+
+    @property
+    def key(self) -> str:
+        """A content hash of the dynamics-defining data (cache key for generated kernels)."""
+        blob = json.dumps(self.to_data(), sort_keys=True, separators=(",", ":"), default=repr)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+    def scaled(self, length: float, mass: float | None = None) -> "Model":
+        """The nondimensional model of paper §6.4: lengths / ``length`` (ρ = r/R, ε = l/R),
+        masses and inertias / ``mass`` (default: the first point mass), μ → 1.
+
+        Time is then in units of 1/ω̄ with ω̄ = √(μ/R³) (τ = ω̄t), energy in m R² ω̄²,
+        momentum in m R² ω̄ (p̄ = p/(m R² ω̄)); spring stiffness in m R² ω̄².
+        """
+        R = _positive(length, "Model.scaled(length)")
+        m = self.masses[0].mass if mass is None else _positive(mass, "Model.scaled(mass)")
+        if any(pm.expression is not None for pm in self.masses):
+            raise ModelError("Model.scaled: models with expression positions cannot be rescaled automatically")
+        w2 = self.mu / R**3
+        scale_E = m * R**2 * w2
+        return Model(
+            name=self.name,
+            coordinates=self.coordinates,
+            masses=tuple(PointMass(pm.mass / m, tuple(Segment(s.length / R, s.angle) for s in pm.path), pm.name)
+                         for pm in self.masses),
+            mu=1.0,
+            bodies=tuple(RigidBody(b.inertia / (m * R**2), b.angle, b.name) for b in self.bodies),
+            springs=tuple(TorsionSpring(s.stiffness / scale_E, s.angle, s.rest_angle, s.name) for s in self.springs),
+            coordinate_inertia={k: (v / m if k == "r" else v / (m * R**2)) for k, v in self.coordinate_inertia.items()},
+            parameters={**self.parameters, "scaled_by": {"length": R, "mass": m, "mu": self.mu}},
+        )

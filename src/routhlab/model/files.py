@@ -1,0 +1,133 @@
+"""TOML model files: data only, never evaluated as code.
+
+Two forms (see ``docs/model-files.md``):
+
+* a builder with its options::
+
+      [builder]
+      name = "hinged_pair"
+      length = 0.005
+      metric = "paper"
+
+* an explicit model: top-level ``name``, ``mu``, ``coordinates`` and tables ``[[masses]]``
+  (``mass``, ``name``, ``path = [{length, angle = {coord = coeff}, offset}]``), ``[[bodies]]``
+  (``inertia``, ``angle``, ``offset``, ``name``), ``[[springs]]`` (``stiffness``, ``angle``,
+  ``offset``, ``rest_angle``, ``name``), ``[coordinate_inertia]`` (``coord = value``).
+"""
+
+from __future__ import annotations
+
+import inspect
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from .builders import BUILDERS
+from .core import Angle, Model, ModelError, PointMass, RigidBody, Segment, TorsionSpring
+
+__all__ = ["load_model", "model_from_dict", "ModelFileError"]
+
+
+class ModelFileError(ModelError):
+    """A model file is malformed: wrong key, wrong type or invalid value."""
+
+
+_NUM = (int, float)
+_TOP = {"name": str, "mu": _NUM, "coordinates": list, "masses": list, "bodies": list, "springs": list,
+        "coordinate_inertia": dict, "builder": dict}
+_MASS = {"mass": _NUM, "name": str, "path": list}
+_SEG = {"length": _NUM, "angle": dict, "offset": _NUM}
+_BODY = {"inertia": _NUM, "angle": dict, "offset": _NUM, "name": str}
+_SPRING = {"stiffness": _NUM, "angle": dict, "offset": _NUM, "rest_angle": _NUM, "name": str}
+_TYPE_WORDS = {str: "a string", list: "an array", dict: "a table", _NUM: "a number"}
+
+
+def _check(where: str, table: Any, schema: dict, src: str, required: tuple[str, ...] = ()) -> dict:
+    if not isinstance(table, dict):
+        raise ModelFileError(f"{src}: {where} must be a table (got {type(table).__name__})")
+    for key, value in table.items():
+        if key not in schema:
+            raise ModelFileError(f"{src}: unknown key {where}.{key}; expected one of {sorted(schema)}")
+        typ = schema[key]
+        bad = isinstance(value, bool) or not isinstance(value, typ)
+        if bad:
+            raise ModelFileError(f"{src}: {where}.{key} must be {_TYPE_WORDS[typ]} (got {value!r})")
+    for key in required:
+        if key not in table:
+            raise ModelFileError(f"{src}: {where} is missing the required key {key!r}")
+    return table
+
+
+def _angle(where: str, coeffs: dict, offset: float, src: str) -> Angle:
+    for k, v in coeffs.items():
+        if isinstance(v, bool) or not isinstance(v, _NUM):
+            raise ModelFileError(f"{src}: {where}.angle.{k} must be a number (got {v!r})")
+    return Angle(coeffs, offset)
+
+
+def model_from_dict(data: dict, source: str = "<dict>") -> Model:
+    """Build a model from the parsed contents of a model file (``source`` names it in errors)."""
+    _check("model", data, _TOP, source)
+    try:
+        if "builder" in data:
+            extra = set(data) - {"builder"}
+            if extra:
+                raise ModelFileError(f"{source}: a [builder] file takes no other top-level keys (found {sorted(extra)})")
+            opts = dict(data["builder"])
+            name = opts.pop("name", None)
+            if name not in BUILDERS:
+                raise ModelFileError(f"{source}: builder.name must be one of {sorted(BUILDERS)} (got {name!r})")
+            fn = BUILDERS[name]
+            params = inspect.signature(fn).parameters
+            for key in opts:
+                if key not in params:
+                    raise ModelFileError(f"{source}: unknown key builder.{key} for {name}; expected one of {sorted(params)}")
+            return fn(**opts)
+        for key in ("coordinates", "masses"):
+            if key not in data:
+                raise ModelFileError(f"{source}: missing the required key {key!r}")
+        masses = []
+        for i, m in enumerate(data["masses"]):
+            w = f"masses[{i}]"
+            _check(w, m, _MASS, source, ("mass",))
+            path = []
+            for j, s in enumerate(m.get("path", [])):
+                ws = f"{w}.path[{j}]"
+                _check(ws, s, _SEG, source, ("length",))
+                path.append(Segment(s["length"], _angle(ws, s.get("angle", {}), s.get("offset", 0.0), source)))
+            masses.append(PointMass(m["mass"], tuple(path), m.get("name", "")))
+        bodies = []
+        for i, b in enumerate(data.get("bodies", [])):
+            w = f"bodies[{i}]"
+            _check(w, b, _BODY, source, ("inertia",))
+            bodies.append(RigidBody(b["inertia"], _angle(w, b.get("angle", {}), b.get("offset", 0.0), source), b.get("name", "")))
+        springs = []
+        for i, s in enumerate(data.get("springs", [])):
+            w = f"springs[{i}]"
+            _check(w, s, _SPRING, source, ("stiffness",))
+            springs.append(TorsionSpring(s["stiffness"], _angle(w, s.get("angle", {}), s.get("offset", 0.0), source),
+                                         s.get("rest_angle", 0.0), s.get("name", "")))
+        for k, v in data.get("coordinate_inertia", {}).items():
+            if isinstance(v, bool) or not isinstance(v, _NUM):
+                raise ModelFileError(f"{source}: coordinate_inertia.{k} must be a number (got {v!r})")
+        coords = data["coordinates"]
+        if not all(isinstance(c, str) for c in coords):
+            raise ModelFileError(f"{source}: coordinates must be an array of strings (got {coords!r})")
+        return Model(data.get("name", Path(source).stem), tuple(coords), tuple(masses), data.get("mu", 1.0),
+                     tuple(bodies), tuple(springs), data.get("coordinate_inertia", {}), {"file": source})
+    except ModelFileError:
+        raise
+    except ModelError as exc:
+        raise ModelFileError(f"{source}: {exc}") from None
+
+
+def load_model(path: str | Path) -> Model:
+    """Read a TOML model file (see the module docstring for its schema)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ModelFileError(f"load_model(path={str(path)!r}): no such file")
+    try:
+        data = tomllib.loads(p.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ModelFileError(f"{p}: not valid TOML ({exc})") from None
+    return model_from_dict(data, str(p))

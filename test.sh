@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Set up the environment (first time only) and run the test suite.
+set -euo pipefail
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+bash "$here/bootstrap.sh"
+cd "$here"
+exec "$here/.venv/bin/python" -m pytest -q "$@"
