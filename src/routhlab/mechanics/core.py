@@ -112,7 +112,7 @@ class Mechanics:
     def _config(self, fn: str, x: np.ndarray) -> np.ndarray:
         """Check that x is in the model's domain (r > 0, no mass at the centre)."""
         if not x[0] > 0:
-            raise ConfigurationError(f"{fn}: the orbit radius r must be > 0 (got r={x[0]!r})")
+            raise ConfigurationError(f"{fn}: the orbit radius r must be > 0 (got r={float(x[0])!r})")
         rad2 = np.empty(self.kernels.NMASS)
         self.kernels.radii2(x, rad2)
         scale = x[0] ** 2 + self.model.extent ** 2

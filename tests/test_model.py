@@ -1,0 +1,121 @@
+"""The model layer: builders, validation errors, TOML files, the nondimensional form (§6.4)."""
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import routhlab as rl
+from routhlab.model import Angle, ModelError, ModelFileError, PointMass, RigidBody, Segment, TorsionSpring
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: rl.models.hinged_pair(length=-0.1), r"hinged_pair\(length=-0.1\): length must be > 0 \(got -0.1\)"),
+    (lambda: rl.models.hinged_pair(mass=0), r"hinged_pair\(mass=0\): mass must be > 0 \(got 0\)"),
+    (lambda: rl.models.hinged_pair(mu=-1), r"hinged_pair\(mu=-1\): mu must be > 0"),
+    (lambda: rl.models.hinged_pair(metric="physical"),
+     r"hinged_pair\(metric='physical'\): metric must be 'lagrangian' or 'paper' \(got 'physical'\)"),
+    (lambda: rl.models.hinged_pair(hinge_stiffness=-2.0), r"hinge_stiffness must be >= 0 \(got -2.0\)"),
+    (lambda: rl.models.hinged_pair(hinge_mass=-0.1), r"hinge_mass must be >= 0"),
+    (lambda: rl.models.hinged_pair(length=(1.0, 2.0, 3.0)), r"length must be a number or a pair"),
+    (lambda: rl.models.hinged_pair(length=float("nan")), r"length must be finite"),
+    (lambda: rl.models.hinged_pair(mass="heavy"), r"mass must be a real number \(got 'heavy'\)"),
+    (lambda: rl.models.dumbbell(masses=(1.0, -1.0)), r"dumbbell\(masses=-1.0\): masses must be > 0"),
+    (lambda: rl.models.chain(masses=[1, 1], lengths=[0.1, 0.1, 0.1]), r"lengths needs 2 values, one per link \(got 3\)"),
+    (lambda: rl.models.chain(masses=[1, 1], stiffness=-1.0), r"stiffness must be >= 0"),
+    (lambda: rl.models.chain(masses=[0, 0]), r"the chain has no mass at all"),
+    (lambda: rl.models.point_mass(mass=0.0), r"point_mass\(mass=0.0\): mass must be > 0"),
+    (lambda: PointMass(0.0), r"PointMass\(mass\) must be > 0 \(got 0.0\)"),
+    (lambda: RigidBody(-1.0, Angle({"alpha": 1})), r"RigidBody\(inertia\) must be > 0 \(got -1.0\)"),
+    (lambda: Segment(0.0, Angle()), r"Segment\(length\) must be > 0"),
+    (lambda: TorsionSpring(-1.0, Angle()), r"TorsionSpring\(stiffness\) must be >= 0"),
+    (lambda: rl.Model("m", ("r", "alpha"), (PointMass(1.0, (Segment(1.0, Angle({"beta": 1})),)),)),
+     r"angle uses coordinate 'beta', which is not one of the model's angular coordinates"),
+    (lambda: rl.Model("m", ("alpha",), (PointMass(1.0),)), r"Model\(coordinates\) must start with 'r'"),
+    (lambda: rl.Model("m", ("r",), (PointMass(1.0),), mu=0.0), r"Model\(mu\) must be > 0 \(got 0.0\)"),
+    (lambda: rl.Model("m", ("r",), ()), r"Model\(masses\) must hold at least one PointMass"),
+])
+def test_validation_errors(call, message):
+    with pytest.raises(ModelError, match=message):
+        call()
+
+
+def test_models_are_immutable_and_hash_by_content():
+    a = rl.models.hinged_pair(length=0.005)
+    b = rl.models.hinged_pair(length=0.005)
+    c = rl.models.hinged_pair(length=0.005, metric="paper")
+    assert a.key == b.key != c.key
+    with pytest.raises(AttributeError):
+        a.mu = 2.0
+    assert a.q_names == ("r", "nu", "alpha", "beta")
+
+
+def test_toml_builder_file_equals_builder():
+    m = rl.load_model(EXAMPLES / "hinged_pair_paper.toml")
+    assert m.key == rl.models.hinged_pair(length=0.005, mass=1.0, mu=1.0, metric="paper").key
+
+
+def test_toml_explicit_file_equals_chain_builder(rng):
+    m = rl.load_model(EXAMPLES / "three_link_chain.toml")
+    ref = rl.models.chain(masses=[1.0, 0.7, 1.4], lengths=[0.05, 0.08, 0.04], base_mass=0.3,
+                          stiffness=[0.02, 0.05], rest_angles=[0.1, -0.2])
+    a, b = rl.mechanics(m), rl.mechanics(ref)
+    for _ in range(3):
+        q = np.concatenate([[rng.uniform(0.8, 1.4), 0.3], rng.uniform(-3, 3, 3)])
+        np.testing.assert_allclose(a.inertia(q), b.inertia(q), rtol=1e-14, atol=1e-16)
+        assert a.potential(q) == pytest.approx(b.potential(q), rel=1e-14)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("name = 'x'\nmu = 1.0\ncoordinates = ['r']\nmasss = []\n", r"unknown key model.masss"),
+    ("mu = 'one'\ncoordinates = ['r']\n[[masses]]\nmass = 1.0\n", r"model.mu must be a number \(got 'one'\)"),
+    ("coordinates = ['r']\n[[masses]]\nmas = 1.0\n", r"unknown key masses\[0\].mas; expected one of \['mass', 'name', 'path'\]"),
+    ("coordinates = ['r']\n[[masses]]\nname = 'a'\n", r"masses\[0\] is missing the required key 'mass'"),
+    ("coordinates = ['r']\n[[masses]]\nmass = -1.0\n", r"PointMass\(mass\) must be > 0"),
+    ("coordinates = ['r', 'alpha']\n[[masses]]\nmass = 1.0\npath = [{length = 0.1, angle = {alpha = 'x'}}]\n",
+     r"masses\[0\].path\[0\].angle.alpha must be a number"),
+    ("[builder]\nname = 'hinged_pair'\nlenght = 0.1\n", r"unknown key builder.lenght for hinged_pair"),
+    ("[builder]\nname = 'rocket'\n", r"builder.name must be one of"),
+    ("[builder]\nname = 'hinged_pair'\nmetric = 'foo'\n", r"metric must be 'lagrangian' or 'paper'"),
+    ("coordinates = ['r'\n", r"not valid TOML"),
+    ("masses = []\n", r"missing the required key 'coordinates'"),
+])
+def test_toml_errors_name_file_and_key(tmp_path, text, message):
+    f = tmp_path / "bad.toml"
+    f.write_text(text)
+    with pytest.raises(ModelFileError, match=message) as err:
+        rl.load_model(f)
+    assert str(f) in str(err.value)
+
+
+def test_missing_model_file(tmp_path):
+    with pytest.raises(ModelFileError, match=r"load_model\(path=.*nope.toml'\): no such file"):
+        rl.load_model(tmp_path / "nope.toml")
+
+
+def test_nondimensional_form_of_section_6_4(rng):
+    """Scaling by R: ρ = r/R, ε = l/R, τ = ω̄t with ω̄ = √(μ/R³); energy in mR²ω̄² (eq. 82)."""
+    R, m, mu, l = 7000.0, 250.0, 3.986e5, 35.0
+    phys = rl.models.hinged_pair(length=l, mass=m, mu=mu, metric="paper")
+    scaled = phys.scaled(R)
+    eps = l / R
+    ref = rl.models.hinged_pair(length=eps, mass=1.0, mu=1.0, metric="paper")
+    w = math.sqrt(mu / R**3)
+    a, s, rr = rl.mechanics(phys), rl.mechanics(scaled), rl.mechanics(ref)
+    for _ in range(3):
+        rho, al, be = rng.uniform(0.9, 1.1), rng.uniform(-3, 3), rng.uniform(-3, 3)
+        qbar = np.array([rho, 0.2, al, be])
+        qbar_d = np.array([rng.normal(0, 0.01), 1.0, 0.01, -0.01])  # d/dτ
+        q = qbar * np.array([R, 1, 1, 1])
+        qd = qbar_d * w * np.array([R, 1, 1, 1])
+        assert s.energy(qbar, qbar_d) == pytest.approx(a.energy(q, qd) / (m * R**2 * w**2), rel=1e-11)
+        assert s.momentum(qbar, qbar_d) == pytest.approx(a.momentum(q, qd) / (m * R**2 * w), rel=1e-11)
+        assert rr.energy(qbar, qbar_d) == pytest.approx(s.energy(qbar, qbar_d), rel=1e-13)
+        # p̄ as printed in §6.4
+        rd, nd, ad, bd = qbar_d
+        pbar = (2 * rho**2 * nd + eps**2 * (2 * nd - ad + bd) + rho * eps * (2 * nd - ad) * np.cos(al)
+                + eps * rd * np.sin(al) + rho * eps * (2 * nd + bd) * np.cos(be) - eps * rd * np.sin(be))
+        assert s.momentum(qbar, qbar_d) == pytest.approx(pbar, rel=1e-12)
