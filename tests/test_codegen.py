@@ -1,0 +1,74 @@
+"""Generated kernels: disk cache keyed by the model, no re-derivation in a second process,
+and agreement of the printed closed forms with the compiled kernels."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import routhlab as rl
+from routhlab.mechanics.codegen import cache_dir
+
+
+def test_kernels_are_cached_on_disk_and_reused_without_sympy(cache_root):
+    model = rl.models.hinged_pair(length=0.007, hinge_mass=0.05)
+    mech = rl.mechanics(model)
+    kdir = Path(cache_root) / "kernels"
+    assert cache_dir() == Path(cache_root)
+    files = list(kdir.glob(f"routhlab_kernels_{model.key}*.py"))
+    assert len(files) == 1
+    assert not list(kdir.glob("*.tmp"))
+    assert list((kdir / "__pycache__").glob(f"{files[0].stem}*.nbi")), "numba machine-code cache missing"
+    q = [1.0, 0.0, 0.3, 2.0]
+    expected = mech.accelerations(q, [0.0, 1.0, 0.1, 0.2])
+    code = f"""
+import sys
+from routhlab.mechanics import codegen as cg
+def refuse(*a, **k):
+    raise AssertionError("derived again")
+cg.generate_source = refuse
+import routhlab as rl
+mech = rl.mechanics(rl.models.hinged_pair(length=0.007, hinge_mass=0.05))
+a = mech.accelerations({q}, [0.0, 1.0, 0.1, 0.2])
+assert "sympy" not in sys.modules, "sympy imported on the warm path"
+print(repr(a.tolist()))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env={**os.environ, "ROUTHLAB_CACHE": cache_root}, timeout=120)
+    assert out.returncode == 0, out.stderr
+    np.testing.assert_array_equal(np.array(eval(out.stdout)), expected)
+
+
+def test_closed_forms_agree_with_kernels(rng):
+    model = rl.models.hinged_pair(length=0.05, mass=1.3, mu=1.7, metric="paper", hinge_stiffness=0.01)
+    mech = rl.mechanics(model)
+    S = mech.symbolic
+    forms = S.closed_forms()
+    p = 2.3
+    for _ in range(3):
+        x = np.array([rng.uniform(0.8, 1.2), rng.uniform(-3, 3), rng.uniform(-3, 3)])
+        sub = {**S.params, S.p: p, **dict(zip(S.x, x))}
+        red = mech.reduce(p)
+        num = lambda e: np.array(sp.Matrix(e).xreplace(sub).evalf(), dtype=float)  # noqa: E731
+        np.testing.assert_allclose(num(forms["h"]), red.metric(x), rtol=1e-11, atol=1e-15)
+        np.testing.assert_allclose(num(forms["A"]).ravel(), red.connection(x), rtol=1e-12, atol=1e-16)
+        np.testing.assert_allclose(num(forms["B"]), red.curvature(x), rtol=1e-10, atol=1e-15)
+        assert float(forms["V_p"].xreplace(sub)) == pytest.approx(red.amended_potential(x), rel=1e-13)
+        q = np.insert(x, 1, 0.4)
+        np.testing.assert_allclose(num(forms["M"]), mech.inertia(q), rtol=1e-13, atol=1e-16)
+
+
+def test_five_link_chain_derives_and_agrees_with_itself(rng):
+    """A larger model: reduced vs full accelerations for a 5-link chain."""
+    model = rl.models.chain(masses=[1.0, 0.5, 0.8, 1.2, 0.6], lengths=[0.03, 0.05, 0.04, 0.02, 0.06], base_mass=0.2,
+                            stiffness=0.01)
+    mech = rl.mechanics(model)
+    q = np.concatenate([[1.1, 0.0], rng.uniform(-2, 2, 5)])
+    qd = np.concatenate([[0.01, 1.0], rng.normal(0, 0.3, 5)])
+    full = mech.accelerations(q, qd)
+    red = mech.reduce(mech.momentum(q, qd)).accelerations(np.delete(q, 1), np.delete(qd, 1))
+    np.testing.assert_allclose(red, np.delete(full, 1), rtol=1e-9, atol=1e-11 * np.abs(full).max())
