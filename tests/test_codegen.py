@@ -19,7 +19,7 @@ def test_kernels_are_cached_on_disk_and_reused_without_sympy(cache_root):
     mech = rl.mechanics(model)
     kdir = Path(cache_root) / "kernels"
     assert cache_dir() == Path(cache_root)
-    files = list(kdir.glob(f"routhlab_kernels_{model.key}*.py"))
+    files = list(kdir.glob(f"routhlab_kernels_{model.structure_key}*.py"))
     assert len(files) == 1
     assert not list(kdir.glob("*.tmp"))
     assert list((kdir / "__pycache__").glob(f"{files[0].stem}*.nbi")), "numba machine-code cache missing"
@@ -51,7 +51,7 @@ def test_closed_forms_agree_with_kernels(rng):
     p = 2.3
     for _ in range(3):
         x = np.array([rng.uniform(0.8, 1.2), rng.uniform(-3, 3), rng.uniform(-3, 3)])
-        sub = {**S.params, S.p: p, **dict(zip(S.x, x))}
+        sub = {**S.display_values, S.p: p, **dict(zip(S.x, x))}
         red = mech.reduce(p)
         num = lambda e: np.array(sp.Matrix(e).xreplace(sub).evalf(), dtype=float)  # noqa: E731
         np.testing.assert_allclose(num(forms["h"]), red.metric(x), rtol=1e-11, atol=1e-15)
@@ -72,3 +72,19 @@ def test_five_link_chain_derives_and_agrees_with_itself(rng):
     full = mech.accelerations(q, qd)
     red = mech.reduce(mech.momentum(q, qd)).accelerations(np.delete(q, 1), np.delete(qd, 1))
     np.testing.assert_allclose(red, np.delete(full, 1), rtol=1e-9, atol=1e-11 * np.abs(full).max())
+
+
+def test_models_differing_only_in_values_share_kernels(rng):
+    """Parameters are run-time inputs of the kernels: a new length or mass compiles nothing."""
+    a = rl.models.hinged_pair(length=0.01, mass=1.0, hinge_mass=0.2)
+    b = rl.models.hinged_pair(length=0.03, mass=(1.0, 2.0), mu=2.0, hinge_mass=0.5)
+    assert a.structure_key == b.structure_key and a.key != b.key
+    ma, mb = rl.mechanics(a), rl.mechanics(b)
+    assert ma.kernels is mb.kernels
+    q = [1.0, 0.0, 0.4, 2.5]
+    # g_νν of b from its closed form Σ mᵢ|yᵢ|²
+    r, al, be = 1.0, 0.4, 2.5
+    gnn = (1.0 * (r**2 + 0.03**2 + 2 * r * 0.03 * np.cos(al)) + 2.0 * (r**2 + 0.03**2 + 2 * r * 0.03 * np.cos(be))
+           + 0.5 * r**2)
+    assert mb.inertia(q)[1, 1] == pytest.approx(gnn, rel=1e-14)
+    assert ma.inertia(q)[1, 1] != pytest.approx(gnn, rel=1e-3)

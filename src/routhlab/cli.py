@@ -140,7 +140,7 @@ def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
     names = {"M": "M", "V": "V", "p": "p", "g_nunu": r"g_{\nu\nu}", "A": "A", "h": "h", "B": "B", "V_p": "V_p"}
     if as_json:
         doc = {"model": m.name, "coordinates": list(m.coordinates), "q": list(m.q_names),
-               "parameters": {str(k): v for k, v in S.params.items()},
+               "parameters": {str(k): v for k, v in S.display_values.items()},
                "formulas": {k: {"latex": sp.latex(v), "text": str(v)} for k, v in forms.items()}}
         sys.stdout.write(json.dumps(doc, indent=1) + "\n")
         return
@@ -150,7 +150,7 @@ def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         return
     con = Console()
     con.print(f"[bold]{m.name}[/]: q = ({', '.join(m.q_names)}); parameters "
-              + ", ".join(f"{k} = {v:g}" for k, v in S.params.items()), highlight=False)
+              + ", ".join(f"{k} = {v:g}" for k, v in S.display_values.items()), highlight=False)
     for k, v in forms.items():
         con.rule(names[k].replace("\\", "").replace("{", "").replace("}", ""))
         con.print(sp.pretty(v, use_unicode=True, wrap_line=False), highlight=False, soft_wrap=True)

@@ -89,6 +89,12 @@ class Mechanics:
     model: Model
     kernels: ModuleType = field(repr=False)
     singular_tol: float = SINGULAR_TOL
+    P: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        P = np.array(self.model.parameter_vector(), dtype=float)
+        P.setflags(write=False)
+        object.__setattr__(self, "P", P)
 
     # ------------------------------------------------------------- input checks
     def _q(self, fn: str, name: str, value) -> np.ndarray:
@@ -114,7 +120,7 @@ class Mechanics:
         if not x[0] > 0:
             raise ConfigurationError(f"{fn}: the orbit radius r must be > 0 (got r={float(x[0])!r})")
         rad2 = np.empty(self.kernels.NMASS)
-        self.kernels.radii2(x, rad2)
+        self.kernels.radii2(x, self.P, rad2)
         scale = x[0] ** 2 + self.model.extent ** 2
         bad = np.nonzero(~(rad2 > 1e-20 * scale))[0]
         if bad.size:
@@ -134,7 +140,7 @@ class Mechanics:
         """The inertia matrix M(q), (n+1)×(n+1), q order (paper eq. 49)."""
         q = self._q("Mechanics.inertia", "q", q)
         M = np.empty((self.model.n + 1,) * 2)
-        self.kernels.metric(self._xq(q), M)
+        self.kernels.metric(self._xq(q), self.P, M)
         return M
 
     def inertia_derivatives(self, q) -> np.ndarray:
@@ -142,19 +148,19 @@ class Mechanics:
         q = self._q("Mechanics.inertia_derivatives", "q", q)
         n = self.model.n
         dM = np.empty((n, n + 1, n + 1))
-        self.kernels.metric_d1(self._xq(q), dM)
+        self.kernels.metric_d1(self._xq(q), self.P, dM)
         return dM
 
     def potential(self, q) -> float:
         """V(q) = −μ Σ mᵢ/|yᵢ| + V_s."""
         x = self._config("Mechanics.potential", self._xq(self._q("Mechanics.potential", "q", q)))
-        return float(self.kernels.potential(x))
+        return float(self.kernels.potential(x, self.P))
 
     def potential_gradient(self, q) -> np.ndarray:
         """∂V/∂q (paper eq. 50), length n+1 with a zero ν entry."""
         x = self._config("Mechanics.potential_gradient", self._xq(self._q("Mechanics.potential_gradient", "q", q)))
         g = np.empty(self.model.n)
-        self.kernels.potential_d1(x, g)
+        self.kernels.potential_d1(x, self.P, g)
         return np.insert(g, 1, 0.0)
 
     def momentum(self, q, qdot) -> float:
@@ -216,7 +222,7 @@ class Mechanics:
         qd = self._q(fn, "qdot", qdot)
         x = self._config(fn, self._xq(q))
         out = np.empty(self.model.n + 1)
-        if not self.kernels.full_accel(x, qd, out, self.singular_tol):
+        if not self.kernels.full_accel(x, self.P, qd, out, self.singular_tol):
             self._regular_inertia(fn, q)
             raise SingularConfigurationError(f"{fn}: the inertia matrix is numerically singular at q={q.tolist()}", [])
         return out
@@ -263,14 +269,14 @@ class Reduced:
         x = self._xin(fn, x)
         n = self.model.n
         h, A, g = np.empty((n, n)), np.empty(n), np.empty(n)
-        Vp = self.mechanics.kernels.reduced_basic(x, self.p, h, A, g)
+        Vp = self.mechanics.kernels.reduced_basic(x, self.mechanics.P, self.p, h, A, g)
         return h, A, g, float(Vp)
 
     def _geometry(self, fn, x):
         x = self._xin(fn, x)
         n = self.model.n
         h, dh, A, B = np.empty((n, n)), np.empty((n, n, n)), np.empty(n), np.empty((n, n))
-        self.mechanics.kernels.reduced_geometry(x, h, dh, A, B)
+        self.mechanics.kernels.reduced_geometry(x, self.mechanics.P, h, dh, A, B)
         return h, dh, A, B
 
     def metric(self, x) -> np.ndarray:
@@ -302,14 +308,14 @@ class Reduced:
         x = self._xin("amended_potential_hessian", x)
         n = self.model.n
         K = np.empty((n, n))
-        self.mechanics.kernels.amended_hessian(x, self.p, K)
+        self.mechanics.kernels.amended_hessian(x, self.mechanics.P, self.p, K)
         return K
 
     def locked_inertia(self, x) -> float:
         """g_νν(x), the locked inertia about the centre."""
         x = self._xin("locked_inertia", x)
         M = np.empty((self.model.n + 1,) * 2)
-        self.mechanics.kernels.metric(x, M)
+        self.mechanics.kernels.metric(x, self.mechanics.P, M)
         return float(M[1, 1])
 
     def orbital_rate(self, x) -> float:
@@ -340,7 +346,7 @@ class Reduced:
         x = self._xin("accelerations", x)
         xd = self.mechanics._x(fn, "xdot", xdot)
         out = np.empty(self.model.n)
-        if not self.mechanics.kernels.routh_accel(x, xd, self.p, out, self.mechanics.singular_tol):
+        if not self.mechanics.kernels.routh_accel(x, self.mechanics.P, xd, self.p, out, self.mechanics.singular_tol):
             self._regular_metric("accelerations", x)
             raise SingularConfigurationError(f"{fn}: the reduced metric is numerically singular at x={x.tolist()}", [])
         return out
@@ -350,7 +356,7 @@ class Reduced:
         x = self._xin("nu_dot", x)
         xd = self.mechanics._x("Reduced.nu_dot", "xdot", xdot)
         M = np.empty((self.model.n + 1,) * 2)
-        self.mechanics.kernels.metric(x, M)
+        self.mechanics.kernels.metric(x, self.mechanics.P, M)
         gxn = np.delete(M[:, 1], 1)
         return float((self.p - gxn @ xd) / M[1, 1])
 
@@ -386,6 +392,7 @@ class Reduced:
 
 
 _CACHE: dict[str, Mechanics] = {}
+_WARMED: set[str] = set()
 
 
 def mechanics(model: Model) -> Mechanics:
@@ -395,27 +402,32 @@ def mechanics(model: Model) -> Mechanics:
                          f"build one with rl.models.hinged_pair(...) or rl.load_model(path)")
     key = model.key
     if key not in _CACHE:
-        mod = kernel_module(model)
-        mech = Mechanics(model, mod)
-        _warm(mech)
+        fresh = model.structure_key not in _WARMED
+        mech = Mechanics(model, kernel_module(model))
+        if fresh:
+            _warm(mech)
+            _WARMED.add(model.structure_key)
+        if len(_CACHE) > 256:  # sweeps build many models; keep memory bounded
+            _CACHE.clear()
         _CACHE[key] = mech
     return _CACHE[key]
 
 
 def _warm(mech: Mechanics) -> None:
     """Trigger compilation (or loading of cached machine code) of every kernel."""
-    k = mech.kernels
+    k, P = mech.kernels, mech.P
     n = mech.model.n
     x = np.zeros(n)
     x[0] = 1.0 + 10 * mech.model.extent
     M, dM = np.empty((n + 1, n + 1)), np.empty((n, n + 1, n + 1))
-    k.metric(x, M)
-    k.metric_d1(x, dM)
-    k.potential(x)
-    k.potential_d1(x, np.empty(n))
-    k.radii2(x, np.empty(k.NMASS))
-    k.reduced_basic(x, 1.0, np.empty((n, n)), np.empty(n), np.empty(n))
-    k.reduced_geometry(x, np.empty((n, n)), np.empty((n, n, n)), np.empty(n), np.empty((n, n)))
-    k.amended_hessian(x, 1.0, np.empty((n, n)))
-    k.routh_accel(x, np.zeros(n), 1.0, np.empty(n), SINGULAR_TOL)
-    k.full_accel(x, np.zeros(n + 1), np.empty(n + 1), SINGULAR_TOL)
+    k.metric(x, P, M)
+    k.metric_d1(x, P, dM)
+    k.potential(x, P)
+    k.potential_d1(x, P, np.empty(n))
+    k.potential_d2(x, P, np.empty((n, n)))
+    k.radii2(x, P, np.empty(k.NMASS))
+    k.reduced_basic(x, P, 1.0, np.empty((n, n)), np.empty(n), np.empty(n))
+    k.reduced_geometry(x, P, np.empty((n, n)), np.empty((n, n, n)), np.empty(n), np.empty((n, n)))
+    k.amended_hessian(x, P, 1.0, np.empty((n, n)))
+    k.routh_accel(x, P, np.zeros(n), 1.0, np.empty(n), SINGULAR_TOL)
+    k.full_accel(x, P, np.zeros(n + 1), np.empty(n + 1), SINGULAR_TOL)

@@ -21,21 +21,38 @@ from ..model.core import Angle, Model
 
 __all__ = ["Symbolic", "derive"]
 
-class _Params:
-    """Assigns a symbol to each distinct numeric value of a kind (m, l, I, k, θ₀)."""
-
-    def __init__(self) -> None:
-        self.values: dict[sp.Symbol, float] = {}
-        self._by_kind: dict[str, dict[float, sp.Symbol]] = {}
-
-    def get(self, kind: str, value: float) -> sp.Symbol:
-        table = self._by_kind.setdefault(kind, {})
+def _display_names(slots: list, symbols: list) -> dict:
+    """Substitution slot symbol → display symbol: equal values of a kind share one symbol
+    (m, m_2, …; l, l_2, …), rest angles become exact numbers, and a coordinate inertia that
+    equals a tip mass times a segment length squared is written m·l² (the paper's print)."""
+    by_kind: dict[str, dict[float, sp.Symbol]] = {}
+    sub: dict = {}
+    for (kind, _, value), sym in zip(slots, symbols):
+        if kind == "theta0":
+            sub[sym] = _nice(value)
+            continue
+        if kind == "Ic":
+            continue
+        table = by_kind.setdefault(kind, {})
         if value not in table:
-            name = kind if not table else f"{kind}_{len(table) + 1}"
-            sym = sp.Symbol(name, positive=kind != "theta0", real=True)
-            table[value] = sym
-            self.values[sym] = value
-        return table[value]
+            base = {"mu": "mu", "m": "m", "l": "l", "I": "I", "k": "k"}[kind]
+            table[value] = sp.Symbol(base if not table else f"{base}_{len(table) + 1}", positive=True)
+        sub[sym] = table[value]
+    for (kind, _, value), sym in zip(slots, symbols):
+        if kind != "Ic":
+            continue
+        match = None
+        for mv, ms in by_kind.get("m", {}).items():
+            for lv, ls in by_kind.get("l", {}).items():
+                if abs(mv * lv**2 - value) <= 1e-15 * value:
+                    match = ms * ls**2
+        if match is None:
+            table = by_kind.setdefault("Ic", {})
+            if value not in table:
+                table[value] = sp.Symbol("I_c" if not table else f"I_c{len(table) + 1}", positive=True)
+            match = table[value]
+        sub[sym] = match
+    return sub
 
 
 def _vec_dot(a, b):
@@ -63,8 +80,9 @@ class Symbolic:
     """The symbolic mechanics of a model.
 
     Attributes: ``x`` (reduced coordinate symbols), ``xdot``, ``nu``, ``nudot``, ``p``
-    (momentum symbol), ``mu``, ``params`` (symbol → value), ``positions`` (orbit-frame
-    position of each mass, as (X, Y)), ``gxx`` (n×n), ``gxn`` (n×1), ``gnn``, ``V``.
+    (momentum symbol), ``slot_symbols`` (one symbol per entry of ``model.slots()``; every
+    expression below is written in them), ``positions`` (orbit-frame position of each mass,
+    as (X, Y)), ``gxx`` (n×n), ``gxn`` (n×1), ``gnn``, ``V``.
     """
 
     model: Model
@@ -73,8 +91,7 @@ class Symbolic:
     nu: sp.Symbol
     nudot: sp.Symbol
     p: sp.Symbol
-    mu: sp.Symbol
-    params: dict
+    slot_symbols: tuple
     positions: tuple
     gxx: sp.Matrix
     gxn: sp.Matrix
@@ -154,6 +171,26 @@ class Symbolic:
     def amended_potential_gradient(self) -> sp.Matrix:
         return sp.Matrix([sp.diff(self.amended_potential, s) for s in self.x])
 
+    @cached_property
+    def params(self) -> dict:
+        """slot symbol → value."""
+        return {s: v for s, (_, _, v) in zip(self.slot_symbols, self.model.slots())}
+
+    @cached_property
+    def display(self) -> dict:
+        """slot symbol → the symbol shown in closed forms (m, l, μ … shared by equal values)."""
+        return _display_names(self.model.slots(), list(self.slot_symbols))
+
+    @cached_property
+    def display_values(self) -> dict:
+        """display symbol → value, for the symbols that closed forms print."""
+        out = {}
+        for s, (kind, _, v) in zip(self.slot_symbols, self.model.slots()):
+            d = self.display[s]
+            if isinstance(d, sp.Symbol):
+                out[d] = v
+        return out
+
     def numeric(self, expr):
         """``expr`` with the parameter values substituted."""
         return expr.xreplace(self.params) if hasattr(expr, "xreplace") else expr
@@ -168,7 +205,12 @@ class Symbolic:
         ``simplify=False`` (automatic for n > 3) skips the expensive simplifications.
         """
         full = simplify and len(self.x) <= 3
-        simp = _simplifier(full)
+        simp0 = _simplifier(full)
+        disp = self.display
+
+        def simp(e):
+            return simp0(sp.sympify(e).xreplace(disp))
+
         M = self.M.applyfunc(simp)
         n = len(self.x)
         idx = [0] + list(range(2, n + 1))
@@ -200,16 +242,19 @@ def _simplifier(full: bool):
 
 
 def derive(model: Model) -> Symbolic:
-    """Derive the symbolic mechanics of ``model`` (metric blocks of DESIGN §2 and V)."""
-    pr = _Params()
+    """Derive the symbolic mechanics of ``model`` (metric blocks of DESIGN §2 and V), in
+    one symbol per parameter slot (``model.slots()``)."""
     names = model.coordinates
     # SymPy's printers turn "alpha" into α and a "dot" suffix into an accent (α̇, \dot{\alpha}).
     x = tuple(sp.Symbol(c, real=True) if c != "r" else sp.Symbol("r", positive=True) for c in names)
     xdot = tuple(sp.Symbol(f"{c}dot", real=True) for c in names)
     sym = dict(zip(names, x))
     nu, nudot, p = sp.Symbol("nu", real=True), sp.Symbol("nudot", real=True), sp.Symbol("p", real=True)
-    mu = sp.Symbol("mu", positive=True)
-    pr.values[mu] = model.mu
+    slots = model.slots()
+    slot_syms = tuple(sp.Symbol(f"P_{k}", real=True, positive=kind != "theta0")
+                      for k, (kind, _, _) in enumerate(slots))
+    it = iter(slot_syms)
+    mu = next(it)
 
     def angle(a: Angle):
         e = sp.Add(*[sp.nsimplify(c) * sym[k] for k, c in a.coefficients.items()])
@@ -219,12 +264,13 @@ def derive(model: Model) -> Symbolic:
     positions = []
     vectors = []
     for pm in model.masses:
+        m = next(it)
         if pm.expression is not None:
             X, Y = (sp.sympify(e).xreplace({sp.Symbol(k): sym[k] for k in names}) for e in pm.expression)
             vec = [(r + X, sp.Integer(0)), (Y, sp.pi / 2)]
         else:
-            vec = [(r, sp.Integer(0))] + [(pr.get("l", s.length), angle(s.angle)) for s in pm.path]
-        vectors.append((pr.get("m", pm.mass), vec))
+            vec = [(r, sp.Integer(0))] + [(next(it), angle(s.angle)) for s in pm.path]
+        vectors.append((m, vec))
     n = len(x)
     gxx = sp.zeros(n, n)
     gxn = sp.zeros(n, 1)
@@ -242,37 +288,24 @@ def derive(model: Model) -> Symbolic:
         V += -mu * m / sp.sqrt(y2)
         positions.append((sp.Add(*[c * sp.cos(f) for c, f in vec]), sp.Add(*[c * sp.sin(f) for c, f in vec])))
     for b in model.bodies:
-        inertia = pr.get("I", b.inertia)
+        inertia = next(it)
         grad = [sp.diff(angle(b.angle), s) for s in x]
         for i in range(n):
             for j in range(i, n):
                 gxx[i, j] += inertia * grad[i] * grad[j]
             gxn[i] += inertia * grad[i]
         gnn += inertia
-    for name, val in model.coordinate_inertia.items():
-        i = names.index(name)
-        gxx[i, i] += _coord_inertia(pr, model, name, val)
+    for i, c in enumerate(names):
+        if c in model.coordinate_inertia:
+            gxx[i, i] += next(it)
     for s in model.springs:
-        k = pr.get("k", s.stiffness)
-        th0 = _nice(s.rest_angle)
+        k = next(it)
+        th0 = next(it)
         V += k * (angle(s.angle) - th0) ** 2 / 2
     for i in range(n):
         for j in range(i):
             gxx[i, j] = gxx[j, i]
-    return Symbolic(model, x, xdot, nu, nudot, p, mu, dict(pr.values), tuple(positions),
-                    gxx, gxn, gnn, V)
-
-
-def _coord_inertia(pr: _Params, model: Model, name: str, val: float):
-    """The extra inertia on one coordinate; written m·l² when it equals a tip mass times a
-    link length squared (the paper's printed metric), else a symbol of its own."""
-    for m_sym, m_val in list(pr.values.items()):
-        if not str(m_sym).startswith("m"):
-            continue
-        for l_sym, l_val in list(pr.values.items()):
-            if str(l_sym).startswith("l") and abs(m_val * l_val**2 - val) <= 1e-15 * max(val, 1e-300):
-                return m_sym * l_sym**2
-    return pr.get("I_c", val)
+    return Symbolic(model, x, xdot, nu, nudot, p, slot_syms, tuple(positions), gxx, gxn, gnn, V)
 
 
 def _nice(v: float):

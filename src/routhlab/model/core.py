@@ -286,8 +286,58 @@ class Model:
 
     @property
     def key(self) -> str:
-        """A content hash of the dynamics-defining data (cache key for generated kernels)."""
+        """A content hash of every number that defines the dynamics."""
         blob = json.dumps(self.to_data(), sort_keys=True, separators=(",", ":"), default=repr)
+        return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+    def slots(self) -> list[tuple[str, str, float]]:
+        """The model's numeric parameters in a fixed order, as (kind, label, value).
+
+        Kinds: ``mu``, ``m`` (point mass), ``l`` (segment length), ``I`` (body inertia),
+        ``Ic`` (coordinate inertia), ``k`` (spring stiffness), ``theta0`` (rest angle).
+        Compiled kernels take these values at run time, so models that differ only in
+        them share one kernel module (:attr:`structure_key`).
+        """
+        out: list[tuple[str, str, float]] = [("mu", "mu", self.mu)]
+        for i, pm in enumerate(self.masses):
+            out.append(("m", f"masses[{i}].mass", pm.mass))
+            for j, seg in enumerate(pm.path):
+                out.append(("l", f"masses[{i}].path[{j}].length", seg.length))
+        for i, b in enumerate(self.bodies):
+            out.append(("I", f"bodies[{i}].inertia", b.inertia))
+        for c in self.coordinates:
+            if c in self.coordinate_inertia:
+                out.append(("Ic", f"coordinate_inertia[{c}]", self.coordinate_inertia[c]))
+        for i, sp_ in enumerate(self.springs):
+            out.append(("k", f"springs[{i}].stiffness", sp_.stiffness))
+            out.append(("theta0", f"springs[{i}].rest_angle", sp_.rest_angle))
+        return out
+
+    def parameter_vector(self) -> list[float]:
+        """The values of :meth:`slots`, in order."""
+        return [v for _, _, v in self.slots()]
+
+    @property
+    def structure_key(self) -> str:
+        """A hash of the model's structure (parts, paths, angle maps) without the values
+        of :meth:`slots`: the cache key of its compiled kernels."""
+        d = self.to_data()
+        d.pop("name", None)
+        d.pop("mu", None)
+        for m in d["masses"]:
+            m.pop("mass")
+            m.pop("name")
+            for s in m["path"]:
+                s.pop("length")
+        for b in d["bodies"]:
+            b.pop("inertia")
+            b.pop("name")
+        for s in d["springs"]:
+            s.pop("stiffness")
+            s.pop("rest_angle")
+            s.pop("name")
+        d["coordinate_inertia"] = sorted(d["coordinate_inertia"])
+        blob = json.dumps(d, sort_keys=True, separators=(",", ":"), default=repr)
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
     def scaled(self, length: float, mass: float | None = None) -> "Model":
