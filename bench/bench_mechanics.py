@@ -69,24 +69,25 @@ def main() -> None:
     h, A, g = np.empty((3, 3)), np.empty(3), np.empty(3)
 
     @njit
-    def loop(x, p, h, A, g, n):
+    def loop(x, P, p, h, A, g, n):
         s = 0.0
         for i in range(n):
             x[0] = 1.0 + 1e-9 * i  # defeat hoisting
-            s += k.reduced_basic(x, p, h, A, g)
+            s += k.reduced_basic(x, P, p, h, A, g)
         return s
 
-    loop(x, p, h, A, g, 10)
+    P = mech.P
+    loop(x, P, p, h, A, g, 10)
     n = 2_000_000
     t = time.perf_counter()
-    loop(x, p, h, A, g, n)
+    loop(x, P, p, h, A, g, n)
     compiled = (time.perf_counter() - t) / n
     x[0] = 1.0
     red = mech.reduce(p)
     m = 20000
     t = time.perf_counter()
     for _ in range(m):
-        k.reduced_basic(x, p, h, A, g)
+        k.reduced_basic(x, P, p, h, A, g)
     from_python = (time.perf_counter() - t) / m
 
     S = mech.symbolic
