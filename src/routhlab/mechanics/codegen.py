@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "1"
+CODEGEN_VERSION = "2"
 
 
 def cache_dir() -> Path:
@@ -311,4 +311,33 @@ def full_accel(x, P, qdot, out, tol):
                 s += dM[k, i, j] * qdot[i] * qdot[j]
         rhs[qk] += 0.5 * s - dV[k]
     return chol_solve(M, rhs, out, tol)
+
+
+@njit(cache=True, nogil=True)
+def radius_system(x, P, w, F, J):
+    """Relative equilibria at given radius (paper eqs. 8-10): F = grad V - (w/2) grad g_nunu
+    with w = omega^2; J = dF/d(angles, w) (the radius x[0] is held fixed)."""
+    M = np.empty((NQ, NQ))
+    dV = np.empty(N)
+    dg = np.empty(N)
+    basic(x, P, M, dV, dg)
+    H = np.empty((N, N))
+    G = np.empty((N, N))
+    potential_d2(x, P, H)
+    gnn_d2(x, P, G)
+    for i in range(N):
+        F[i] = dV[i] - 0.5 * w * dg[i]
+        for j in range(1, N):
+            J[i, j - 1] = H[i, j] - 0.5 * w * G[i, j]
+        J[i, N - 1] = -0.5 * dg[i]
+    return M[1, 1]
+
+
+@njit(cache=True, nogil=True)
+def momentum_system(x, P, p, F, J):
+    """Relative equilibria at given momentum: F = grad V_p, J = Hessian of V_p."""
+    h = np.empty((N, N))
+    A = np.empty(N)
+    reduced_basic(x, P, p, h, A, F)
+    amended_hessian(x, P, p, J)
 '''

@@ -431,3 +431,5 @@ def _warm(mech: Mechanics) -> None:
     k.amended_hessian(x, P, 1.0, np.empty((n, n)))
     k.routh_accel(x, P, np.zeros(n), 1.0, np.empty(n), SINGULAR_TOL)
     k.full_accel(x, P, np.zeros(n + 1), np.empty(n + 1), SINGULAR_TOL)
+    k.radius_system(x, P, 1.0, np.empty(n), np.empty((n, n)))
+    k.momentum_system(x, P, 1.0, np.empty(n), np.empty((n, n)))

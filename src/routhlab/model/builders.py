@@ -85,7 +85,8 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     ci = {"alpha": m1 * l1**2, "beta": m2 * l2**2} if metric == "paper" else {}
     params = dict(length=length, mass=mass, mu=mu, metric=metric, hinge_mass=hm, hinge_stiffness=k,
                   hinge_rest_angle=rest, link_mass=lm)
-    return Model("hinged_pair", ("r", "alpha", "beta"), tuple(masses), mu, tuple(bodies), tuple(springs), ci, params)
+    return Model("hinged_pair", ("r", "alpha", "beta"), tuple(masses), mu, tuple(bodies), tuple(springs), ci, params,
+                 {"hinge": Angle({"alpha": 1.0, "beta": 1.0})})
 
 
 def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: float = 1.0,
@@ -165,7 +166,8 @@ def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | 
                for j in range(n - 1) if ks[j] > 0]
     return Model("chain", coords, tuple(pts), mu, tuple(bodies), tuple(springs), {},
                  dict(masses=list(ms), lengths=ls, mu=mu, base_mass=mb, link_masses=lms,
-                      stiffness=ks, rest_angles=rests))
+                      stiffness=ks, rest_angles=rests),
+                 {f"hinge{j}": Angle({f"s{j}": 1.0}) for j in range(1, n)})
 
 
 def point_mass(mass: float = 1.0, mu: float = 1.0) -> Model:

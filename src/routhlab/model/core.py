@@ -202,6 +202,7 @@ class Model:
     springs: tuple[TorsionSpring, ...] = ()
     coordinate_inertia: Mapping[str, float] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
+    hinges: Mapping[str, Angle] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "coordinates", tuple(self.coordinates))
@@ -250,6 +251,11 @@ class Model:
             ci[k] = _positive(v, f"Model(coordinate_inertia[{k!r}])")
         object.__setattr__(self, "coordinate_inertia", MappingProxyType(ci))
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+        for k, a in dict(self.hinges).items():
+            if not isinstance(a, Angle):
+                raise ModelError(f"Model(hinges[{k!r}]) must be an Angle")
+            check_angle(a, f"Model(hinges[{k!r}])")
+        object.__setattr__(self, "hinges", MappingProxyType(dict(self.hinges)))
 
     # ------------------------------------------------------------------ derived facts
     @property
@@ -340,6 +346,62 @@ class Model:
         blob = json.dumps(d, sort_keys=True, separators=(",", ":"), default=repr)
         return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
+    def lock_angle(self, lock: str) -> Angle:
+        """The angle named by ``lock``: a hinge name (``"hinge"``, ``"hinge1"``) or a signed
+        sum of angular coordinates (``"alpha+beta"``, ``"s1"``, ``"alpha-beta"``)."""
+        if lock in self.hinges:
+            return self.hinges[lock]
+        text = lock.replace(" ", "")
+        coeffs: dict[str, float] = {}
+        for tok in text.replace("-", "+-").split("+"):
+            if not tok:
+                continue
+            sign = -1.0 if tok.startswith("-") else 1.0
+            name = tok.lstrip("-")
+            if name not in self.coordinates[1:]:
+                raise ModelError(
+                    f"lock={lock!r}: {name!r} is neither a hinge of this model {tuple(self.hinges)} nor one of its "
+                    f"angular coordinates {self.coordinates[1:]}; write e.g. lock='alpha+beta'")
+            coeffs[name] = coeffs.get(name, 0.0) + sign
+        if not any(coeffs.values()):
+            raise ModelError(f"lock={lock!r}: the combination is empty")
+        return Angle(coeffs)
+
+    def locked(self, lock: str, value: float) -> "Model":
+        """The model with the angle ``lock`` (see :meth:`lock_angle`) held at ``value``: the
+        last coordinate in the combination is eliminated. For the hinged pair,
+        ``locked("hinge", pi)`` is the rigid dumbbell of the taut straight configuration."""
+        angle = self.lock_angle(lock)
+        value = _finite(value, "Model.locked(value)")
+        coeffs = dict(angle.coefficients)
+        elim = [c for c in self.coordinates if c in coeffs][-1]
+        ce = coeffs.pop(elim)
+        # x_e = (value - offset - Σ c_i x_i) / c_e
+        def subst(a: Angle) -> Angle:
+            ca = dict(a.coefficients)
+            k = ca.pop(elim, 0.0)
+            if k == 0.0:
+                return a
+            for name, c in coeffs.items():
+                ca[name] = ca.get(name, 0.0) - k * c / ce
+            return Angle(ca, a.offset + k * (value - angle.offset) / ce)
+
+        ci = dict(self.coordinate_inertia)
+        if elim in ci:
+            if len(coeffs) != 1:
+                raise ModelError(f"Model.locked({lock!r}): a coordinate inertia on {elim!r} can only be carried over "
+                                 "when one other coordinate remains in the combination")
+            (other, c), = coeffs.items()
+            ci[other] = ci.get(other, 0.0) + ci.pop(elim) * (c / ce) ** 2
+        masses = tuple(PointMass(pm.mass, tuple(Segment(s.length, subst(s.angle)) for s in pm.path), pm.name)
+                       for pm in self.masses)
+        bodies = tuple(RigidBody(b.inertia, subst(b.angle), b.name) for b in self.bodies)
+        springs = tuple(TorsionSpring(s.stiffness, subst(s.angle), s.rest_angle, s.name) for s in self.springs
+                        if subst(s.angle).coefficients)
+        hinges = {k: subst(a) for k, a in self.hinges.items() if subst(a).coefficients}
+        return Model(f"{self.name}_locked", tuple(c for c in self.coordinates if c != elim), masses, self.mu, bodies,
+                     springs, ci, {**self.parameters, "locked": {lock: value}}, hinges)
+
     def scaled(self, length: float, mass: float | None = None) -> "Model":
         """The nondimensional model of paper §6.4: lengths / ``length`` (ρ = r/R, ε = l/R),
         masses and inertias / ``mass`` (default: the first point mass), μ → 1.
@@ -363,4 +425,5 @@ class Model:
             springs=tuple(TorsionSpring(s.stiffness / scale_E, s.angle, s.rest_angle, s.name) for s in self.springs),
             coordinate_inertia={k: (v / m if k == "r" else v / (m * R**2)) for k, v in self.coordinate_inertia.items()},
             parameters={**self.parameters, "scaled_by": {"length": R, "mass": m, "mu": self.mu}},
+            hinges=self.hinges,
         )

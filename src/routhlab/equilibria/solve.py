@@ -1,0 +1,257 @@
+"""The algebraic systems of relative equilibria, a scaled Gauss–Newton solver, and symmetries.
+
+Two problems (paper §2.2 and §3.2):
+
+* at given radius R of the base point (eqs. 8–10): unknowns u = (angles, w = ω²),
+  F = ∇V − (w/2)∇g_νν = 0 with x = (R, angles);
+* at given momentum p: unknowns u = x, F = ∇V_p = 0.
+
+Both are square; along a continuous family of equilibria their Jacobian loses rank, so the
+solver takes minimum-norm (least-squares) steps in scaled variables.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mechanics.core import ConfigurationError, Mechanics
+
+__all__ = ["RadiusSystem", "MomentumSystem", "newton", "symmetries", "wrap"]
+
+
+def wrap(a):
+    """Angles into (−π, π]."""
+    b = np.mod(np.asarray(a, float) + np.pi, 2 * np.pi) - np.pi
+    return np.where(b <= -np.pi + 1e-15, np.pi, b)
+
+
+class _System:
+    mech: Mechanics
+    n: int
+
+    def row_scale(self, x) -> np.ndarray:
+        M = np.empty((self.n + 1, self.n + 1))
+        self.mech.kernels.metric(x, self.mech.P, M)
+        gxx = np.abs(np.delete(np.delete(M, 1, 0), 1, 1).diagonal())
+        mt = self.mech.model.total_mass
+        return np.sqrt(np.maximum(gxx, 1e-300) * mt) * self.mech.model.mu / x[0] ** 2
+
+    def scaled(self, u):
+        F, J = self.residual(u)
+        rs = self.row_scale(self.x(u))
+        return F / rs, (J / rs[:, None]) * self.col_scale(u)[None, :]
+
+
+@dataclass(eq=False)
+class RadiusSystem(_System):
+    """u = (angles…, w): the radius R is fixed."""
+
+    mech: Mechanics
+    radius: float
+
+    def __post_init__(self):
+        self.n = self.mech.model.n
+        self.angle_index = np.arange(self.n - 1)
+
+    def x(self, u):
+        return np.concatenate([[self.radius], u[:-1]])
+
+    def residual(self, u):
+        x = self.mech._config("relative_equilibria", np.ascontiguousarray(self.x(u)))
+        F, J = np.empty(self.n), np.empty((self.n, self.n))
+        self.mech.kernels.radius_system(x, self.mech.P, float(u[-1]), F, J)
+        return F, J
+
+    def col_scale(self, u):
+        c = np.ones(self.n)
+        c[-1] = self.mech.model.mu / self.radius**3
+        return c
+
+    def omega(self, u):
+        return math.sqrt(max(u[-1], 0.0))
+
+    def momentum(self, u):
+        M = np.empty((self.n + 1, self.n + 1))
+        self.mech.kernels.metric(np.ascontiguousarray(self.x(u)), self.mech.P, M)
+        return self.omega(u) * M[1, 1]
+
+    def seeds(self, count: int, rng) -> list[np.ndarray]:
+        w0 = self.mech.model.mu / self.radius**3
+        return [np.concatenate([a, [w0]]) for a in _angle_seeds(self.n - 1, count, rng)]
+
+    def valid(self, u) -> bool:
+        return u[-1] > 0
+
+
+@dataclass(eq=False)
+class MomentumSystem(_System):
+    """u = x: the momentum p is fixed."""
+
+    mech: Mechanics
+    p: float
+
+    def __post_init__(self):
+        self.n = self.mech.model.n
+        self.angle_index = np.arange(1, self.n)
+
+    def x(self, u):
+        return np.asarray(u, float)
+
+    def residual(self, u):
+        x = self.mech._config("relative_equilibria", np.ascontiguousarray(u, dtype=float))
+        F, J = np.empty(self.n), np.empty((self.n, self.n))
+        self.mech.kernels.momentum_system(x, self.mech.P, self.p, F, J)
+        return F, J
+
+    def col_scale(self, u):
+        c = np.ones(self.n)
+        c[0] = max(abs(u[0]), 1e-300)
+        return c
+
+    def omega(self, u):
+        M = np.empty((self.n + 1, self.n + 1))
+        self.mech.kernels.metric(np.ascontiguousarray(u, dtype=float), self.mech.P, M)
+        return self.p / M[1, 1]
+
+    def momentum(self, u):
+        return self.p
+
+    def kepler_radius(self) -> float:
+        mt, mu = self.mech.model.total_mass, self.mech.model.mu
+        return self.p**2 / (mu * mt**2)
+
+    def seeds(self, count: int, rng) -> list[np.ndarray]:
+        r0 = self.kepler_radius()
+        return [np.concatenate([[r0], a]) for a in _angle_seeds(self.n - 1, count, rng)]
+
+    def valid(self, u) -> bool:
+        return u[0] > self.mech.model.extent
+
+
+def _angle_seeds(k: int, count: int, rng) -> list[np.ndarray]:
+    if k == 0:
+        return [np.zeros(0)]
+    per = max(2, int(round(count ** (1.0 / k))))
+    if per**k <= 4 * count:
+        grid = np.linspace(-np.pi, np.pi, per, endpoint=False)
+        return [np.array(c) for c in itertools.product(grid, repeat=k)]
+    return [rng.uniform(-np.pi, np.pi, k) for _ in range(count)]
+
+
+@dataclass(frozen=True)
+class NewtonResult:
+    u: np.ndarray
+    converged: bool
+    residual: float
+    iterations: int
+    message: str = ""
+
+
+def newton(system, u0, tol: float = 1e-13, maxit: int = 60, constraint=None, floor: float = 1e-12) -> NewtonResult:
+    """Damped Gauss–Newton with minimum-norm steps in scaled variables.
+
+    ``constraint`` = (t, c): add the equation t·(u/col_scale) = c (pseudo-arclength).
+    Converged when the scaled residual is below ``tol`` (∞-norm), or when it stagnates below
+    ``floor`` (the rounding floor of the residual, reached by quadratic convergence).
+    """
+    u = np.array(u0, dtype=float)
+    try:
+        F, J = system.scaled(u)
+    except ConfigurationError as exc:
+        return NewtonResult(u, False, math.inf, 0, str(exc))
+    cs = system.col_scale(u)
+
+    def full(F, u):
+        if constraint is None:
+            return F
+        t, c = constraint
+        return np.concatenate([F, [t @ (u / cs) - c]])
+
+    r = full(F, u)
+    nr = np.max(np.abs(r))
+    n2 = np.linalg.norm(r)
+    stall = 0
+    for it in range(1, maxit + 1):
+        if nr < tol or (stall >= 2 and nr < floor):
+            return NewtonResult(u, True, float(nr), it - 1)
+        Jf = J if constraint is None else np.vstack([J, constraint[0]])
+        step = np.linalg.lstsq(Jf, -r, rcond=1e-14)[0] * cs
+        lam = 1.0
+        while True:
+            un = u + lam * step
+            try:
+                Fn, Jn = system.scaled(un)
+                rn = full(Fn, un)
+                nrn = np.max(np.abs(rn))
+                n2n = np.linalg.norm(rn)
+            except ConfigurationError:
+                nrn = n2n = math.inf
+            # Gauss–Newton steps descend the 2-norm (not necessarily the max-norm)
+            if n2n < (1 - 1e-4 * lam) * n2 or (nrn < floor and nrn <= 2 * nr):
+                break
+            lam *= 0.5
+            if lam < 1e-6:
+                ok = nr < floor
+                return NewtonResult(u, ok, float(nr), it, "" if ok else "line search failed")
+        stall = stall + 1 if nrn > 0.25 * nr else 0
+        small = np.max(np.abs(lam * step / cs)) < 1e-15
+        u, F, J, r, nr, n2 = un, Fn, Jn, rn, nrn, n2n
+        if small:
+            break
+    ok = nr < tol or nr < floor
+    return NewtonResult(u, bool(ok), float(nr), maxit, "" if ok else "did not converge")
+
+
+@dataclass(frozen=True)
+class Symmetry:
+    """x ↦ (r, S·angles), ν ↦ σν: a linear isometry of the model that preserves V."""
+
+    S: np.ndarray
+    sigma: int
+
+    def apply_angles(self, a):
+        return wrap(self.S @ np.asarray(a, float))
+
+    def apply_x(self, x):
+        return np.concatenate([[x[0]], self.apply_angles(x[1:])])
+
+
+def symmetries(mech: Mechanics, rng=None) -> list[Symmetry]:
+    """The signed permutations of the angular coordinates (with ν ↦ ±ν) under which V and M
+    are invariant, found by testing at random configurations (≤ 4 angles; identity otherwise)."""
+    k = mech.model.n - 1
+    ident = Symmetry(np.eye(k), 1)
+    if k == 0 or k > 4:
+        return [ident]
+    rng = rng or np.random.default_rng(7)
+    R = 1.0 + 3.0 * mech.model.extent
+    pts = [np.concatenate([[R * rng.uniform(1.0, 1.5)], rng.uniform(-np.pi, np.pi, k)]) for _ in range(3)]
+    base = []
+    for x in pts:
+        q = np.insert(x, 1, 0.0)
+        base.append((mech.inertia(q), mech.potential(q)))
+    out = []
+    for perm in itertools.permutations(range(k)):
+        for signs in itertools.product((1.0, -1.0), repeat=k):
+            S = np.zeros((k, k))
+            for i, j in enumerate(perm):
+                S[i, j] = signs[i]
+            for sigma in (1, -1):
+                D = np.diag(np.concatenate([[1.0, sigma], np.diag(S) * 0]))
+                D[2:, 2:] = S
+                ok = True
+                for x, (M0, V0) in zip(pts, base):
+                    xs = np.concatenate([[x[0]], S @ x[1:]])
+                    q = np.insert(xs, 1, 0.0)
+                    if not (np.allclose(mech.inertia(q), D @ M0 @ D.T, rtol=1e-11, atol=1e-14 * np.abs(M0).max())
+                            and math.isclose(mech.potential(q), V0, rel_tol=1e-12)):
+                        ok = False
+                        break
+                if ok:
+                    out.append(Symmetry(S, sigma))
+                    break
+    return out or [ident]
