@@ -156,6 +156,111 @@ def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         con.print(sp.pretty(v, use_unicode=True, wrap_line=False), highlight=False, soft_wrap=True)
 
 
+def _spec(s) -> str:
+    import numpy as np
+
+    if not np.isfinite(s):
+        return "∞"
+    if abs(s.imag) < 1e-12:
+        return f"{s.real:+.5g}"
+    if abs(s.real) < 1e-12:
+        return f"{s.imag:+.5g}i"
+    return f"{s.real:+.4g}{s.imag:+.4g}i"
+
+
+@app.command(context_settings=_EXTRA)
+def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+               radius: float = typer.Option(None, "--radius", help="orbit radius of the base point"),
+               momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
+               lock: str = typer.Option(None, "--lock", help="at a singular chart, also analyse with this hinge locked"),
+               samples: int = typer.Option(3, "--samples", help="members shown per family"),
+               as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+    """Every relative equilibrium with its spectrum and stability verdict."""
+    import numpy as np
+
+    from .equilibria import EquilibriumError, relative_equilibria
+
+    m = _model(ctx, model)
+    if (radius is None) == (momentum is None):
+        _fail("give exactly one of --radius R or --momentum P")
+    try:
+        eqs = relative_equilibria(m, radius=radius, momentum=momentum, lock=lock, samples=samples)
+    except (EquilibriumError, ModelError, ValueError) as exc:
+        _fail(str(exc))
+    if as_json:
+        sys.stdout.write(json.dumps([e.to_dict() for e in eqs], indent=1) + "\n")
+        return
+    con = Console()
+    con.print(f"[bold]{m.name}[/] at {eqs.problem} {eqs.value:g}: {eqs.message}", highlight=False)
+    t = Table()
+    for c in ("family", "x = (" + ", ".join(m.coordinates) + ")", "ω", "p", "eig K", "spectrum", "verdict"):
+        t.add_column(c)
+    for e in eqs:
+        fin = [s for s in e.spectrum if np.isfinite(s)]
+        ninf = len(e.spectrum) - len(fin)
+        spec = ", ".join(_spec(s) for s in fin) + (f", ∞×{ninf}" if ninf else "")
+        t.add_row(e.family, ", ".join(f"{v:.6g}" for v in e.x), f"{e.orbital_rate:.10g}", f"{e.momentum:.10g}",
+                  ", ".join(f"{v:.3g}" for v in e.hessian_eigenvalues), spec, e.verdict)
+    con.print(t)
+    for f in eqs.families:
+        ends = "; ".join("(" + ", ".join(f"{v:.6g}" for v in x) + ")" for x in f.ends) or "none (closed loop)"
+        con.print(f"family {f.label}: {len(f.points)} traced points, ends at {ends}", highlight=False)
+    shown = set()
+    for e in eqs:
+        if e.family in shown:
+            continue
+        shown.add(e.family)
+        con.print(f"[bold]{e.family}[/] {e.verdict}: {e.reason}", highlight=False)
+        if e.locked is not None:
+            con.print(f"   locked ({e.lock}): {e.locked.verdict}: {e.locked.reason}", highlight=False)
+
+
+@app.command("continue", context_settings=_EXTRA)
+def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+              param: str = typer.Option(..., "--param", help="builder keyword, or radius / momentum"),
+              start: float = typer.Option(..., "--from", help="start value"),
+              stop: float = typer.Option(..., "--to", help="end value"),
+              radius: float = typer.Option(None, "--radius", help="orbit radius (default 1 unless --param radius)"),
+              momentum: float = typer.Option(None, "--momentum", help="momentum instead of radius"),
+              steps: int = typer.Option(200, "--steps", help="nominal number of points"),
+              equilibrium: str = typer.Option(None, "--equilibrium", help="follow only this label"),
+              out: Path = typer.Option(None, "--out", help="CSV file of every point"),
+              as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+    """Follow relative equilibria in a parameter; report folds, branch points, verdict changes."""
+    from .equilibria import EquilibriumError
+    from .equilibria.continuation import continue_equilibria, write_csv
+
+    m = _model(ctx, model)
+    if radius is None and momentum is None and param not in ("radius", "momentum"):
+        radius = 1.0
+    try:
+        branches = continue_equilibria(m, param, start, stop, radius=radius, momentum=momentum, steps=steps,
+                                       equilibrium=equilibrium)
+    except (EquilibriumError, ModelError, ValueError) as exc:
+        _fail(str(exc))
+    if out is not None:
+        write_csv(branches, out, m.coordinates)
+    if as_json:
+        doc = [{"equilibrium": b.label, "parameter": b.parameter, "status": b.status, "message": b.message,
+                "events": b.events, "values": b.values.tolist(), "x": b.x.tolist(),
+                "verdicts": [p.verdict for p in b.points]} for b in branches]
+        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        return
+    con = Console()
+    t = Table(title=f"{m.name}: continuation in {param} from {start:g} to {stop:g}")
+    for c in ("equilibrium", "points", "status", f"{param} reached", "verdict at start → end", "events"):
+        t.add_column(c)
+    for b in branches:
+        ev = "; ".join(f"{e['kind']} at {e['value']:.6g}" + (f" ({e['from']} → {e['to']})" if "from" in e else "")
+                       for e in b.events) or "—"
+        v = f"{b.points[0].verdict} → {b.points[-1].verdict}" if b.points else "—"
+        reached = f"{b.points[-1].value:.6g}" if b.points else "—"
+        t.add_row(b.label, str(len(b.points)), b.status if b.points else b.message, reached, v, ev)
+    con.print(t)
+    if out is not None:
+        con.print(f"wrote {out}")
+
+
 def main() -> None:
     app()
 

@@ -10,7 +10,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..mechanics.core import Mechanics, SingularDirection, _null_directions, mechanics
+from ..mechanics.core import Mechanics, mechanics
 from ..model.core import Model, ModelError
 from ..stability.linear import HESSIAN_ZERO_TOL, Stability, linear_stability
 from . import families as fam
@@ -246,10 +246,10 @@ def _lock_hint(model: Model, x) -> tuple[str, str]:
     for name, ang in model.hinges.items():
         val = sum(c * x[model.coordinates.index(k)] for k, c in ang.coefficients.items()) + ang.offset
         w = float(wrap(val))
-        if abs(abs(w) - math.pi) < 1e-6:
+        if abs(abs(w) - math.pi) < 1e-4:
             return (f"the links at {name!r} are collinear and opened out (hinge angle π): in tension they move as one "
                     f"rigid body, the dumbbell obtained by locking the hinge — analyse it with lock={name!r}.", name)
-        if abs(w) < 1e-6:
+        if abs(w) < 1e-4:
             return (f"the links at {name!r} are folded onto each other (hinge angle 0): the tip masses move as one "
                     f"body; lock the hinge (lock={name!r}) to analyse that constrained system.", name)
     return "", ""
@@ -267,7 +267,7 @@ def analyse_equilibrium(mech: Mechanics, x, p: float, family: str = "", residual
     n = len(x)
     M = mech.inertia(np.insert(x, 1, 0.0))
     scale = np.abs(np.delete(np.delete(M, 1, 0), 1, 1).diagonal())
-    sing = _null_directions(h, mech.model.coordinates, mech.singular_tol)
+    sing = red.singular_directions(x)
     d = 1.0 / np.sqrt(scale)
     lam, V = np.linalg.eigh(0.5 * (K + K.T) * np.outer(d, d))
     zero = np.abs(lam) <= HESSIAN_ZERO_TOL * omega**2

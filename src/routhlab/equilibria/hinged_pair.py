@@ -68,3 +68,72 @@ PAPER_CLAIMS = {
     "x4": ("Prop. 5", "unstable", "K has a negative eigenvalue (Prop. 1)"),
     "x5": ("Prop. 6", "unstable", "K has a negative eigenvalue (Prop. 1)"),
 }
+
+
+def _category(verdict: str) -> str:
+    return {"nonlinearly stable": "stable", "stable modulo family": "stable", "spectrally stable": "stable (linear)",
+            "unstable": "unstable", "degenerate": "degenerate", "singular chart": "undefined"}[verdict]
+
+
+def paper_comparison(radius: float = 1.0, length: float = 0.005, hinge_mass: float = 0.1, alpha: float = math.pi / 6):
+    """Propositions 2–6 against routhlab's verdicts for the paper's metric, the physical metric
+    (with the locked rigid model where the chart is singular) and a hinge-mass regularisation.
+
+    Returns a list of dicts, one per family label x1…x5, each with the paper's claim and
+    reason, routhlab's verdict, reason and spectrum per model, and ``agreement`` per model:
+    ``agree``, ``agree (other reason)``, ``disagree`` or ``undefined``, with ``why``.
+    Every entry is computed here; nothing is typed in except the paper's claims.
+    """
+    from ..model.builders import hinged_pair
+    from .core import relative_equilibria
+
+    models = {
+        "paper": hinged_pair(length=length, metric="paper"),
+        "lagrangian": hinged_pair(length=length),
+        "hinge_mass": hinged_pair(length=length, hinge_mass=hinge_mass),
+    }
+    found = {}
+    for key, m in models.items():
+        eqs = relative_equilibria(m, radius=radius, lock="hinge", samples=1)
+        found[key] = {}
+        for e in eqs.isolated:
+            found[key].setdefault(e.family, e)
+        for f in eqs.families:
+            found[key][f.label] = f.at(alpha=alpha)
+    rows = []
+    for label, (prop, claim, claim_reason) in PAPER_CLAIMS.items():
+        row = {"equilibrium": label, "proposition": prop, "paper_claim": claim, "paper_reason": claim_reason}
+        for key in models:
+            e = found[key].get(label)
+            if e is None:
+                row[key] = {"verdict": "absent", "reason": f"no equilibrium {label} in this model at radius {radius}",
+                            "agreement": "undefined", "why": "the family does not exist for this model"}
+                continue
+            rec = {"x": [float(v) for v in e.x], "verdict": e.verdict, "reason": e.reason,
+                   "hessian_eigenvalues": [float(v) for v in e.hessian_eigenvalues],
+                   "spectrum": [[float(s.real), float(s.imag)] for s in e.spectrum if np.isfinite(s)]}
+            cat = _category(e.verdict)
+            want = "degenerate" if claim.startswith("degenerate") else claim
+            if cat == "undefined":
+                rec["agreement"] = "undefined"
+                rec["why"] = "the paper's chart is singular here (massless links collinear)"
+                if e.locked is not None:
+                    rec["locked"] = {"verdict": e.locked.verdict, "reason": e.locked.reason,
+                                     "spectrum": [[float(s.real), float(s.imag)] for s in e.locked.spectrum]}
+                    rec["why"] += f"; the locked rigid model is {e.locked.verdict}"
+            elif cat == want or (want == "stable" and cat.startswith("stable")):
+                if want == "unstable" and e.stability.morse_index > 0:
+                    fin = [s for s in e.spectrum if np.isfinite(s)]
+                    top = max(fin, key=lambda s: s.real)
+                    rec["agreement"] = "agree (other reason)"
+                    rec["why"] = (f"unstable through a real pair s = ±{top.real:.4g} of the gyroscopic linearisation; "
+                                  f"a negative eigenvalue of K alone (Prop. 1) would not prove it")
+                else:
+                    rec["agreement"] = "agree"
+                    rec["why"] = e.reason
+            else:
+                rec["agreement"] = "disagree"
+                rec["why"] = e.reason
+            row[key] = rec
+        rows.append(row)
+    return rows

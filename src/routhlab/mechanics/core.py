@@ -323,12 +323,28 @@ class Reduced:
         return self.p / self.locked_inertia(x)
 
     def singular_directions(self, x) -> list[SingularDirection]:
-        """Directions of ẋ that carry no kinetic energy at fixed p (empty when h is regular)."""
-        return _null_directions(self.metric(x), self.model.coordinates, self.mechanics.singular_tol)
+        """Directions of ẋ that carry no kinetic energy at fixed p (empty when h is regular).
+
+        Decided on the full inertia matrix M (h is its Schur complement, singular exactly when
+        M is, since g_νν > 0): forming h cancels digits, M keeps them. The directions are the
+        x-parts of M's null vectors."""
+        x = self._xin("singular_directions", x)
+        M = np.empty((self.model.n + 1,) * 2)
+        self.mechanics.kernels.metric(x, self.mechanics.P, M)
+        out = []
+        for d in _null_directions(M, self.model.q_names, self.mechanics.singular_tol):
+            v = np.delete(d.vector, 1)
+            nv = np.linalg.norm(v)
+            if nv == 0:
+                continue
+            v = v / nv
+            out.append(SingularDirection(self.model.coordinates, v, d.eigenvalue,
+                                         _combination(self.model.coordinates, v)))
+        return out
 
     def _regular_metric(self, fn, x):
         h = self.metric(x)
-        dirs = _null_directions(h, self.model.coordinates, self.mechanics.singular_tol)
+        dirs = self.singular_directions(x)
         if dirs:
             raise self.mechanics._singular_error(f"Reduced.{fn}", "reduced metric h", np.asarray(x, float), dirs)
         return h
@@ -346,7 +362,8 @@ class Reduced:
         x = self._xin("accelerations", x)
         xd = self.mechanics._x(fn, "xdot", xdot)
         out = np.empty(self.model.n)
-        if not self.mechanics.kernels.routh_accel(x, self.mechanics.P, xd, self.p, out, self.mechanics.singular_tol):
+        # h is formed by cancellation (digits lost ~ its condition): a looser pivot test
+        if not self.mechanics.kernels.routh_accel(x, self.mechanics.P, xd, self.p, out, 100 * self.mechanics.singular_tol):
             self._regular_metric("accelerations", x)
             raise SingularConfigurationError(f"{fn}: the reduced metric is numerically singular at x={x.tolist()}", [])
         return out

@@ -93,6 +93,13 @@ class Segment:
         object.__setattr__(self, "length", _positive(self.length, "Segment(length)"))
         if not isinstance(self.angle, Angle):
             raise ModelError(f"Segment(angle) must be an Angle (got {type(self.angle).__name__})")
+        # a segment's angle only enters through u(φ): its offset is taken modulo 2π, so that
+        # models equal up to a full turn share one structure (and compiled kernels)
+        off = math.remainder(self.angle.offset, 2 * math.pi)
+        if off == -math.pi:
+            off = math.pi
+        if off != self.angle.offset:
+            object.__setattr__(self, "angle", Angle(self.angle.coefficients, off))
 
     def to_data(self) -> dict:
         return {"length": self.length, "angle": self.angle.to_data()}
