@@ -65,3 +65,39 @@ def test_console_script_runs():
                          timeout=120)
     assert out.returncode == 0, out.stderr
     assert "point_mass" in out.stdout
+
+
+def test_equilibria_json_fields():
+    res = runner.invoke(app, ["equilibria", "hinged-pair", "--length", "0.005", "--metric", "paper", "--radius", "1",
+                              "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    need = {"family", "x", "orbital_rate", "momentum", "hessian_eigenvalues", "spectrum", "metric_rank", "verdict",
+            "reason"}
+    assert all(need <= set(d) for d in doc)
+    fams = {d["family"] for d in doc}
+    assert fams == {"x1", "x2", "x3", "x4", "x5"}
+    x2 = [d for d in doc if d["family"] == "x2"][0]
+    assert x2["verdict"] == "nonlinearly stable" and x2["metric_rank"] == 3
+    assert all(len(s) == 2 for s in x2["spectrum"])
+    assert abs(x2["orbital_rate"] - 1.0000375009) < 1e-9
+
+
+def test_equilibria_table_and_errors():
+    res = runner.invoke(app, ["equilibria", "hinged-pair", "--radius", "1", "--lock", "hinge"])
+    assert res.exit_code == 0, res.output
+    assert "singular chart" in res.output and "locked (hinge): nonlinearly stable" in " ".join(res.output.split())
+    res = runner.invoke(app, ["equilibria", "hinged-pair", "--length", "0.1", "--radius", "0.05"])
+    assert res.exit_code == 2 and "no circular orbit exists" in " ".join(res.output.split())
+    res = runner.invoke(app, ["equilibria", "hinged-pair"])
+    assert res.exit_code == 2 and "exactly one of --radius" in res.output
+
+
+def test_continue_command(tmp_path):
+    out = tmp_path / "c.csv"
+    res = runner.invoke(app, ["continue", "hinged-pair", "--metric", "paper", "--param", "length", "--from", "0.005",
+                              "--to", "0.01", "--steps", "10", "--equilibrium", "x2", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.read_text().splitlines()[0] == "equilibrium,length,r,alpha,beta,orbital_rate,momentum,verdict"
+    res = runner.invoke(app, ["continue", "hinged-pair", "--param", "colour", "--from", "0", "--to", "1"])
+    assert res.exit_code == 2 and "unknown parameter" in " ".join(res.output.split())

@@ -15,6 +15,10 @@ from .model import (Angle, Model, ModelError, ModelFileError, PointMass, RigidBo
 from .mechanics import (ConfigurationError, Mechanics, Reduced, SingularConfigurationError, SingularDirection,
                         mechanics)
 
+# equilibria and stability layers
+from . import stability
+from .equilibria import EquilibriumError, EquilibriumFamily, EquilibriumSet, RelativeEquilibrium, relative_equilibria
+
 __all__ = [
     "__version__",
     # model
@@ -23,4 +27,7 @@ __all__ = [
     # mechanics
     "mechanics", "Mechanics", "Reduced", "ConfigurationError", "SingularConfigurationError",
     "SingularDirection",
+    # equilibria, stability
+    "relative_equilibria", "RelativeEquilibrium", "EquilibriumFamily", "EquilibriumSet", "EquilibriumError",
+    "stability",
 ]

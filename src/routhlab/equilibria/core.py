@@ -136,7 +136,9 @@ class EquilibriumFamily:
         return np.concatenate([[0.0], np.cumsum(d)])
 
     def _equilibrium(self, u, residual) -> RelativeEquilibrium:
-        return analyse_equilibrium(self.system.mech, self.system.x(u), self.system.momentum(u), self.label,
+        x = np.array(self.system.x(u), float)
+        x[1:] = wrap(x[1:])
+        return analyse_equilibrium(self.system.mech, x, self.system.momentum(u), self.label,
                                    residual=residual, on_family=True, lock=self.lock)
 
     def sample(self, count: int = 5) -> list[RelativeEquilibrium]:
@@ -294,7 +296,7 @@ def analyse_equilibrium(mech: Mechanics, x, p: float, family: str = "", residual
 
 def relative_equilibria(model: Model, radius: float | None = None, momentum: float | None = None,
                         lock: str | None = None, starts: int = 64, samples: int = 5, seed: int = 0,
-                        labeler=None) -> EquilibriumSet:
+                        labeler=None, max_iterations: int = 60) -> EquilibriumSet:
     """Every relative equilibrium of ``model`` at orbit radius ``radius`` of the base point
     (paper eqs. 8–10) or at momentum ``momentum`` (critical points of V_p).
 
@@ -307,6 +309,7 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     samples: members reported per family (the family objects are in ``.families``).
     labeler: function (model, x, tangent or None) → label; defaults to the paper's x1…x5
         for the hinged pair and E1…/F1… otherwise.
+    max_iterations: Newton iterations per start.
 
     Raises :class:`EquilibriumError` when no circular orbit can exist (radius inside the
     model's extent, momentum too small).
@@ -343,7 +346,7 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     # 1. multistart
     sols, failed = [], 0
     for u0 in system.seeds(starts, rng):
-        res = newton(system, u0)
+        res = newton(system, u0, maxit=max_iterations)
         if not (res.converged and system.valid(res.u)):
             failed += 1
             continue

@@ -1,0 +1,245 @@
+"""Relative equilibria and their stability (issue 3): the paper's families against closed forms,
+textbook systems derived by routhlab, gyroscopic stabilisation, continuation, bad input."""
+
+import math
+
+import numpy as np
+import pytest
+
+import routhlab as rl
+from routhlab.equilibria import EquilibriumError, relative_equilibria
+from routhlab.equilibria.continuation import continue_equilibria, write_csv
+from routhlab.equilibria.hinged_pair import family_closed_forms, paper_comparison
+
+EPS = 0.005
+
+
+@pytest.fixture(scope="module", params=["lagrangian", "paper"])
+def at_radius(request):
+    model = rl.models.hinged_pair(length=EPS, metric=request.param)
+    return model, relative_equilibria(model, radius=1.0, samples=4)
+
+
+def test_labels_found(at_radius):
+    _, eqs = at_radius
+    assert eqs.status == "ok"
+    assert {e.family for e in eqs.isolated} == {"x1", "x2", "x3"}
+    assert {f.label for f in eqs.families} == {"x4", "x5"}
+
+
+@pytest.mark.parametrize("label, rate", [("x1", 0.9925466031), ("x2", 1.0000375009), ("x3", 1.0075471500)])
+def test_nondimensional_rates_design_section_4(at_radius, label, rate):
+    """DESIGN §4 verified values (ε = 0.005, ρ = 1): ν' at the isolated equilibria."""
+    _, eqs = at_radius
+    (e,) = eqs.by_family(label)
+    assert e.orbital_rate == pytest.approx(rate, abs=1e-9)
+
+
+def test_x4_rate_at_pi_over_6(at_radius):
+    _, eqs = at_radius
+    e = eqs.family("x4").at(alpha=math.pi / 6)
+    assert e.x[1] == pytest.approx(math.pi / 6, abs=1e-12) and e.x[2] == pytest.approx(math.pi / 6, abs=1e-9)
+    assert e.orbital_rate == pytest.approx(0.9935351719, abs=1e-9)
+
+
+def test_closed_forms_of_every_family_at_radius(at_radius):
+    """ω² (eqs. 59–63) and p² (eqs. 77–81) of every equilibrium found, and ∇V_p = 0."""
+    model, eqs = at_radius
+    mech = rl.mechanics(model)
+    for e in eqs:
+        w2, p2 = family_closed_forms(e.family, 1.0, EPS, alpha=e.x[1])
+        assert e.orbital_rate**2 == pytest.approx(w2, rel=1e-11)
+        assert e.momentum**2 == pytest.approx(p2, rel=1e-11)
+        np.testing.assert_allclose(mech.reduce(e.momentum).amended_potential_gradient(e.x), 0.0, atol=1e-12)
+    assert sum(1 for e in eqs if e.family == "x5") == 4
+
+
+def test_closed_forms_at_fixed_momentum():
+    model = rl.models.hinged_pair(length=EPS, metric="paper")
+    p = 2.0
+    eqs = relative_equilibria(model, momentum=p, samples=3)
+    mech = rl.mechanics(model)
+    labels = {e.family for e in eqs}
+    assert labels == {"x1", "x2", "x3", "x4", "x5"}
+    for e in eqs:
+        assert e.momentum == p
+        w2, p2 = family_closed_forms(e.family, e.x[0], EPS, alpha=e.x[1])
+        assert p2 == pytest.approx(p**2, rel=1e-10)
+        assert e.orbital_rate**2 == pytest.approx(w2, rel=1e-10)
+        np.testing.assert_allclose(mech.reduce(p).amended_potential_gradient(e.x), 0.0, atol=1e-12)
+
+
+def test_physical_x4_is_gyroscopically_stabilised(at_radius):
+    """K indefinite (the paper's Prop. 1 says unstable) but the spectrum is ±iω twice, 0, 0."""
+    model, eqs = at_radius
+    e = eqs.family("x4").at(alpha=math.pi / 6)
+    assert e.stability.morse_index == 1
+    if model.parameters["metric"] == "lagrangian":
+        assert e.verdict == "spectrally stable"
+        spec = np.sort_complex(e.spectrum)
+        w = e.orbital_rate
+        np.testing.assert_allclose(np.sort(np.abs(spec.imag)), [0, 0, w, w, w, w], atol=1e-7)
+        assert np.max(np.abs(spec.real)) < 1e-7
+        assert "Proposition 1" in e.reason
+    else:  # with the printed metric (49): a real pair ±0.502 (DESIGN §4.3)
+        assert e.verdict == "unstable"
+        assert np.max(e.spectrum.real) == pytest.approx(0.502, abs=5e-4)
+
+
+def test_verdicts_of_isolated_equilibria(at_radius):
+    model, eqs = at_radius
+    v = {e.family: e.verdict for e in eqs.isolated}
+    if model.parameters["metric"] == "paper":
+        assert v == {"x1": "degenerate", "x2": "nonlinearly stable", "x3": "degenerate"}
+        assert all(e.branch_point for e in eqs.isolated if e.family in ("x1", "x3"))
+    else:
+        assert v == {"x1": "singular chart", "x2": "singular chart", "x3": "singular chart"}
+        (x2,) = eqs.by_family("x2")
+        assert x2.metric_rank == 2 and "lock='hinge'" in x2.reason
+        assert np.sum(~np.isfinite(x2.spectrum)) >= 1
+
+
+def test_family_ends_at_branch_points(at_radius):
+    """The x4 and x5 families run between x1 and x3, where they cross (DESIGN §4.5)."""
+    _, eqs = at_radius
+    for label in ("x4", "x5"):
+        f = eqs.family(label)
+        ends = sorted(tuple(np.round(np.cos(x[1:]), 6)) for x in f.ends)
+        assert ends == [(-1.0, -1.0), (1.0, 1.0)]
+        # the traced family follows the closed form ω²(α) = μ/(r² + l² + 2rl cos α)^{3/2}
+        w2 = np.array([family_closed_forms(label, 1.0, EPS, alpha=x[1])[0] for x in f.x])
+        np.testing.assert_allclose(f.orbital_rates**2, w2, rtol=1e-11)
+        a, b = f.x[:, 1], f.x[:, 2]
+        np.testing.assert_allclose(np.cos(a) - np.cos(b), 0.0, atol=1e-10)
+
+
+def test_locked_taut_pair_is_the_rigid_dumbbell():
+    """Physical x2 locked at the hinge: a dumbbell stable with pitch libration ≈ √3 ω."""
+    model = rl.models.hinged_pair(length=EPS)
+    eqs = relative_equilibria(model, radius=1.0, lock="hinge", samples=1)
+    (x2,) = eqs.by_family("x2")
+    assert x2.verdict == "singular chart" and x2.locked is not None
+    lk = x2.locked
+    assert lk.verdict == "nonlinearly stable"
+    freqs = np.sort(np.abs(lk.spectrum.imag)) / lk.orbital_rate
+    np.testing.assert_allclose(freqs, [1, 1, math.sqrt(3), math.sqrt(3)], rtol=1e-3)  # to O(ε²) = 2.5e-5·6
+    # the same as the dumbbell builder (masses l apart on each side of the hinge)
+    db = relative_equilibria(rl.models.dumbbell(length=2 * EPS, masses=1.0), radius=1.0)
+    radial = [e for e in db if abs(math.sin(e.x[1])) < 1e-9]
+    assert radial and radial[0].verdict == "nonlinearly stable"
+    np.testing.assert_allclose(np.sort(np.abs(radial[0].spectrum.imag)), np.sort(np.abs(lk.spectrum.imag)),
+                               rtol=1e-9)
+
+
+def test_rigid_dumbbell_classic():
+    """Radial: stable, pitch libration √3ω (small l/r); along-track: unstable (rate √3ω)."""
+    eqs = relative_equilibria(rl.models.dumbbell(length=1e-3, masses=(1.0, 2.0)), radius=1.0)
+    radial = [e for e in eqs if abs(math.sin(e.x[1])) < 1e-9]
+    # with unequal masses the along-track equilibrium is tilted by O(l/r) (the centre of mass
+    # is not the centre of gravity)
+    along = [e for e in eqs if abs(math.cos(e.x[1])) < 1e-3]
+    assert len(radial) == 2 and len(along) == 1
+    assert all(e.verdict == "nonlinearly stable" for e in radial)
+    assert along[0].verdict == "unstable"
+    # the small-l/r limit: deviations from √3ω (pitch) and ω (radial) vanish linearly in l
+    devs = []
+    for l in (1e-2, 1e-3, 1e-4):
+        eqs = relative_equilibria(rl.models.dumbbell(length=l, masses=(1.0, 2.0)), radius=1.0)
+        rad = [e for e in eqs if abs(math.sin(e.x[1])) < 1e-9][0]
+        alo = [e for e in eqs if abs(math.cos(e.x[1])) < 1e-2][0]
+        w = rad.orbital_rate
+        f = np.sort(np.abs(rad.spectrum.imag))
+        devs.append((abs(f[-1] / w - math.sqrt(3)), abs(f[0] / w - 1), abs(np.max(alo.spectrum.real) / w - math.sqrt(3))))
+    devs = np.array(devs)
+    assert np.all(devs[-1] < 1e-4)
+    assert np.all(devs[1] < devs[0] / 5) and np.all(devs[2] < devs[1] / 5)
+
+
+def test_kepler_epicyclic_frequency():
+    eqs = relative_equilibria(rl.models.point_mass(mass=2.0, mu=3.0), radius=1.5)
+    (e,) = eqs
+    w = math.sqrt(3.0 / 1.5**3)
+    assert e.orbital_rate == pytest.approx(w, rel=1e-13)
+    np.testing.assert_allclose(np.sort(e.spectrum.imag), [-w, w], rtol=1e-10)
+    assert e.verdict == "nonlinearly stable"
+
+
+def test_continuation_in_length_keeps_closed_form():
+    branches = continue_equilibria(rl.models.hinged_pair(length=EPS, metric="paper"), "length", EPS, 0.05,
+                                   radius=1.0, steps=40, equilibrium="x2")
+    (b,) = branches
+    assert b.status == "ok" and b.values[-1] == pytest.approx(0.05, rel=1e-10)
+    for pt in b.points:
+        w2, _ = family_closed_forms("x2", 1.0, pt.value)
+        assert pt.orbital_rate**2 == pytest.approx(w2, rel=1e-9)
+        assert pt.verdict == "nonlinearly stable"
+
+
+def spring_dumbbell(k, l=0.01):
+    """A dumbbell (centre-of-mass base point) with an attitude spring holding it along-track:
+    V_s = ½k(α − π/2)². Along-track, gravity gradient gives K_αα = k − 3ω²I (I = m₁m₂l²/(m₁+m₂)):
+    unstable for k < 3μI/R³, stable above — a verdict change at R* = (3μI/k)^{1/3}."""
+    from routhlab.model import Angle, PointMass, Segment, TorsionSpring
+
+    pts = (PointMass(1.0, (Segment(l / 2, Angle({"alpha": 1.0})),)),
+           PointMass(1.0, (Segment(l / 2, Angle({"alpha": 1.0}, math.pi)),)))
+    return rl.Model("spring_dumbbell", ("r", "alpha"), pts, 1.0,
+                    springs=(TorsionSpring(k, Angle({"alpha": 1.0}), math.pi / 2),))
+
+
+def test_continuation_reports_verdict_change():
+    I = 0.5 * 0.01**2
+    k = 3 * I  # R* = 1
+    m = spring_dumbbell(k)
+    branches = continue_equilibria(m, "radius", 0.8, 1.25, steps=40)
+    along = [b for b in branches if b.points and abs(math.cos(b.points[0].x[1])) < 1e-9]
+    assert along, [b.points[0].x for b in branches if b.points]
+    (b,) = along[:1]
+    assert b.status == "ok" and b.points[0].verdict == "unstable" and b.points[-1].verdict == "nonlinearly stable"
+    changes = [ev for ev in b.events if ev["kind"] == "verdict change"]
+    assert len(changes) == 1
+    assert changes[0]["from"] == "unstable" and changes[0]["to"] in ("nonlinearly stable", "stable modulo family",
+                                                                       "degenerate")
+    assert changes[0]["value"] == pytest.approx(1.0, rel=1e-3)
+    import csv
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        f = Path(d) / "c.csv"
+        write_csv(branches, f, m.coordinates)
+        rows = list(csv.reader(f.open()))
+    assert rows[0][:2] == ["equilibrium", "radius"]
+    assert len(rows) == 1 + sum(len(b.points) for b in branches)
+    assert float(rows[1][1]) == pytest.approx(0.8)
+
+
+def test_paper_comparison_table():
+    rows = {r["equilibrium"]: r for r in paper_comparison()}
+    assert rows["x2"]["paper"]["agreement"] == "agree"
+    assert rows["x4"]["paper"]["agreement"] == "agree (other reason)"
+    assert rows["x4"]["lagrangian"]["agreement"] == "disagree"
+    assert rows["x4"]["lagrangian"]["verdict"] == "spectrally stable"
+    assert rows["x2"]["lagrangian"]["agreement"] == "undefined"
+    assert rows["x2"]["lagrangian"]["locked"]["verdict"] == "nonlinearly stable"
+    assert rows["x1"]["paper"]["verdict"] == "degenerate"
+
+
+def test_bad_input():
+    m = rl.models.hinged_pair(length=0.1)
+    with pytest.raises(EquilibriumError, match=r"relative_equilibria\(radius=0.05\): no circular orbit exists"):
+        relative_equilibria(m, radius=0.05)
+    with pytest.raises(EquilibriumError, match=r"relative_equilibria\(momentum=0.01\): the momentum is too small"):
+        relative_equilibria(m, momentum=0.01)
+    with pytest.raises(ValueError, match="exactly one of radius=R or momentum=p"):
+        relative_equilibria(m)
+    with pytest.raises(ValueError, match=r"continue_equilibria\(parameter='lenght'\): unknown parameter"):
+        continue_equilibria(m, "lenght", 0.1, 0.2, radius=1.0)
+    with pytest.raises(rl.ModelError, match=r"lock='gamma'"):
+        relative_equilibria(m, radius=1.0, lock="gamma")
+
+
+def test_failed_root_finding_is_reported_not_silent():
+    eqs = relative_equilibria(rl.models.hinged_pair(length=0.1), radius=1.0, max_iterations=0)
+    assert len(eqs) == 0 and eqs.status == "none found"
+    assert "no relative equilibrium found" in eqs.message and eqs.failed_starts > 0
