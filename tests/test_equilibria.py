@@ -243,3 +243,17 @@ def test_failed_root_finding_is_reported_not_silent():
     eqs = relative_equilibria(rl.models.hinged_pair(length=0.1), radius=1.0, max_iterations=0)
     assert len(eqs) == 0 and eqs.status == "none found"
     assert "no relative equilibrium found" in eqs.message and eqs.failed_starts > 0
+
+
+def test_continuation_in_mass_ratio():
+    """Unequal tip masses (parameter mass[1]): x2 = (0, π) and x2b = (π, 0) are distinct
+    equilibria; ω² of x2 follows from (54): (m₁ + m₂) r ω² = μm₁/(r+l)² ... at α=0, β=π."""
+    m = rl.models.hinged_pair(length=0.01, metric="paper")
+    (b,) = continue_equilibria(m, "mass[1]", 1.0, 2.0, radius=1.0, steps=20, equilibrium="x2")
+    assert b.status == "ok" and b.values[-1] == pytest.approx(2.0)
+    r, l = 1.0, 0.01
+    for pt in b.points:
+        m1, m2 = 1.0, pt.value
+        # radial balance at α = 0, β = π: ω² (m₁(r+l) + m₂(r−l)) = μm₁/(r+l)² + μm₂/(r−l)²
+        w2 = (m1 / (r + l) ** 2 + m2 / (r - l) ** 2) / (m1 * (r + l) + m2 * (r - l))
+        assert pt.orbital_rate**2 == pytest.approx(w2, rel=1e-10)

@@ -119,3 +119,22 @@ def test_nondimensional_form_of_section_6_4(rng):
         pbar = (2 * rho**2 * nd + eps**2 * (2 * nd - ad + bd) + rho * eps * (2 * nd - ad) * np.cos(al)
                 + eps * rd * np.sin(al) + rho * eps * (2 * nd + bd) * np.cos(be) - eps * rd * np.sin(be))
         assert s.momentum(qbar, qbar_d) == pytest.approx(pbar, rel=1e-12)
+
+
+def test_expression_positions_escape_hatch(rng):
+    """Positions given as SymPy expressions reproduce the builder's hinged pair."""
+    import sympy as sp
+
+    l = 0.05
+    a, b = sp.symbols("alpha beta")
+    m = rl.Model("custom_pair", ("r", "alpha", "beta"),
+                 (PointMass(1.0, expression=(l * sp.cos(a), -l * sp.sin(a))),
+                  PointMass(1.0, expression=(l * sp.cos(b), l * sp.sin(b)))))
+    ref = rl.mechanics(rl.models.hinged_pair(length=l))
+    mech = rl.mechanics(m)
+    for _ in range(3):
+        q = np.array([rng.uniform(0.8, 1.2), 0.0, rng.uniform(-3, 3), rng.uniform(-3, 3)])
+        qd = rng.normal(size=4)
+        np.testing.assert_allclose(mech.inertia(q), ref.inertia(q), rtol=1e-13, atol=1e-16)
+        assert mech.potential(q) == pytest.approx(ref.potential(q), rel=1e-14)
+        np.testing.assert_allclose(mech.accelerations(q, qd), ref.accelerations(q, qd), rtol=1e-10)

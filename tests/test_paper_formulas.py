@@ -263,3 +263,37 @@ def test_hessian_is_jacobian_of_gradient(pap, rng):
                          for e in np.eye(3) * eps])
     np.testing.assert_allclose(K, J, rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(K, K.T, rtol=1e-12, atol=1e-14)
+
+
+def _k123(r, a, l=L, m=MASS, mu=MU):
+    d2 = r**2 + l**2 + 2 * r * l * np.cos(a)
+    k1 = mu * m * (r + l * np.cos(a)) ** 2 / d2**2.5
+    k2 = mu * m * r * l * (r + l * np.cos(a)) * np.sin(a) / d2**2.5
+    k3 = mu * m * r**2 * l**2 * np.sin(a) ** 2 / d2**2.5
+    return k1, k2, k3, d2
+
+
+@pytest.mark.parametrize("a", [0.3, 0.7, 2.0])
+def test_hessians_of_props_5_and_6(lag, a):
+    """x4 (α = β) and x5 (β = −α) at p² = 4μm²√(r²+l²+2rl cos α) (eqs. 80–81): K as printed
+    in Props. 5 and 6, eigenvalues (−3k₃, 0, 2k₁ + k₃)."""
+    r = 1.1
+    k1, k2, k3, d2 = _k123(r, a)
+    red = lag.reduce(np.sqrt(4 * MU * MASS**2 * np.sqrt(d2)))
+    P5 = np.array([[2 * k1, -k2, -k2], [-k2, -k3, 2 * k3], [-k2, 2 * k3, -k3]])
+    P6 = np.array([[2 * k1, -k2, k2], [-k2, -k3, -2 * k3], [k2, -2 * k3, -k3]])
+    for x, P in ((np.array([r, a, a]), P5), (np.array([r, a, -a]), P6)):
+        np.testing.assert_allclose(red.amended_potential_gradient(x), 0.0, atol=1e-13)
+        K = red.amended_potential_hessian(x)
+        np.testing.assert_allclose(K, P, rtol=1e-10, atol=1e-14)
+        np.testing.assert_allclose(np.linalg.eigvalsh(K), sorted([-3 * k3, 0.0, 2 * k1 + k3]), atol=1e-12)
+
+
+def test_hessians_of_props_2_and_4(lag):
+    """x1 (p² = 4μm²(r+l), eq. 77) and x3 (p² = 4μm²(r−l), eq. 79): K = diag(2μm/(r±l)³, 0, 0)."""
+    r = 1.1
+    for x, s in ((np.array([r, 0.0, 0.0]), 1), (np.array([r, np.pi, np.pi]), -1)):
+        red = lag.reduce(np.sqrt(4 * MU * MASS**2 * (r + s * L)))
+        np.testing.assert_allclose(red.amended_potential_gradient(x), 0.0, atol=1e-13)
+        np.testing.assert_allclose(red.amended_potential_hessian(x),
+                                   np.diag([2 * MU * MASS / (r + s * L) ** 3, 0.0, 0.0]), rtol=1e-11, atol=1e-14)

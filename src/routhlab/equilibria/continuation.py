@@ -59,11 +59,34 @@ class Continuation:
 
 
 def continuation_parameters(model: Model) -> list[str]:
-    """Names that ``continue_equilibria`` accepts for this model."""
+    """Names that ``continue_equilibria`` accepts for this model: ``radius``, ``momentum``, the
+    numeric builder keywords, and ``name[i]`` for one entry of a pair or list (``mass[1]``: the
+    mass ratio of the hinged pair at fixed ``mass[0]``)."""
     names = ["radius", "momentum"]
     if model.name in BUILDERS:
-        names += [k for k in inspect.signature(BUILDERS[model.name]).parameters if k != "metric"]
+        for k in inspect.signature(BUILDERS[model.name]).parameters:
+            if k == "metric":
+                continue
+            names.append(k)
+            v = model.parameters.get(k)
+            if isinstance(v, (list, tuple)):
+                names += [f"{k}[{i}]" for i in range(len(v))]
     return names
+
+
+def _with(params: dict, name: str, value: float) -> dict:
+    """Builder keywords with ``name`` (``key`` or ``key[i]``) set to ``value``."""
+    if name.endswith("]") and "[" in name:
+        key, idx = name[:-1].split("[")
+        seq = params.get(key)
+        if not isinstance(seq, (list, tuple)):
+            seq = [seq, seq]
+        seq = list(seq)
+        seq[int(idx)] = value
+        params[key] = seq
+    else:
+        params[name] = value
+    return params
 
 
 class _Family:
@@ -83,8 +106,7 @@ class _Family:
 
     def _mech(self, lam: float) -> Mechanics:
         if lam not in self._cache:
-            kwargs = dict(self.model.parameters)
-            kwargs[self.parameter] = lam
+            kwargs = _with(dict(self.model.parameters), self.parameter, lam)
             kwargs = {k: v for k, v in kwargs.items()
                       if k in inspect.signature(BUILDERS[self.model.name]).parameters}
             m = BUILDERS[self.model.name](**kwargs)
@@ -172,7 +194,7 @@ def continue_equilibria(model: Model, parameter: str, start: float, stop: float,
     a0 = start
     base_model = model
     if parameter not in ("radius", "momentum"):
-        kwargs = {**model.parameters, parameter: a0}
+        kwargs = _with(dict(model.parameters), parameter, a0)
         kwargs = {k: v for k, v in kwargs.items() if k in inspect.signature(BUILDERS[model.name]).parameters}
         base_model = BUILDERS[model.name](**kwargs)
     eqs = relative_equilibria(base_model, **{problem: value})

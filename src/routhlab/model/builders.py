@@ -83,7 +83,7 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
         bodies += [RigidBody(lm * l1**2 / 12, a1, "link1"), RigidBody(lm * l2**2 / 12, a2, "link2")]
     springs = [TorsionSpring(k, Angle({"alpha": 1.0, "beta": 1.0}), rest, "hinge")] if k > 0 else []
     ci = {"alpha": m1 * l1**2, "beta": m2 * l2**2} if metric == "paper" else {}
-    params = dict(length=length, mass=mass, mu=mu, metric=metric, hinge_mass=hm, hinge_stiffness=k,
+    params = dict(length=[l1, l2], mass=[m1, m2], mu=mu, metric=metric, hinge_mass=hm, hinge_stiffness=k,
                   hinge_rest_angle=rest, link_mass=lm)
     return Model("hinged_pair", ("r", "alpha", "beta"), tuple(masses), mu, tuple(bodies), tuple(springs), ci, params,
                  {"hinge": Angle({"alpha": 1.0, "beta": 1.0})})
