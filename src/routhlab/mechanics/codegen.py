@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "2"
+CODEGEN_VERSION = "3"
 
 
 def cache_dir() -> Path:
@@ -340,4 +340,334 @@ def momentum_system(x, P, p, F, J):
     A = np.empty(N)
     reduced_basic(x, P, p, h, A, F)
     amended_hessian(x, P, p, J)
+
+
+# ----------------------------------------------------------------------------- integrators
+# Status codes shared with routhlab.integrators: 0 ok, 1 Newton did not converge,
+# 2 singular metric, 3 non-finite state.
+
+@njit(cache=True, nogil=True)
+def reduced_all(x, P, p, h, dh, A, dA, g):
+    """h, dh[k] = dh/dx_k, A, dA[i, k] = dA_i/dx_k and grad V_p at x; returns V_p."""
+    M = np.empty((NQ, NQ))
+    dM = np.empty((N, NQ, NQ))
+    dV = np.empty(N)
+    dg = np.empty(N)
+    V = basic(x, P, M, dV, dg)
+    metric_d1(x, P, dM)
+    gnn = M[1, 1]
+    for i in range(N):
+        qi = XQ[i]
+        A[i] = M[qi, 1] / gnn
+        g[i] = dV[i] - 0.5 * p * p * dg[i] / (gnn * gnn)
+        for k in range(N):
+            dA[i, k] = dM[k, qi, 1] / gnn - M[qi, 1] * dM[k, 1, 1] / (gnn * gnn)
+        for j in range(N):
+            qj = XQ[j]
+            h[i, j] = M[qi, qj] - M[qi, 1] * M[qj, 1] / gnn
+            for k in range(N):
+                dh[k, i, j] = (dM[k, qi, qj] - (dM[k, qi, 1] * M[qj, 1] + M[qi, 1] * dM[k, qj, 1]) / gnn
+                               + M[qi, 1] * M[qj, 1] * dM[k, 1, 1] / (gnn * gnn))
+    return V + 0.5 * p * p / gnn
+
+
+@njit(cache=True, nogil=True)
+def _rx(v, p, dh, dA, g, out):
+    """R_x(m, v)_k = 1/2 v.dh[k].v + p sum_i dA[i,k] v_i - dVp_k."""
+    for k in range(N):
+        s = -g[k]
+        for i in range(N):
+            s += p * dA[i, k] * v[i]
+            for j in range(N):
+                s += 0.5 * dh[k, i, j] * v[i] * v[j]
+        out[k] = s
+
+
+@njit(cache=True, nogil=True)
+def _lu_solve(J, b, out):
+    """Solve J out = b by Gaussian elimination with partial pivoting; False if singular."""
+    n = J.shape[0]
+    A = J.copy()
+    r = b.copy()
+    for c in range(n):
+        piv = c
+        big = abs(A[c, c])
+        for i in range(c + 1, n):
+            if abs(A[i, c]) > big:
+                big = abs(A[i, c])
+                piv = i
+        if not (big > 0.0):
+            return False
+        if piv != c:
+            for j in range(n):
+                t = A[c, j]
+                A[c, j] = A[piv, j]
+                A[piv, j] = t
+            t = r[c]
+            r[c] = r[piv]
+            r[piv] = t
+        for i in range(c + 1, n):
+            f = A[i, c] / A[c, c]
+            for j in range(c, n):
+                A[i, j] -= f * A[c, j]
+            r[i] -= f * r[c]
+    for i in range(n - 1, -1, -1):
+        s = r[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * out[j]
+        out[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
+    """One step of the variational midpoint rule for the Routhian
+    R = 1/2 xd.h.xd + p A.xd - V_p: L_d = dt R((x0+x1)/2, (x1-x0)/dt), in position-momentum
+    form. Updates x, y, nu in place; returns (status, iterations, residual)."""
+    h = np.empty((N, N))
+    dh = np.empty((N, N, N))
+    A = np.empty(N)
+    dA = np.empty((N, N))
+    g = np.empty(N)
+    K = np.empty((N, N))
+    rx = np.empty(N)
+    G = np.empty(N)
+    dv = np.empty(N)
+    J = np.empty((N, N))
+    m = np.empty(N)
+    v = work  # start from the previous step's velocity
+    ysc = 0.0
+    for i in range(N):
+        ysc = max(ysc, abs(y[i]))
+    ysc = max(ysc, 1e-300)
+    res = np.inf
+    for it in range(maxit):
+        for i in range(N):
+            m[i] = x[i] + 0.5 * dt * v[i]
+        reduced_all(m, P, p, h, dh, A, dA, g)
+        _rx(v, p, dh, dA, g, rx)
+        res = 0.0
+        for i in range(N):
+            s = p * A[i] - 0.5 * dt * rx[i] - y[i]
+            for j in range(N):
+                s += h[i, j] * v[j]
+            G[i] = s
+            res = max(res, abs(s))
+        res /= ysc
+        if not np.isfinite(res):
+            return 3, it, res
+        if res <= tol:
+            break
+        amended_hessian(m, P, p, K)
+        for i in range(N):
+            for k in range(N):
+                cik = p * dA[i, k]
+                cki = p * dA[k, i]
+                for j in range(N):
+                    cik += dh[k, i, j] * v[j]
+                    cki += dh[i, k, j] * v[j]
+                J[i, k] = h[i, k] + 0.5 * dt * (cik - cki) + 0.25 * dt * dt * K[i, k]
+        if not _lu_solve(J, G, dv):
+            return 2, it, res
+        for i in range(N):
+            v[i] -= dv[i]
+    else:
+        return 1, maxit, res
+    # singular metric on the path: h must stay positive definite
+    hc = np.empty(N)
+    if not chol_solve(h, G, hc, 1e-10):
+        return 2, it, res
+    M = np.empty((NQ, NQ))
+    metric(m, P, M)
+    s = p
+    for i in range(N):
+        s -= M[XQ[i], 1] * v[i]
+    nu[0] += dt * s / M[1, 1]
+    for i in range(N):
+        x[i] += dt * v[i]
+        y[i] += dt * rx[i]
+    return 0, it, res
+
+
+@njit(cache=True, nogil=True)
+def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work):
+    """One step of the paper's discrete Routh scheme (eqs. 38-45): R_d(x_n, x_n+1) =
+    dt [1/2 v.h(x_n).v + p A(x_n).v - V_p(x_n)], v = (x_n+1 - x_n)/dt (first order).
+    Newton on the exact Jacobian. Updates x, y, nu in place."""
+    h = np.empty((N, N))
+    dh = np.empty((N, N, N))
+    A = np.empty(N)
+    dA = np.empty((N, N))
+    g = np.empty(N)
+    rx = np.empty(N)
+    G = np.empty(N)
+    dv = np.empty(N)
+    J = np.empty((N, N))
+    v = work
+    reduced_all(x, P, p, h, dh, A, dA, g)
+    ysc = 0.0
+    for i in range(N):
+        ysc = max(ysc, abs(y[i]))
+    ysc = max(ysc, 1e-300)
+    res = np.inf
+    for it in range(maxit):
+        _rx(v, p, dh, dA, g, rx)
+        res = 0.0
+        for i in range(N):
+            s = p * A[i] - dt * rx[i] - y[i]
+            for j in range(N):
+                s += h[i, j] * v[j]
+            G[i] = s
+            res = max(res, abs(s))
+        res /= ysc
+        if not np.isfinite(res):
+            return 3, it, res
+        if res <= tol:
+            break
+        for k in range(N):
+            for j in range(N):
+                c = p * dA[j, k]
+                for l in range(N):
+                    c += dh[k, j, l] * v[l]
+                J[k, j] = h[k, j] - dt * c
+        if not _lu_solve(J, G, dv):
+            return 2, it, res
+        for i in range(N):
+            v[i] -= dv[i]
+    else:
+        return 1, maxit, res
+    hc = np.empty(N)
+    if not chol_solve(h, G, hc, 1e-10):
+        return 2, it, res
+    M = np.empty((NQ, NQ))
+    metric(x, P, M)
+    s = p
+    for i in range(N):
+        s -= M[XQ[i], 1] * v[i]
+    nu[0] += dt * s / M[1, 1]
+    for i in range(N):
+        y[i] = p * A[i]
+        for j in range(N):
+            y[i] += h[i, j] * v[j]
+        x[i] += dt * v[i]
+    return 0, it, res
+
+
+@njit(cache=True, nogil=True)
+def integrate_reduced(kind, gammas, x, y, nu, P, p, dt, nsteps, save_every, X, Y, NU, tol, maxit, work):
+    """The one loop: nsteps steps of a method (kind 0: composition of midpoint steps with
+    coefficients gammas; kind 1: the paper's discrete Routh scheme), saving every save_every
+    steps into X, Y, NU (row 0 is the initial state). Returns (status, step, residual,
+    rows written); on failure the state and rows before the failing step are kept. work holds
+    the Newton start (the last velocity) and is updated: it is part of the state for resuming."""
+    X[0, :] = x
+    Y[0, :] = y
+    NU[0] = nu[0]
+    row = 1
+    for n in range(nsteps):
+        if kind == 0:
+            for c in range(gammas.shape[0]):
+                st, it, res = step_midpoint(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work)
+                if st != 0:
+                    return st, n, res, row
+        else:
+            st, it, res = step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work)
+            if st != 0:
+                return st, n, res, row
+        if (n + 1) % save_every == 0:
+            X[row, :] = x
+            Y[row, :] = y
+            NU[row] = nu[0]
+            row += 1
+    return 0, nsteps, 0.0, row
+
+
+@njit(cache=True, nogil=True)
+def step_full_midpoint(q, pi, P, dt, tol, maxit, work):
+    """Variational midpoint for the unreduced Lagrangian 1/2 qd.M.qd - V in q = (r, nu, ...):
+    pi = M qd. The nu-momentum pi[1] is updated by dt * dL/dnu = 0 exactly."""
+    M = np.empty((NQ, NQ))
+    dM = np.empty((N, NQ, NQ))
+    dV = np.empty(N)
+    H = np.empty((N, N))
+    G = np.empty(NQ)
+    J = np.empty((NQ, NQ))
+    dw = np.empty(NQ)
+    lq = np.empty(NQ)
+    mx = np.empty(N)
+    w = work
+    sc = 0.0
+    for i in range(NQ):
+        sc = max(sc, abs(pi[i]))
+    sc = max(sc, 1e-300)
+    res = np.inf
+    for it in range(maxit):
+        for i in range(N):
+            mx[i] = q[XQ[i]] + 0.5 * dt * w[XQ[i]]
+        metric(mx, P, M)
+        metric_d1(mx, P, dM)
+        potential_d1(mx, P, dV)
+        for i in range(NQ):
+            lq[i] = 0.0
+        for k in range(N):
+            s = -dV[k]
+            for i in range(NQ):
+                for j in range(NQ):
+                    s += 0.5 * dM[k, i, j] * w[i] * w[j]
+            lq[XQ[k]] = s
+        res = 0.0
+        for i in range(NQ):
+            s = -0.5 * dt * lq[i] - pi[i]
+            for j in range(NQ):
+                s += M[i, j] * w[j]
+            G[i] = s
+            res = max(res, abs(s))
+        res /= sc
+        if not np.isfinite(res):
+            return 3, it, res
+        if res <= tol:
+            break
+        potential_d2(mx, P, H)
+        for i in range(NQ):
+            for j in range(NQ):
+                J[i, j] = M[i, j]
+        for kx in range(N):
+            k = XQ[kx]
+            for i in range(NQ):
+                cik = 0.0
+                for j in range(NQ):
+                    cik += dM[kx, i, j] * w[j]
+                J[i, k] += 0.5 * dt * cik
+                J[k, i] -= 0.5 * dt * cik
+        for a in range(N):
+            for b in range(N):
+                J[XQ[a], XQ[b]] += 0.25 * dt * dt * H[a, b]
+        if not _lu_solve(J, G, dw):
+            return 2, it, res
+        for i in range(NQ):
+            w[i] -= dw[i]
+    else:
+        return 1, maxit, res
+    for i in range(NQ):
+        q[i] += dt * w[i]
+        pi[i] += dt * lq[i]
+    return 0, it, res
+
+
+@njit(cache=True, nogil=True)
+def integrate_full(gammas, q, pi, P, dt, nsteps, save_every, Q, PI, tol, maxit, work):
+    """The loop for the unreduced midpoint (composed with gammas)."""
+    Q[0, :] = q
+    PI[0, :] = pi
+    row = 1
+    for n in range(nsteps):
+        for c in range(gammas.shape[0]):
+            st, it, res = step_full_midpoint(q, pi, P, gammas[c] * dt, tol, maxit, work)
+            if st != 0:
+                return st, n, res, row
+        if (n + 1) % save_every == 0:
+            Q[row, :] = q
+            PI[row, :] = pi
+            row += 1
+    return 0, nsteps, 0.0, row
 '''

@@ -1,0 +1,10 @@
+"""Discrete variational integrators (the paper's scheme and better ones), one simulation loop,
+reference integrators."""
+
+from .base import STATUS, Method
+from .methods import (METHODS, Composition, DiscreteRouth, Midpoint, Reference, UnreducedMidpoint, get_method)
+from .simulate import SimulationError, simulate
+from .trajectory import Trajectory, load_trajectory
+
+__all__ = ["STATUS", "Method", "METHODS", "Composition", "DiscreteRouth", "Midpoint", "Reference",
+           "UnreducedMidpoint", "get_method", "SimulationError", "simulate", "Trajectory", "load_trajectory"]

@@ -1,0 +1,71 @@
+"""The methods: the paper's discrete Routh scheme, the variational midpoint rule, its
+symmetric compositions of orders 4, 6 and 8, the unreduced midpoint, and the reference."""
+
+from __future__ import annotations
+
+from .base import Method
+
+__all__ = ["DiscreteRouth", "Midpoint", "Composition", "UnreducedMidpoint", "Reference", "METHODS", "get_method"]
+
+#: The paper's scheme (eqs. 38–45, 83): R_d(x_n, x_{n+1}) = Δt[½vᵀh(x_n)v + pA(x_n)·v − V_p(x_n)],
+#: v = (x_{n+1} − x_n)/Δt. Symplectic, first order, not symmetric.
+DiscreteRouth = Method("DiscreteRouth", "reduced", "discrete_routh", (1.0,), 1, False, True,
+                       "Sanyal, Bloch & McClamroch 2004, eqs. (38)-(45), (83)")
+
+#: L_d = Δt R((x₀+x₁)/2, (x₁−x₀)/Δt): symmetric, symplectic, order 2.
+Midpoint = Method("Midpoint", "reduced", "midpoint", (1.0,), 2, True, True, "Marsden & West 2001, §2.6")
+
+_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+#: Symmetric compositions of the midpoint rule. Order 4: the triple jump (Yoshida 1990,
+#: Suzuki 1990); orders 6 and 8: Kahan & Li 1997, as tabulated in Hairer, Lubich & Wanner,
+#: Geometric Numerical Integration (2006), §V.3.2, eqs. (3.11) (p6s9) and (3.12) (p8s15).
+_P6S9 = (0.39216144400731413928, 0.33259913678935943860, -0.70624617255763935981, 0.08221359629355080023,
+         0.79854399093482996340)
+_P8S15 = (0.74167036435061295345, -0.40910082580003159400, 0.19075471029623837995, -0.57386247111608226666,
+          0.29906418130365592384, 0.33462491824529818378, 0.31529309239676659663, -0.79688793935291635402)
+
+
+def _sym(half):
+    return tuple(half) + tuple(reversed(half[:-1]))
+
+
+COMPOSITIONS = {
+    4: ((_TRIPLE, -(2.0 ** (1.0 / 3.0)) * _TRIPLE, _TRIPLE), "Yoshida 1990 / Suzuki 1990 (triple jump)"),
+    6: (_sym(_P6S9), "Kahan & Li 1997, p6s9 (HLW §V.3.2, eq. 3.11)"),
+    8: (_sym(_P8S15), "Kahan & Li 1997, p8s15 (HLW §V.3.2, eq. 3.12)"),
+}
+
+
+def Composition(order: int = 4) -> Method:
+    """The symmetric composition of :data:`Midpoint` of the given order (4, 6 or 8)."""
+    if order not in COMPOSITIONS:
+        raise ValueError(f"Composition(order={order!r}): order must be 4, 6 or 8")
+    g, ref = COMPOSITIONS[order]
+    return Method(f"Composition{order}", "reduced", "midpoint", g, order, True, True, ref)
+
+
+#: The variational midpoint of the unreduced Lagrangian in q = (r, ν, attitude, shape…): an
+#: independent cross-check of the reduced methods (it conserves p = π_ν to rounding).
+UnreducedMidpoint = Method("UnreducedMidpoint", "full", "midpoint", (1.0,), 2, True, True,
+                           "Marsden & West 2001; Noether: the ν-momentum is an exact invariant")
+
+#: SciPy DOP853 on the unreduced Euler–Lagrange equations (test oracle).
+Reference = Method("Reference", "reference", "", (1.0,), 8, False, False, "Hairer, Nørsett & Wanner, DOP853")
+
+METHODS = {
+    "discrete_routh": DiscreteRouth, "paper": DiscreteRouth,
+    "midpoint": Midpoint,
+    "composition4": Composition(4), "composition6": Composition(6), "composition8": Composition(8),
+    "unreduced_midpoint": UnreducedMidpoint,
+    "reference": Reference,
+}
+
+
+def get_method(method) -> Method:
+    """A :class:`Method` from itself or its name (case and '-' insensitive)."""
+    if isinstance(method, Method):
+        return method
+    key = str(method).lower().replace("-", "_")
+    if key not in METHODS:
+        raise ValueError(f"simulate(method={method!r}): unknown method; expected one of {sorted(METHODS)}")
+    return METHODS[key]

@@ -1,0 +1,208 @@
+"""The one simulation loop: initial data, chunked compiled stepping, status, files, resume.
+
+``simulate`` owns stepping, saving and failure handling for every method; methods only
+declare their discrete Lagrangian (``routhlab.integrators.methods``). A long run with ``out=``
+writes its netCDF file after every chunk, atomically (temporary file, then rename), so an
+interrupt (Ctrl-C or kill) leaves a valid file holding every finished chunk and a checkpoint
+of the exact integrator state; ``resume=True`` continues from it to a result bitwise identical
+to an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..mechanics.core import mechanics
+from ..model.core import Model, ModelError
+from .base import STATUS, Method
+from .methods import get_method
+from .trajectory import Trajectory, load_trajectory
+
+__all__ = ["simulate", "SimulationError"]
+
+
+class SimulationError(RuntimeError):
+    """A simulation stopped early (raised only with ``raise_on_failure=True``)."""
+
+    def __init__(self, message, trajectory):
+        super().__init__(message)
+        self.trajectory = trajectory
+
+
+def _vec(name, v, n, names):
+    a = np.asarray(v, dtype=float).ravel()
+    if a.shape != (n,):
+        raise ValueError(f"simulate({name}=...): {name} must have {n} entries {names} (got {a.size})")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"simulate({name}={a.tolist()}): {name} must be finite")
+    return a
+
+
+def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: float | None = None, *,
+             t_end: float, dt: float, method="midpoint", save_every: int = 1, nu0: float = 0.0,
+             tol: float = 1e-15, max_newton: int = 50, out: str | Path | None = None, resume: bool = False,
+             chunk_steps: int | None = None, raise_on_failure: bool = False, progress=None) -> Trajectory:
+    """Integrate the reduced (or, for the unreduced methods, the full) dynamics.
+
+    Arguments
+    ---------
+    model: the system. x0, xdot0: reduced coordinates and their rates (model order
+        (r, attitude, shape…)); nu_dot0 (paper §7: the momentum follows from eq. 47) or
+        momentum p (then ν̇₀ follows from the reconstruction). t_end, dt: in the model's time unit.
+    method: a :class:`Method` or its name (``discrete_routh`` — the paper's scheme —,
+        ``midpoint``, ``composition4/6/8``, ``unreduced_midpoint``, ``reference``).
+    save_every: keep every k-th step. tol, max_newton: Newton stopping rule (scaled residual).
+    out: netCDF file written chunk by chunk; resume: continue the run stored in ``out``.
+    raise_on_failure: raise :class:`SimulationError` instead of returning a failed status.
+    progress: a callable (done_steps, total_steps) called after each chunk.
+
+    Returns a :class:`Trajectory`; a failed Newton solve or a singular metric stops the run
+    with its status, step, time and residual, keeping everything computed before.
+    """
+    if not isinstance(model, Model):
+        raise ModelError(f"simulate(model=...): expected a routhlab Model (got {type(model).__name__})")
+    m = get_method(method)
+    mech = mechanics(model)
+    n = model.n
+    dt = float(dt)
+    t_end = float(t_end)
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"simulate(dt={dt!r}): dt must be > 0")
+    if not (t_end >= 0 and math.isfinite(t_end)):
+        raise ValueError(f"simulate(t_end={t_end!r}): t_end must be >= 0")
+    save_every = int(save_every)
+    if save_every < 1:
+        raise ValueError(f"simulate(save_every={save_every!r}): save_every must be >= 1")
+    nsteps = int(round(t_end / dt))
+    if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end):
+        raise ValueError(f"simulate(t_end={t_end}, dt={dt}): t_end must be a whole number of steps "
+                         f"(t_end/dt = {t_end / dt:.6g})")
+    if resume:
+        if out is None or not Path(out).is_file():
+            raise ValueError(f"simulate(resume=True): needs an existing out= file (got {out!r})")
+        return _resume(mech, m, Path(out), nsteps, save_every, tol, max_newton, chunk_steps, progress,
+                       raise_on_failure)
+    x0 = _vec("x0", x0, n, model.coordinates)
+    xd0 = _vec("xdot0", xdot0, n, model.coordinates)
+    if (nu_dot0 is None) == (momentum is None):
+        raise ValueError("simulate: give exactly one of nu_dot0= or momentum=")
+    mech._config("simulate(x0=...)", x0)
+    if nu_dot0 is not None:
+        qd = np.insert(xd0, 1, float(nu_dot0))
+        p = mech.momentum(np.insert(x0, 1, nu0), qd)
+    else:
+        p = float(momentum)
+    red = mech.reduce(p)
+    nud0 = red.nu_dot(x0, xd0)
+    meta = dict(model=model, method=m, dt=dt, p=p, save_every=save_every, nsteps=nsteps, tol=tol,
+                max_newton=max_newton)
+    if m.kind == "reference":
+        from .reference import integrate_reference
+
+        traj = integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every)
+        if out is not None:
+            traj.to_netcdf(out)
+        return traj
+    if m.kind == "reduced":
+        state = {"x": x0.copy(), "y": red.canonical_momentum(x0, xd0), "nu": np.array([float(nu0)]),
+                 "work": xd0.copy()}
+    else:
+        q0 = np.insert(x0, 1, float(nu0))
+        qd = np.insert(xd0, 1, nud0)
+        state = {"q": q0, "pi": mech.inertia(q0) @ qd, "work": qd.copy()}
+    return _run(mech, m, meta, state, 0, None, out, chunk_steps, progress, raise_on_failure)
+
+
+def _run(mech, m: Method, meta, state, done: int, previous, out, chunk_steps, progress, raise_on_failure):
+    k = mech.kernels
+    n = mech.model.n
+    nsteps, save_every = meta["nsteps"], meta["save_every"]
+    if chunk_steps is None:
+        chunk_steps = nsteps if out is None else max(save_every, (200_000 // save_every) * save_every)
+    chunk_steps = max(save_every, (int(chunk_steps) // save_every) * save_every)
+    rows = [] if previous is None else [previous]
+    gam = m.gamma_array
+    status, fail_step, residual = 0, None, 0.0
+    first = previous is None
+    while done < nsteps or first:
+        steps = min(chunk_steps, nsteps - done)
+        nrow = steps // save_every + 1
+        if m.kind == "reduced":
+            X, Y, NU = np.empty((nrow, n)), np.empty((nrow, n)), np.empty(nrow)
+            kind = 0 if m.lagrangian == "midpoint" else 1
+            st, step, res, written = k.integrate_reduced(kind, gam, state["x"], state["y"], state["nu"], mech.P,
+                                                         meta["p"], meta["dt"], steps, save_every, X, Y, NU,
+                                                         meta["tol"], meta["max_newton"], state["work"])
+            chunk = {"x": X[:written], "y": Y[:written], "nu": NU[:written]}
+        else:
+            Q, PI = np.empty((nrow, n + 1)), np.empty((nrow, n + 1))
+            st, step, res, written = k.integrate_full(gam, state["q"], state["pi"], mech.P, meta["dt"], steps,
+                                                      save_every, Q, PI, meta["tol"], meta["max_newton"],
+                                                      state["work"])
+            chunk = {"q": Q[:written], "pi": PI[:written]}
+        idx = done // save_every + np.arange(written)
+        chunk["time"] = idx * (save_every * meta["dt"])
+        if not first:  # row 0 of a chunk repeats the last saved state
+            chunk = {key: v[1:] for key, v in chunk.items()}
+        rows.append(chunk)
+        first = False
+        if st != 0:
+            status, fail_step, residual = st, done + step, res
+            done += step
+            break
+        done += steps
+        if out is not None:
+            _traj(mech, m, meta, rows, done, state, status, fail_step, residual).to_netcdf(out)
+        if progress is not None:
+            progress(done, nsteps)
+        if steps == 0:
+            break
+    traj = _traj(mech, m, meta, rows, done, state, status, fail_step, residual)
+    if out is not None:
+        traj.to_netcdf(out)
+    if status != 0 and raise_on_failure:
+        raise SimulationError(traj.message, traj)
+    return traj
+
+
+def _traj(mech, m, meta, rows, done, state, status, fail_step, residual) -> Trajectory:
+    cat = {key: np.concatenate([r[key] for r in rows]) for key in rows[0]}
+    dt = meta["dt"]
+    if status == 0:
+        msg = f"completed {done} steps (t = {done * dt:.6g})"
+    else:
+        t = fail_step * dt
+        hint = {1: "reduce dt or use a higher-order method",
+                2: "the metric is singular here (massless links collinear): regularise the model "
+                   "(hinge_mass, link_mass) or treat the configuration as locked",
+                3: "the state became non-finite"}[status]
+        msg = (f"{STATUS[status]} at step {fail_step}, t={t:.6g}, |residual|={residual:.1e}; {hint}. "
+               f"Everything before is kept ({done} steps).")
+    return Trajectory.from_states(mech, m, meta, cat, status=STATUS[status], message=msg, steps_done=done,
+                                  checkpoint={k: np.array(v, copy=True) for k, v in state.items()})
+
+
+def _resume(mech, m, path, nsteps, save_every, tol, max_newton, chunk_steps, progress, raise_on_failure):
+    prev = load_trajectory(path)
+    a = prev.attrs
+    if a["model_key"] != mech.model.key:
+        raise ValueError(f"simulate(resume=True): {path} holds a run of another model (key {a['model_key']})")
+    if a["method"] != m.name or float(a["dt"]) != prev.dt or int(a["save_every"]) != save_every:
+        raise ValueError(f"simulate(resume=True): {path} was run with method={a['method']}, dt={a['dt']}, "
+                         f"save_every={a['save_every']}; resume with the same settings")
+    if prev.status not in ("ok",):
+        raise ValueError(f"simulate(resume=True): the stored run ended with status {prev.status!r}; it cannot continue")
+    done = int(a["steps_done"])
+    meta = dict(model=mech.model, method=m, dt=prev.dt, p=float(a["p"]), save_every=save_every, nsteps=nsteps,
+                tol=tol, max_newton=max_newton)
+    state = {k: np.array(v, dtype=float) for k, v in prev.checkpoint.items()}
+    previous = prev.raw_rows()
+    if done >= nsteps:
+        return prev
+    return _run(mech, m, meta, state, done, previous, path, chunk_steps, progress, raise_on_failure)
