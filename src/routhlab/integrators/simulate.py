@@ -46,7 +46,7 @@ def _vec(name, v, n, names):
 
 def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: float | None = None, *,
              t_end: float, dt: float, method="midpoint", save_every: int = 1, nu0: float = 0.0,
-             tol: float = 1e-15, max_newton: int = 50, out: str | Path | None = None, resume: bool = False,
+             tol: float = 1e-15, max_newton: int = 30, out: str | Path | None = None, resume: bool = False,
              chunk_steps: int | None = None, raise_on_failure: bool = False, progress=None) -> Trajectory:
     """Integrate the reduced (or, for the unreduced methods, the full) dynamics.
 

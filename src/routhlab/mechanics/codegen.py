@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "3"
+CODEGEN_VERSION = "5"
 
 
 def cache_dir() -> Path:
@@ -104,6 +104,16 @@ def generate_source(model: Model, symbolic=None) -> str:
                 tg.append(f"dM[{k}, {i}, {j}]")
                 ex.append(sp.diff(M[min(i, j), max(i, j)], s))
     add("metric_d1", "x, P, dM", tg, ex)
+    tg, ex = [], []
+    for k in range(n):
+        for l in range(k, n):
+            for i in range(nq):
+                for j in range(i, nq):
+                    e = sp.diff(M[i, j], S.x[k], S.x[l])
+                    for (a, b, c, d) in {(k, l, i, j), (l, k, i, j), (k, l, j, i), (l, k, j, i)}:
+                        tg.append(f"d2M[{a}, {b}, {c}, {d}]")
+                        ex.append(e)
+    add("metric_d2", "x, P, d2M", tg, ex)
     # basic: M, ∇V, ∇g_νν and V in one CSE (the hot path of the reduced quantities)
     tg = [f"M[{i}, {j}]" for i in range(nq) for j in range(nq)] + [f"dV[{i}]" for i in range(n)] + \
          [f"dg[{i}]" for i in range(n)] + ["_V"]
@@ -384,6 +394,43 @@ def _rx(v, p, dh, dA, g, out):
 
 
 @njit(cache=True, nogil=True)
+def _rx_m(x, P, p, v, K):
+    """S[k, j] = d R_x,k / d x_j = 1/2 v.(d_jk h).v + p v.(d_jk A) - d_jk V_p, from the second
+    derivatives of M (h and A are Schur-complement and quotient forms of its blocks). On entry K
+    holds the Hessian of V_p; on exit S."""
+    M = np.empty((NQ, NQ))
+    dM = np.empty((N, NQ, NQ))
+    d2M = np.empty((N, N, NQ, NQ))
+    metric(x, P, M)
+    metric_d1(x, P, dM)
+    metric_d2(x, P, d2M)
+    g = M[1, 1]
+    av = 0.0
+    for i in range(N):
+        av += M[XQ[i], 1] * v[i]
+    ajv = np.zeros(N)
+    for jj in range(N):
+        for i in range(N):
+            ajv[jj] += dM[jj, XQ[i], 1] * v[i]
+    for kk in range(N):
+        gk = dM[kk, 1, 1]
+        for jj in range(N):
+            gj = dM[jj, 1, 1]
+            gjk = d2M[jj, kk, 1, 1]
+            ajkv = 0.0
+            Gjk = 0.0
+            for i in range(N):
+                ajkv += d2M[jj, kk, XQ[i], 1] * v[i]
+                for l in range(N):
+                    Gjk += d2M[jj, kk, XQ[i], XQ[l]] * v[i] * v[l]
+            hv = (0.5 * Gjk - (ajkv * av + ajv[kk] * ajv[jj]) / g
+                  + (ajv[kk] * av * gj + ajv[jj] * av * gk + 0.5 * av * av * gjk) / (g * g)
+                  - av * av * gj * gk / (g * g * g))
+            Av = (ajkv / g - (ajv[kk] * gj + ajv[jj] * gk + av * gjk) / (g * g) + 2.0 * av * gj * gk / (g * g * g))
+            K[kk, jj] = hv + p * Av - K[kk, jj]
+
+
+@njit(cache=True, nogil=True)
 def _lu_solve(J, b, out):
     """Solve J out = b by Gaussian elimination with partial pivoting; False if singular."""
     n = J.shape[0]
@@ -441,6 +488,7 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
         ysc = max(ysc, abs(y[i]))
     ysc = max(ysc, 1e-300)
     res = np.inf
+    prev = np.inf
     for it in range(maxit):
         for i in range(N):
             m[i] = x[i] + 0.5 * dt * v[i]
@@ -456,9 +504,12 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
         res /= ysc
         if not np.isfinite(res):
             return 3, it, res
-        if res <= tol:
+        # converged, or stalled at the rounding floor of the residual
+        if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):
             break
+        prev = res
         amended_hessian(m, P, p, K)
+        _rx_m(m, P, p, v, K)
         for i in range(N):
             for k in range(N):
                 cik = p * dA[i, k]
@@ -466,9 +517,9 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
                 for j in range(N):
                     cik += dh[k, i, j] * v[j]
                     cki += dh[i, k, j] * v[j]
-                J[i, k] = h[i, k] + 0.5 * dt * (cik - cki) + 0.25 * dt * dt * K[i, k]
+                J[i, k] = h[i, k] + 0.5 * dt * (cik - cki) - 0.25 * dt * dt * K[i, k]
         if not _lu_solve(J, G, dv):
-            return 2, it, res
+            return 1, it, res
         for i in range(N):
             v[i] -= dv[i]
     else:
@@ -510,6 +561,7 @@ def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work):
         ysc = max(ysc, abs(y[i]))
     ysc = max(ysc, 1e-300)
     res = np.inf
+    prev = np.inf
     for it in range(maxit):
         _rx(v, p, dh, dA, g, rx)
         res = 0.0
@@ -522,8 +574,10 @@ def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work):
         res /= ysc
         if not np.isfinite(res):
             return 3, it, res
-        if res <= tol:
+        # converged, or stalled at the rounding floor of the residual
+        if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):
             break
+        prev = res
         for k in range(N):
             for j in range(N):
                 c = p * dA[j, k]
@@ -531,7 +585,7 @@ def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work):
                     c += dh[k, j, l] * v[l]
                 J[k, j] = h[k, j] - dt * c
         if not _lu_solve(J, G, dv):
-            return 2, it, res
+            return 1, it, res
         for i in range(N):
             v[i] -= dv[i]
     else:
@@ -595,12 +649,14 @@ def step_full_midpoint(q, pi, P, dt, tol, maxit, work):
     dw = np.empty(NQ)
     lq = np.empty(NQ)
     mx = np.empty(N)
+    d2M = np.empty((N, N, NQ, NQ))
     w = work
     sc = 0.0
     for i in range(NQ):
         sc = max(sc, abs(pi[i]))
     sc = max(sc, 1e-300)
     res = np.inf
+    prev = np.inf
     for it in range(maxit):
         for i in range(N):
             mx[i] = q[XQ[i]] + 0.5 * dt * w[XQ[i]]
@@ -625,9 +681,19 @@ def step_full_midpoint(q, pi, P, dt, tol, maxit, work):
         res /= sc
         if not np.isfinite(res):
             return 3, it, res
-        if res <= tol:
+        # converged, or stalled at the rounding floor of the residual
+        if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):
             break
+        prev = res
         potential_d2(mx, P, H)
+        metric_d2(mx, P, d2M)
+        for a in range(N):
+            for b in range(N):
+                s2 = -H[a, b]
+                for i in range(NQ):
+                    for j in range(NQ):
+                        s2 += 0.5 * d2M[a, b, i, j] * w[i] * w[j]
+                H[a, b] = s2
         for i in range(NQ):
             for j in range(NQ):
                 J[i, j] = M[i, j]
@@ -641,9 +707,9 @@ def step_full_midpoint(q, pi, P, dt, tol, maxit, work):
                 J[k, i] -= 0.5 * dt * cik
         for a in range(N):
             for b in range(N):
-                J[XQ[a], XQ[b]] += 0.25 * dt * dt * H[a, b]
+                J[XQ[a], XQ[b]] -= 0.25 * dt * dt * H[a, b]
         if not _lu_solve(J, G, dw):
-            return 2, it, res
+            return 1, it, res
         for i in range(NQ):
             w[i] -= dw[i]
     else:
