@@ -137,3 +137,12 @@ def paper_comparison(radius: float = 1.0, length: float = 0.005, hinge_mass: flo
             row[key] = rec
         rows.append(row)
     return rows
+
+
+#: The four simulations of the paper's §7 (nondimensional, ε = 0.005): x₀, x'₀, ν'₀.
+SECTION7_CASES = {
+    "x2": ([1.0, 0.0, math.pi], [0.0, 0.01, -0.01], 1.0000375),
+    "x4": ([1.0, math.pi / 6, math.pi / 6], [0.0, 0.01, -0.01], 0.9935352),
+    "x1": ([1.0, 0.01, -0.005], [0.0, 0.0, 0.0], 0.9925466),
+    "x3": ([1.0, math.pi + 0.01, math.pi - 0.005], [0.0, 0.0, 0.0], 1.00754715),
+}

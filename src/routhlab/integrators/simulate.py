@@ -157,8 +157,8 @@ def _run(mech, m: Method, meta, state, done: int, previous, out, chunk_steps, pr
             done += step
             break
         done += steps
-        if out is not None:
-            _traj(mech, m, meta, rows, done, state, status, fail_step, residual).to_netcdf(out)
+        if out is not None and done < nsteps:
+            _traj(mech, m, meta, rows, done, state, status, fail_step, residual, partial=True).to_netcdf(out)
         if progress is not None:
             progress(done, nsteps)
         if steps == 0:
@@ -171,9 +171,14 @@ def _run(mech, m: Method, meta, state, done: int, previous, out, chunk_steps, pr
     return traj
 
 
-def _traj(mech, m, meta, rows, done, state, status, fail_step, residual) -> Trajectory:
+def _traj(mech, m, meta, rows, done, state, status, fail_step, residual, partial=False) -> Trajectory:
     cat = {key: np.concatenate([r[key] for r in rows]) for key in rows[0]}
     dt = meta["dt"]
+    if partial:
+        msg = (f"partial: {done} of {meta['nsteps']} steps done (t = {done * dt:.6g}); continue with "
+               f"resume=True (routhlab simulate ... --resume)")
+        return Trajectory.from_states(mech, m, meta, cat, status="partial", message=msg, steps_done=done,
+                                      checkpoint={k: np.array(v, copy=True) for k, v in state.items()})
     if status == 0:
         msg = f"completed {done} steps (t = {done * dt:.6g})"
     else:
@@ -196,7 +201,7 @@ def _resume(mech, m, path, nsteps, save_every, tol, max_newton, chunk_steps, pro
     if a["method"] != m.name or float(a["dt"]) != prev.dt or int(a["save_every"]) != save_every:
         raise ValueError(f"simulate(resume=True): {path} was run with method={a['method']}, dt={a['dt']}, "
                          f"save_every={a['save_every']}; resume with the same settings")
-    if prev.status not in ("ok",):
+    if prev.status not in ("ok", "partial"):
         raise ValueError(f"simulate(resume=True): the stored run ended with status {prev.status!r}; it cannot continue")
     done = int(a["steps_done"])
     meta = dict(model=mech.model, method=m, dt=prev.dt, p=float(a["p"]), save_every=save_every, nsteps=nsteps,

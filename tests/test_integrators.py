@@ -1,0 +1,238 @@
+"""Variational integrators (issue 5): declared orders measured on nonlinear problems,
+symplecticity, reversibility, exact momentum, bounded energy, agreement with the DOP853
+reference, files, interrupt/resume and failures."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import routhlab as rl
+from routhlab.equilibria.hinged_pair import SECTION7_CASES
+from routhlab.integrators import Composition, DiscreteRouth, Midpoint, get_method, load_trajectory, simulate
+
+PAPER = rl.models.hinged_pair(length=0.005, metric="paper")
+HINGE = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+# nonlinear test problems: shape rates 0.3/−0.2 (30× the paper's perturbation)
+PROBLEMS = {"paper": (PAPER, [1, 0, np.pi], [0, 0.3, -0.2], 1.0000375),
+            "hinge_mass": (HINGE, [1, 0, np.pi], [0, 0.3, -0.2], 1.0)}
+T = 4.0
+ORDER_PLAN = [  # (problem, method, step sizes in the asymptotic range)
+    ("paper", "discrete_routh", [0.004, 0.002, 0.001]),
+    ("paper", "midpoint", [0.04, 0.02, 0.01]),
+    ("paper", "composition4", [0.04, 0.02, 0.01]),
+    ("paper", "composition6", [0.05, 0.04, 0.025]),
+    ("paper", "composition8", [0.08, 0.0625, 0.05]),
+    ("paper", "unreduced_midpoint", [0.04, 0.02, 0.01]),
+    ("hinge_mass", "discrete_routh", [0.002, 0.001, 0.0005]),
+    ("hinge_mass", "midpoint", [0.04, 0.02, 0.01]),
+    ("hinge_mass", "composition4", [0.008, 0.005, 0.004]),
+    ("hinge_mass", "composition6", [0.02, 0.016, 0.01]),
+    ("hinge_mass", "composition8", [0.02, 0.016, 0.01]),
+]
+_REF = {}
+
+
+def reference(name):
+    if name not in _REF:
+        m, x0, xd0, nd = PROBLEMS[name]
+        _REF[name] = simulate(m, x0, xd0, nu_dot0=nd, t_end=T, dt=T / 400, method="reference")
+    return _REF[name]
+
+
+@pytest.mark.parametrize("problem, method, dts", ORDER_PLAN)
+def test_declared_order(problem, method, dts):
+    m, x0, xd0, nd = PROBLEMS[problem]
+    ref = reference(problem)
+    zr = np.concatenate([ref.x[-1], ref.xdot[-1]])
+    errs = []
+    for dt in dts:
+        tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=T, dt=dt, method=method)
+        assert tr.ok, tr.message
+        errs.append(np.max(np.abs(np.concatenate([tr.x[-1], tr.xdot[-1]]) - zr)))
+    slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    assert abs(slope - get_method(method).order) <= 0.15, (errs, slope)
+
+
+def _one_step(mech, method, z, p, dt):
+    n = mech.model.n
+    x, y = z[:n].copy(), z[n:].copy()
+    kind = 0 if method.lagrangian == "midpoint" else 1
+    X, Y, NU = np.empty((2, n)), np.empty((2, n)), np.empty(2)
+    red = mech.reduce(p)
+    work = red.velocity(x, y)
+    st, *_ = mech.kernels.integrate_reduced(kind, method.gamma_array, x, y, np.zeros(1), mech.P, p, dt, 1, 1, X, Y,
+                                            NU, 1e-16, 50, work)
+    assert st == 0
+    return np.concatenate([x, y])
+
+
+@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Composition(4)], ids=lambda m: m.name)
+def test_one_step_map_is_symplectic(method):
+    """JᵀΩJ = Ω for the Jacobian J of (x, y) ↦ (x', y'), by Richardson-extrapolated differences."""
+    mech = rl.mechanics(PAPER)
+    x0, xd0 = np.array([1.0, 0.1, np.pi - 0.2]), np.array([0.01, 0.3, -0.2])
+    p = mech.momentum(np.insert(x0, 1, 0), np.insert(xd0, 1, 1.0))
+    z0 = np.concatenate([x0, mech.reduce(p).canonical_momentum(x0, xd0)])
+    n2 = len(z0)
+    # energy-normalised variables: x_i/√h_ii and y_i·… so that Ω keeps unit entries (h_αα ≪ h_rr)
+    hd = np.sqrt(np.diag(mech.reduce(p).metric(x0)))
+    D = np.diag(np.concatenate([1 / hd, hd]))
+    dt = 0.05
+
+    def jac(eps):
+        J = np.empty((n2, n2))
+        for j in range(n2):
+            e = D[:, j] * eps
+            J[:, j] = (_one_step(mech, method, z0 + e, p, dt) - _one_step(mech, method, z0 - e, p, dt)) / (2 * eps)
+        return J
+
+    # D⁻¹ J D, Richardson-extrapolated (truncation ∝ ε⁴ is 1e-14 at ε = 1e-6; rounding ~1e-10)
+    Js = np.linalg.solve(D, (4 * jac(1e-6) - jac(2e-6)) / 3)
+    Om = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.eye(3), np.zeros((3, 3))]])
+    err = np.abs(Js.T @ Om @ Js - Om).max()
+    assert err < 1e-10 * max(1.0, np.abs(Js).max() ** 2)
+
+
+def test_symmetric_methods_are_reversible_and_discrete_routh_is_not():
+    mech = rl.mechanics(PAPER)
+    x0, xd0 = np.array([1.0, 0.1, np.pi - 0.2]), np.array([0.01, 0.3, -0.2])
+    p = mech.momentum(np.insert(x0, 1, 0), np.insert(xd0, 1, 1.0))
+    z0 = np.concatenate([x0, mech.reduce(p).canonical_momentum(x0, xd0)])
+    for method, symmetric in ((Midpoint, True), (Composition(6), True), (DiscreteRouth, False)):
+        z = z0.copy()
+        for _ in range(20):
+            z = _one_step(mech, method, z, p, 0.05)
+        for _ in range(20):
+            z = _one_step(mech, method, z, p, -0.05)
+        err = np.abs(z - z0).max()
+        assert (err < 1e-12) if symmetric else (err > 1e-6), (method.name, err)
+
+
+def test_exact_momentum():
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=10.0, dt=0.01, method="midpoint")
+    assert np.all(tr.momentum == tr.momentum[0])
+    tu = simulate(m, x0, xd0, nu_dot0=nd, t_end=10.0, dt=0.01, method="unreduced_midpoint")
+    assert np.abs(tu.momentum - tu.momentum[0]).max() <= 4e-15 * abs(tu.momentum[0])
+    # the reduced and unreduced midpoint rules agree (discrete Routh reduction of the same scheme)
+    np.testing.assert_allclose(tu.x, tr.x, atol=1e-10)
+    np.testing.assert_allclose(tu.nu, tr.nu, atol=1e-10)
+
+
+@pytest.mark.parametrize("model", [PAPER, HINGE], ids=["paper", "hinge_mass"])
+def test_energy_bounded_over_ten_thousand_orbits(model):
+    dt = 0.1 if model is PAPER else 0.02
+    steps_per_orbit = int(round(2 * np.pi / dt))
+    orbits = 10_000
+    tr = simulate(model, [1, 0, np.pi], [0, 0.01, -0.01], nu_dot0=1.0000375, t_end=orbits * steps_per_orbit * dt,
+                  dt=dt, method="composition4" if model is PAPER else "midpoint", save_every=steps_per_orbit)
+    assert tr.ok, tr.message
+    e = tr.energy - tr.energy[0]
+    assert np.abs(e).max() < 1e-10 * abs(tr.energy[0])
+    A = np.column_stack([np.ones_like(tr.time), tr.time])
+    coef, res, *_ = np.linalg.lstsq(A, e, rcond=None)
+    sigma = np.sqrt(res[0] / (len(e) - 2) / np.sum((tr.time - tr.time.mean()) ** 2))
+    assert abs(coef[1]) <= 3 * sigma + 1e-30
+    assert abs(coef[1]) * tr.time[-1] < 0.5 * np.abs(e).max() + 1e-300
+
+
+@pytest.mark.parametrize("case", sorted(SECTION7_CASES))
+def test_section7_cases_agree_with_reference(case):
+    x0, xd0, nd = SECTION7_CASES[case]
+    ref = simulate(PAPER, x0, xd0, nu_dot0=nd, t_end=4.0, dt=0.01, method="reference")
+    for method, tol in (("composition6", 1e-10), ("midpoint", 1e-5)):
+        tr = simulate(PAPER, x0, xd0, nu_dot0=nd, t_end=4.0, dt=0.01, method=method)
+        assert tr.ok
+        err = max(np.abs(tr.x - ref.x).max(), np.abs(tr.nu - ref.nu).max())
+        assert err < tol, (method, err)
+
+
+def test_hinge_mass_model_agrees_with_reference():
+    m, x0, xd0, nd = PROBLEMS["hinge_mass"]
+    ref = simulate(m, x0, xd0, nu_dot0=nd, t_end=4.0, dt=0.005, method="reference")
+    tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=4.0, dt=0.005, method="composition6")
+    ex, ev = float(np.abs(tr.x - ref.x).max()), float(np.abs(tr.xdot - ref.xdot).max())
+    assert ex < 1e-9 and ev < 1e-8 * np.abs(ref.xdot).max(), (ex, ev)
+
+
+def test_netcdf_file_layout(tmp_path):
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "run.nc"
+    tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", save_every=10, out=f)
+    import xarray as xr
+
+    with xr.open_dataset(f, engine="scipy") as ds:
+        assert ds["x"].dims == ("time", "coord") and list(ds["coord"].values) == ["r", "alpha", "beta"]
+        for v in ("xdot", "nu", "nu_dot", "energy", "momentum"):
+            assert v in ds
+        for a in ("model", "method", "dt", "status", "routhlab_version"):
+            assert a in ds.attrs
+        assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "Midpoint"
+        np.testing.assert_array_equal(ds["x"].values, tr.x)
+    assert len(tr.time) == 11
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_interrupt_and_resume_are_bitwise_identical(tmp_path):
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    kw = dict(nu_dot0=nd, t_end=400.0, dt=0.005, method="composition4", save_every=100)
+    full = simulate(m, x0, xd0, out=tmp_path / "full.nc", chunk_steps=2000, **kw)
+    part = tmp_path / "part.nc"
+    code = (f"import numpy as np, routhlab as rl\nfrom routhlab.integrators import simulate\n"
+            f"simulate(rl.models.hinged_pair(length=0.005, metric='paper'), {x0!r}, {xd0!r}, out={str(part)!r}, "
+            f"chunk_steps=2000, **{kw!r})\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], env=os.environ.copy())
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        if part.exists():
+            try:
+                if int(load_trajectory(part).attrs["steps_done"]) >= 6000:
+                    break
+            except Exception:
+                pass
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    killed = load_trajectory(part)
+    assert killed.status == "partial" and int(killed.attrs["steps_done"]) < 80000
+    resumed = simulate(m, x0, xd0, out=part, resume=True, chunk_steps=2000, **kw)
+    assert resumed.status == "ok"
+    for name in ("time", "x", "xdot", "nu", "nu_dot", "energy", "momentum"):
+        np.testing.assert_array_equal(getattr(resumed, name), getattr(full, name))
+    again = load_trajectory(part)
+    np.testing.assert_array_equal(again.x, full.x)
+
+
+def test_singular_metric_on_the_path_stops_with_status_and_keeps_the_past(tmp_path):
+    """The physical massless pair driven into the collinear configuration."""
+    m = rl.models.hinged_pair(length=0.005)
+    f = tmp_path / "fail.nc"
+    tr = simulate(m, [1.0, 0.0, np.pi - 0.02], [0.0, 0.0, 0.05], nu_dot0=1.0, t_end=2.0, dt=0.01, method="midpoint",
+                  out=f, chunk_steps=10)
+    assert tr.status in ("singular metric", "newton failed")
+    assert "at step" in tr.message and "t=" in tr.message
+    assert 0 < len(tr.time) < 201 and np.all(np.isfinite(tr.x))
+    back = load_trajectory(f)
+    assert back.status == tr.status and len(back.time) == len(tr.time)
+    with pytest.raises(rl.integrators.SimulationError):
+        simulate(m, [1.0, 0.0, np.pi - 0.02], [0.0, 0.0, 0.05], nu_dot0=1.0, t_end=2.0, dt=0.01,
+                 method="midpoint", raise_on_failure=True)
+
+
+def test_bad_arguments():
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    with pytest.raises(ValueError, match=r"simulate\(method='rk4'\): unknown method"):
+        simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.1, method="rk4")
+    with pytest.raises(ValueError, match=r"simulate\(dt=-0.1\): dt must be > 0"):
+        simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=-0.1)
+    with pytest.raises(ValueError, match=r"exactly one of nu_dot0= or momentum="):
+        simulate(m, x0, xd0, t_end=1.0, dt=0.1)
+    with pytest.raises(ValueError, match=r"simulate\(x0=...\): x0 must have 3 entries"):
+        simulate(m, [1, 0], xd0, nu_dot0=nd, t_end=1.0, dt=0.1)
+    with pytest.raises(ValueError, match=r"whole number of steps"):
+        simulate(m, x0, xd0, nu_dot0=nd, t_end=1.05, dt=0.1)
