@@ -261,6 +261,88 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
         con.print(f"wrote {out}")
 
 
+def _floats(name: str, text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        _fail(f"--{name} must be comma-separated numbers (got {text!r})")
+
+
+@app.command(context_settings=_EXTRA)
+def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+             x0: str = typer.Option(..., "--x0", help="initial x, comma-separated (r, attitude, shape...)"),
+             xdot0: str = typer.Option(..., "--xdot0", help="initial rates of x"),
+             nu_dot0: float = typer.Option(None, "--nu-dot0", help="initial orbital rate ν̇ (p from eq. 47)"),
+             momentum: float = typer.Option(None, "--momentum", help="the momentum p instead of --nu-dot0"),
+             t_end: float = typer.Option(..., "--t-end"), dt: float = typer.Option(..., "--dt"),
+             method: str = typer.Option("midpoint", "--method",
+                                        help="discrete_routh | midpoint | composition4/6/8 | unreduced_midpoint | "
+                                             "reference"),
+             save_every: int = typer.Option(1, "--save-every"),
+             out: Path = typer.Option(..., "--out", help="netCDF file (written chunk by chunk)"),
+             resume: bool = typer.Option(False, "--resume", help="continue the run stored in --out")):
+    """Integrate the reduced dynamics and write a netCDF trajectory."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from .integrators import simulate as run
+
+    m = _model(ctx, model)
+    if (nu_dot0 is None) == (momentum is None) and not resume:
+        _fail("give exactly one of --nu-dot0 or --momentum")
+    con = Console(stderr=True)
+    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+                  TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:
+        task = bar.add_task(f"{method}", total=max(1, int(round(t_end / dt))))
+        try:
+            traj = run(m, _floats("x0", x0), _floats("xdot0", xdot0), nu_dot0=nu_dot0,
+                       momentum=momentum if nu_dot0 is None else None, t_end=t_end, dt=dt, method=method,
+                       save_every=save_every, out=out, resume=resume,
+                       progress=lambda done, total: bar.update(task, completed=done))
+        except (ModelError, ValueError) as exc:
+            _fail(str(exc))
+        except KeyboardInterrupt:
+            con.print(f"interrupted: {out} holds every finished chunk; continue with --resume")
+            raise typer.Exit(130)
+    e = traj.energy
+    drift = float(abs(e - e[0]).max() / abs(e[0])) if len(e) else float("nan")
+    Console().print(f"{traj.status}: {traj.message}\nwrote {out}: {len(traj.time)} saved states, "
+                    f"max relative energy error {drift:.3e}", highlight=False)
+    if traj.status != "ok":
+        raise typer.Exit(1)
+
+
+@app.command()
+def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by routhlab simulate"),
+         out: Path = typer.Option(None, "--out", help="image file (default: next to the run, .png)")):
+    """States, energy error and momentum error against time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .integrators import load_trajectory
+
+    if not run_file.is_file():
+        _fail(f"plot: no such file {run_file}")
+    tr = load_trajectory(run_file)
+    fig, axes = plt.subplots(len(tr.coordinates) + 3, 1, figsize=(8, 2.0 * (len(tr.coordinates) + 3)), sharex=True)
+    for i, c in enumerate(tr.coordinates):
+        axes[i].plot(tr.time, tr.x[:, i])
+        axes[i].set_ylabel(c)
+    axes[-3].plot(tr.time, tr.nu_dot)
+    axes[-3].set_ylabel("ν̇")
+    axes[-2].semilogy(tr.time, abs(tr.energy - tr.energy[0]) / abs(tr.energy[0]) + 1e-18)
+    axes[-2].set_ylabel("|ΔE/E|")
+    axes[-1].plot(tr.time, (tr.momentum - tr.momentum[0]) / abs(tr.momentum[0]))
+    axes[-1].set_ylabel("Δp/p")
+    axes[-1].set_xlabel("time")
+    fig.suptitle(f"{tr.method}, dt={tr.dt:g}: {tr.status}")
+    fig.tight_layout()
+    target = out or run_file.with_suffix(".png")
+    fig.savefig(target, dpi=100)
+    Console().print(f"wrote {target}")
+
+
 def main() -> None:
     app()
 

@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "5"
+CODEGEN_VERSION = "6"
 
 
 def cache_dir() -> Path:
@@ -134,7 +134,7 @@ def generate_source(model: Model, symbolic=None) -> str:
         *labels,
         "import math",
         "import numpy as np",
-        "from numba import njit",
+        "from numba import njit, prange",
         "",
         f"N = {n}",
         f"NQ = {nq}",
@@ -736,4 +736,34 @@ def integrate_full(gammas, q, pi, P, dt, nsteps, save_every, Q, PI, tol, maxit, 
             PI[row, :] = pi
             row += 1
     return 0, nsteps, 0.0, row
+
+
+@njit(cache=True, parallel=True)
+def ensemble_reduced(kind, gammas, X, Y, NU, PP, ps, dt, nsteps, tol, maxit, W, status, fail_step):
+    """Integrate K independent trajectories in parallel (numba prange): row k of X, Y, NU, W
+    holds trajectory k's state (updated in place), PP[k] its parameter vector and ps[k] its
+    momentum; status[k] and fail_step[k] report how each one ended."""
+    K = X.shape[0]
+    for k in prange(K):
+        x = X[k]
+        y = Y[k]
+        nu = NU[k:k + 1]
+        work = W[k]
+        P = PP[k]
+        p = ps[k]
+        st = 0
+        n = 0
+        while n < nsteps:
+            if kind == 0:
+                for c in range(gammas.shape[0]):
+                    st, it, res = step_midpoint(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work)
+                    if st != 0:
+                        break
+            else:
+                st, it, res = step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work)
+            if st != 0:
+                break
+            n += 1
+        status[k] = st
+        fail_step[k] = n
 '''
