@@ -1,0 +1,195 @@
+"""Benchmark: integrators on the paper's stable x2 perturbation (§7: ρ = 1, α = 0, β = π,
+α' = 0.01, β' = −0.01, ν' = 1.0000375, ε = 0.005), with the printed metric and with the
+physical metric plus a hinge mass 0.1 m. All figures in one run, side by side.
+
+    .venv/bin/python bench/bench_integrators.py [--million]
+
+* cost per orbit at matched accuracy (state error ≤ 1e-10 after 100 orbits against a
+  tight reference): routhlab's best method against SciPy DOP853 on the full equations
+  (compiled right-hand side, SciPy's Python stepping), and heyoka when it is installed
+  (``pip install heyoka`` in the bench environment; not a dependency);
+* the million-orbit run (with --million; otherwise extrapolated from 10⁴ orbits);
+* the cost of one compiled DiscreteRouth / Midpoint step;
+* ensemble throughput (10⁴ trajectories × 1000 steps, numba prange on all cores).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+import routhlab as rl
+from routhlab.integrators import simulate, simulate_ensemble
+
+X0, XD0, ND0 = [1.0, 0.0, math.pi], [0.0, 0.01, -0.01], 1.0000375
+ORBIT = 2 * math.pi
+MODELS = {
+    "paper metric": rl.models.hinged_pair(length=0.005, metric="paper"),
+    "physical + hinge mass 0.1": rl.models.hinged_pair(length=0.005, hinge_mass=0.1),
+}
+
+
+def state_error(a, b):
+    return float(max(np.abs(a.x[-1] - b.x[-1]).max(), abs(a.nu[-1] - b.nu[-1])))
+
+
+def timed(f):
+    t = time.perf_counter()
+    out = f()
+    return time.perf_counter() - t, out
+
+
+def matched_accuracy(model, orbits=100):
+    T = orbits * ORBIT
+    # truth: composition8 at a small step, checked against a second, smaller one
+    truth = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 40000, method="composition8", save_every=40000)
+    check = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 60000, method="composition8", save_every=60000)
+    floor = state_error(truth, check)
+    rows = []
+    for method in ("composition6", "composition8", "composition4", "midpoint"):
+        for nstep in (1000, 2000, 4000, 8000, 16000, 32000, 64000, 128000):
+            dt = T / nstep
+            tr = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, save_every=nstep)
+            if tr.ok and state_error(tr, truth) <= 1e-10:
+                t, tr = timed(lambda: simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method,
+                                               save_every=nstep))
+                rows.append((t / orbits, method, dt, state_error(tr, truth)))
+                break
+    best = min(rows)
+    # DOP853 on the full Euler–Lagrange equations: the loosest rtol that meets the accuracy
+    mech = rl.mechanics(model)
+    from scipy.integrate import solve_ivp
+
+    k, P = mech.kernels, mech.P
+    out = np.empty(4)
+
+    def rhs(t, z):
+        q, qd = z[:4], z[4:]
+        k.full_accel(np.array([q[0], q[2], q[3]]), P, qd, out, 1e-12)
+        return np.concatenate([qd, out])
+
+    q0 = np.array([1.0, 0.0, 0.0, math.pi])
+    qd0 = np.array([0.0, ND0, 0.01, -0.01])
+    dop = None
+    for rtol in (1e-10, 1e-11, 1e-12, 1e-13, 3e-14):
+        t, sol = timed(lambda: solve_ivp(rhs, (0, T), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol,
+                                         atol=rtol * 1e-2))
+        err = float(max(np.abs(sol.y[[0, 2, 3], -1] - truth.x[-1]).max(), abs(sol.y[1, -1] - truth.nu[-1])))
+        if err <= 1e-10:
+            dop = (t / orbits, rtol, err, sol.nfev)
+            break
+    return best, rows, dop, floor
+
+
+def heyoka_cost(model, orbits, truth_x, truth_nu):
+    try:
+        import heyoka as hy
+    except ImportError:
+        return None
+    import sympy as sp
+
+    S = rl.mechanics(model).symbolic
+    n = 3
+    qs = sp.symbols("q0:4")
+    vs = sp.symbols("v0:4")
+    sub = {**S.params, S.x[0]: qs[0], S.x[1]: qs[2], S.x[2]: qs[3]}
+    M = S.numeric(S.M).xreplace(sub)
+    V = S.numeric(S.V).xreplace(sub)
+    # Hamiltonian in the full coordinates: H = ½ πᵀ M⁻¹ π + V, M⁻¹ by adjugate (sympy)
+    Minv = M.inv(method="ADJ")
+    pis = sp.symbols("pi0:4")
+    pv = sp.Matrix(pis)
+    H = (pv.T * Minv * pv)[0, 0] / 2 + V
+    eqs_q = [sp.diff(H, pi) for pi in pis]
+    eqs_p = [-sp.diff(H, q) for q in qs]
+    hq = [hy.make_vars(f"q{i}") for i in range(4)]
+    hp = [hy.make_vars(f"pi{i}") for i in range(4)]
+    m = {**{qs[i]: hq[i] for i in range(4)}, **{pis[i]: hp[i] for i in range(4)}}
+    sys_ = [(hq[i], hy.from_sympy(eqs_q[i], m)) for i in range(4)] + [(hp[i], hy.from_sympy(eqs_p[i], m))
+                                                                       for i in range(4)]
+    mech = rl.mechanics(model)
+    q0 = np.array([1.0, 0.0, 0.0, math.pi])
+    qd0 = np.array([0.0, ND0, 0.01, -0.01])
+    pi0 = mech.inertia(q0) @ qd0
+    T = orbits * ORBIT
+    for tol in (1e-12, 1e-13, 1e-14, 1e-15):
+        ta = hy.taylor_adaptive(sys_, list(q0) + list(pi0), tol=tol)
+        t, _ = timed(lambda: ta.propagate_until(T))
+        st = ta.state
+        err = float(max(abs(st[0] - truth_x[0]), abs(st[2] - truth_x[1]), abs(st[3] - truth_x[2]),
+                        abs(st[1] - truth_nu)))
+        if err <= 1e-10:
+            return t / orbits, tol, err
+    return None
+
+
+def main():
+    million = "--million" in sys.argv
+    for name, model in MODELS.items():
+        for meth in ("composition4", "composition6", "composition8", "midpoint", "discrete_routh"):
+            simulate(model, X0, XD0, nu_dot0=ND0, t_end=0.1, dt=0.01, method=meth)  # compile / load
+        best, rows, dop, floor = matched_accuracy(model)
+        print(f"== {name}: cost per orbit at state error ≤ 1e-10 after 100 orbits (truth floor {floor:.1e})")
+        for cost, method, dt, err in sorted(rows):
+            print(f"   routhlab {method:13s} dt={dt:.4g}: {cost * 1e3:8.3f} ms/orbit (error {err:.1e})")
+        if dop:
+            print(f"   SciPy DOP853 (compiled RHS) rtol={dop[1]:g}: {dop[0] * 1e3:8.3f} ms/orbit (error {dop[2]:.1e}, "
+                  f"{dop[3]} RHS evaluations)")
+            print(f"   ratio DOP853 / routhlab best ({best[1]}): {dop[0] / best[0]:.1f}x")
+        else:
+            print("   SciPy DOP853 did not reach 1e-10 at any tolerance tried")
+        T = 100 * ORBIT
+        truth = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 40000, method="composition8",
+                         save_every=40000)
+        hy_ = heyoka_cost(model, 100, truth.x[-1], truth.nu[-1])
+        if hy_ is None:
+            print("   heyoka: not installed or did not reach 1e-10 (pip install heyoka in the bench environment)")
+        else:
+            print(f"   heyoka tol={hy_[1]:g}: {hy_[0] * 1e3:8.3f} ms/orbit (error {hy_[2]:.1e}); "
+                  f"ratio routhlab best / heyoka: {best[0] / hy_[0]:.2f} (goal ≤ 1)")
+    # long runs
+    model = MODELS["paper metric"]
+    orbits = 1_000_000 if million else 10_000
+    dt = ORBIT / 32
+    spo = 32
+    t, tr = timed(lambda: simulate(model, X0, XD0, nu_dot0=ND0, t_end=orbits * spo * dt, dt=dt,
+                                   method="composition6", save_every=spo * max(1, orbits // 10000)))
+    e = np.abs(tr.energy - tr.energy[0]) / abs(tr.energy[0])
+    print(f"== {orbits} orbits, composition6, dt = T_orbit/32: {t:.1f} s on one core "
+          f"({'measured' if million else f'1e6 orbits extrapolated: {t * 1e6 / orbits / 60:.1f} min'}); "
+          f"max |ΔE/E| = {e.max():.2e}; status {tr.status}")
+    half = len(e) // 2
+    print(f"   energy error growth: max over first half {e[:half].max():.2e}, second half {e[half:].max():.2e}")
+    # one compiled step
+    mech = rl.mechanics(model)
+    k = mech.kernels
+    for kind, name in ((1, "DiscreteRouth"), (0, "Midpoint")):
+        x = np.array(X0)
+        p = mech.momentum(np.insert(x, 1, 0), np.insert(np.array(XD0), 1, ND0))
+        y = mech.reduce(p).canonical_momentum(x, np.array(XD0))
+        nst = 200000
+        Xs, Ys, NU = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
+        w = np.array(XD0)
+        k.integrate_reduced(kind, np.ones(1), x.copy(), y.copy(), np.zeros(1), mech.P, p, 1e-3, 10, nst, Xs, Ys, NU,
+                            1e-15, 30, w.copy())
+        t, _ = timed(lambda: k.integrate_reduced(kind, np.ones(1), x.copy(), y.copy(), np.zeros(1), mech.P, p, 1e-3,
+                                                 nst, nst, Xs, Ys, NU, 1e-15, 30, w.copy()))
+        print(f"== compiled {name} step (dt = 1e-3): {t / nst * 1e9:.0f} ns")
+    # ensembles
+    K = 10_000
+    rng = np.random.default_rng(0)
+    xs = np.tile(X0, (K, 1))
+    xds = np.column_stack([np.zeros(K), rng.normal(0, 0.01, K), rng.normal(0, 0.01, K)])
+    simulate_ensemble(model, xs[:4], xds[:4], nu_dot0=ND0, t_end=0.01, dt=0.01, method="discrete_routh")
+    simulate_ensemble(model, xs[:4], xds[:4], nu_dot0=ND0, t_end=0.01, dt=0.01, method="midpoint")
+    for method in ("discrete_routh", "midpoint"):
+        t, ens = timed(lambda: simulate_ensemble(model, xs, xds, nu_dot0=ND0, t_end=10.0, dt=0.01, method=method))
+        print(f"== ensemble {K} × 1000 steps, {method}: {t:.2f} s, {K * 1000 / t:.3g} trajectory-steps/s "
+              f"(all {np.sum(ens.ok)} ok; includes set-up and final energies in Python)")
+
+
+if __name__ == "__main__":
+    main()
