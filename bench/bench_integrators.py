@@ -115,15 +115,17 @@ def heyoka_cost(model, orbits, truth_x, truth_nu):
     qd0 = np.array([0.0, ND0, 0.01, -0.01])
     pi0 = mech.inertia(q0) @ qd0
     T = orbits * ORBIT
+    last = None
     for tol in (1e-12, 1e-13, 1e-14, 1e-15):
         ta = hy.taylor_adaptive(sys_, list(q0) + list(pi0), tol=tol)
         t, _ = timed(lambda: ta.propagate_until(T))
         st = ta.state
         err = float(max(abs(st[0] - truth_x[0]), abs(st[2] - truth_x[1]), abs(st[3] - truth_x[2]),
                         abs(st[1] - truth_nu)))
+        last = (t / orbits, tol, err, err <= 1e-10)
         if err <= 1e-10:
-            return t / orbits, tol, err
-    return None
+            break
+    return last
 
 
 def main():
@@ -146,10 +148,11 @@ def main():
                          save_every=40000)
         hy_ = heyoka_cost(model, 100, truth.x[-1], truth.nu[-1])
         if hy_ is None:
-            print("   heyoka: not installed or did not reach 1e-10 (pip install heyoka in the bench environment)")
+            print("   heyoka: not installed (pip install heyoka in the bench environment)")
         else:
-            print(f"   heyoka tol={hy_[1]:g}: {hy_[0] * 1e3:8.3f} ms/orbit (error {hy_[2]:.1e}); "
-                  f"ratio routhlab best / heyoka: {best[0] / hy_[0]:.2f} (goal ≤ 1)")
+            reached = "" if hy_[3] else " — does NOT reach 1e-10: M⁻¹ in closed form cancels digits (det M ≈ 1e-9)"
+            print(f"   heyoka (full-coordinate Hamiltonian) tol={hy_[1]:g}: {hy_[0] * 1e3:8.3f} ms/orbit "
+                  f"(error {hy_[2]:.1e}){reached}; ratio routhlab best / heyoka: {best[0] / hy_[0]:.2f} (goal ≤ 1)")
     # long runs
     model = MODELS["paper metric"]
     orbits = 1_000_000 if million else 10_000
