@@ -101,3 +101,21 @@ def test_continue_command(tmp_path):
     assert out.read_text().splitlines()[0] == "equilibrium,length,r,alpha,beta,orbital_rate,momentum,verdict"
     res = runner.invoke(app, ["continue", "hinged-pair", "--param", "colour", "--from", "0", "--to", "1"])
     assert res.exit_code == 2 and "unknown parameter" in " ".join(res.output.split())
+
+
+def test_simulate_and_plot(tmp_path):
+    out = tmp_path / "run.nc"
+    args = ["simulate", "hinged-pair", "--metric", "paper", "--x0", "1,0,3.141592653589793", "--xdot0", "0,0.01,-0.01",
+            "--nu-dot0", "1.0000375", "--t-end", "1", "--dt", "0.01", "--method", "composition4", "--out", str(out)]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert "completed 100 steps" in res.output and out.is_file()
+    res = runner.invoke(app, args + ["--resume"])
+    assert res.exit_code == 0, res.output
+    png = tmp_path / "run.png"
+    res = runner.invoke(app, ["plot", str(out), "--out", str(png)])
+    assert res.exit_code == 0, res.output
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    res = runner.invoke(app, ["simulate", "hinged-pair", "--x0", "1,0", "--xdot0", "0,0,0", "--nu-dot0", "1",
+                              "--t-end", "1", "--dt", "0.1", "--out", str(tmp_path / "bad.nc")])
+    assert res.exit_code == 2 and "x0 must have 3 entries" in " ".join(res.output.split())

@@ -236,3 +236,25 @@ def test_bad_arguments():
         simulate(m, [1, 0], xd0, nu_dot0=nd, t_end=1.0, dt=0.1)
     with pytest.raises(ValueError, match=r"whole number of steps"):
         simulate(m, x0, xd0, nu_dot0=nd, t_end=1.05, dt=0.1)
+
+
+def test_ensemble_matches_single_runs_and_reports_status_per_trajectory():
+    from routhlab.integrators import simulate_ensemble
+
+    rng = np.random.default_rng(3)
+    K = 6
+    x0 = np.tile([1.0, 0.0, np.pi], (K, 1))
+    xd0 = np.column_stack([np.zeros(K), rng.normal(0, 0.01, K), rng.normal(0, 0.01, K)])
+    ens = simulate_ensemble(PAPER, x0, xd0, nu_dot0=1.0000375, t_end=2.0, dt=0.01, method="midpoint")
+    assert list(ens.status) == ["ok"] * K
+    for k in (0, K - 1):
+        tr = simulate(PAPER, x0[k], xd0[k], nu_dot0=1.0000375, t_end=2.0, dt=0.01, method="midpoint")
+        np.testing.assert_array_equal(ens.x[k], tr.x[-1])
+    assert np.abs(ens.energy - ens.energy0).max() < 1e-10  # midpoint, dt = 0.01: O(dt²) energy oscillation
+    # a failing member (spun so fast that Newton cannot follow at this step) does not stop the others
+    x0 = np.array([[1.0, 0.0, np.pi], [1.0, 0.0, np.pi]])
+    xd0 = np.array([[0.0, 300.0, -300.0], [0.0, 0.01, -0.01]])
+    e2 = simulate_ensemble(PAPER, x0, xd0, nu_dot0=1.0000375, t_end=2.0, dt=0.01, method="midpoint")
+    assert e2.status[0] == "newton failed" and e2.status[1] == "ok"
+    assert e2.steps[0] < 200 and e2.steps[1] == 200
+    assert np.all(np.isfinite(e2.energy)) and np.all(np.isfinite(e2.x))

@@ -19,6 +19,10 @@ from .mechanics import (ConfigurationError, Mechanics, Reduced, SingularConfigur
 from . import stability
 from .equilibria import EquilibriumError, EquilibriumFamily, EquilibriumSet, RelativeEquilibrium, relative_equilibria
 
+# integrators
+from . import integrators
+from .integrators import Trajectory, load_trajectory, simulate, simulate_ensemble
+
 __all__ = [
     "__version__",
     # model
@@ -30,4 +34,6 @@ __all__ = [
     # equilibria, stability
     "relative_equilibria", "RelativeEquilibrium", "EquilibriumFamily", "EquilibriumSet", "EquilibriumError",
     "stability",
+    # integrators
+    "integrators", "simulate", "simulate_ensemble", "Trajectory", "load_trajectory",
 ]

@@ -18,7 +18,8 @@ __all__ = ["Ensemble", "simulate_ensemble"]
 @dataclass(frozen=True)
 class Ensemble:
     """Final states of an ensemble: x, y (canonical momenta), nu, energy at the start and the
-    end, status per trajectory (strings) and the step where each one stopped."""
+    end, status per trajectory (strings) and the step where each one stopped. A member that
+    failed holds its last good state."""
 
     x: np.ndarray
     y: np.ndarray
@@ -75,11 +76,15 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     fail = np.zeros(K, dtype=np.int64)
     base.kernels.ensemble_reduced(0 if m.lagrangian == "midpoint" else 1, m.gamma_array, X, Y, NU, PP, ps, float(dt),
                                   nsteps, tol, max_newton, W, status, fail)
+    # a failed member keeps its last good state (steps only commit on success): its energy is
+    # that state's; only where h itself is singular there is none (NaN, and the status says why)
     E = np.full(K, np.nan)
     for k in range(K):
-        if status[k] == 0:
-            mech = Mechanics(model, base.kernels) if parameters is None else _with_params(base, PP[k])
+        mech = Mechanics(model, base.kernels) if parameters is None else _with_params(base, PP[k])
+        try:
             E[k] = mech.reduce(ps[k]).hamiltonian(X[k], Y[k])
+        except ValueError:
+            pass
     return Ensemble(X, Y, NU, E0, E, ps, np.array([STATUS[int(s)] for s in status]), fail, m.name, float(dt))
 
 
