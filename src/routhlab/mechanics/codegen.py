@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "6"
+CODEGEN_VERSION = "9"
 
 
 def cache_dir() -> Path:
@@ -114,6 +114,21 @@ def generate_source(model: Model, symbolic=None) -> str:
                         tg.append(f"d2M[{a}, {b}, {c}, {d}]")
                         ex.append(e)
     add("metric_d2", "x, P, d2M", tg, ex)
+    # everything a Newton iteration of the variational midpoint needs, in one CSE
+    tg2 = [f"M[{i}, {j}]" for i in range(nq) for j in range(nq)]
+    ex2 = [M[min(i, j), max(i, j)] for i in range(nq) for j in range(nq)]
+    for k, sk in enumerate(S.x):
+        for i in range(nq):
+            for j in range(nq):
+                tg2.append(f"dM[{k}, {i}, {j}]")
+                ex2.append(sp.diff(M[min(i, j), max(i, j)], sk))
+    tg2 += [t.replace("d2M", "d2M") for t in tg]
+    ex2 += ex
+    tg2 += [f"dV[{i}]" for i in range(n)] + [f"d2V[{i}, {j}]" for i in range(n) for j in range(n)] + ["_V"]
+    ex2 += dV + [sp.diff(dV[min(i, j)], S.x[max(i, j)]) for i in range(n) for j in range(n)] + [V]
+    add("midpoint_terms", "x, P, M, dM, d2M, dV, d2V", tg2, ex2, ret="_V")
+    nb = nq * nq + n * nq * nq
+    add("midpoint_base_terms", "x, P, M, dM, dV", tg2[:nb] + [f"dV[{i}]" for i in range(n)], ex2[:nb] + dV)
     # basic: M, ∇V, ∇g_νν and V in one CSE (the hot path of the reduced quantities)
     tg = [f"M[{i}, {j}]" for i in range(nq) for j in range(nq)] + [f"dV[{i}]" for i in range(n)] + \
          [f"dg[{i}]" for i in range(n)] + ["_V"]
@@ -467,21 +482,75 @@ def _lu_solve(J, b, out):
 
 
 @njit(cache=True, nogil=True)
-def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
+def _midpoint_base(M, dM, dV, p, h, dh, A, dA, g):
+    """From M, its first derivatives and grad V at one point: h, dh, A, dA, grad V_p."""
+    gn = M[1, 1]
+    gn2 = gn * gn
+    c = 0.5 * p * p
+    for i in range(N):
+        qi = XQ[i]
+        ai = M[qi, 1]
+        A[i] = ai / gn
+        g[i] = dV[i] - c * dM[i, 1, 1] / gn2
+        for k in range(N):
+            dA[i, k] = dM[k, qi, 1] / gn - ai * dM[k, 1, 1] / gn2
+        for j in range(N):
+            qj = XQ[j]
+            aj = M[qj, 1]
+            h[i, j] = M[qi, qj] - ai * aj / gn
+            for k in range(N):
+                dh[k, i, j] = (dM[k, qi, qj] - (dM[k, qi, 1] * aj + ai * dM[k, qj, 1]) / gn
+                               + ai * aj * dM[k, 1, 1] / gn2)
+
+
+@njit(cache=True, nogil=True)
+def _midpoint_jac(M, dM, d2M, d2V, p, v, S, ajv):
+    """S = dR_x/dx for velocity v: 1/2 v.(d_jk h).v + p v.(d_jk A) - d_jk V_p."""
+    gn = M[1, 1]
+    gn2 = gn * gn
+    gn3 = gn2 * gn
+    c = 0.5 * p * p
+    av = 0.0
+    for i in range(N):
+        av += M[XQ[i], 1] * v[i]
+    for k in range(N):
+        ajv[k] = 0.0
+        for i in range(N):
+            ajv[k] += dM[k, XQ[i], 1] * v[i]
+    for kk in range(N):
+        gk = dM[kk, 1, 1]
+        for jj in range(N):
+            gj = dM[jj, 1, 1]
+            gjk = d2M[jj, kk, 1, 1]
+            ajkv = 0.0
+            Gjk = 0.0
+            for i in range(N):
+                ajkv += d2M[jj, kk, XQ[i], 1] * v[i]
+                for l in range(N):
+                    Gjk += d2M[jj, kk, XQ[i], XQ[l]] * v[i] * v[l]
+            hv = (0.5 * Gjk - (ajkv * av + ajv[kk] * ajv[jj]) / gn
+                  + (ajv[kk] * av * gj + ajv[jj] * av * gk + 0.5 * av * av * gjk) / gn2 - av * av * gj * gk / gn3)
+            Av = ajkv / gn - (ajv[kk] * gj + ajv[jj] * gk + av * gjk) / gn2 + 2.0 * av * gj * gk / gn3
+            Kkj = d2V[kk, jj] + c * (2.0 * gk * gj / gn3 - gjk / gn2)
+            S[kk, jj] = hv + p * Av - Kkj
+
+
+@njit(cache=True, nogil=True)
+def midpoint_workspace():
+    """Work arrays of step_midpoint, allocated once per loop."""
+    return (np.empty((NQ, NQ)), np.empty((N, NQ, NQ)), np.empty((N, N, NQ, NQ)), np.empty(N), np.empty((N, N)),
+            np.empty((N, N)), np.empty((N, N, N)), np.empty(N), np.empty((N, N)), np.empty(N), np.empty((N, N)),
+            np.empty(N), np.empty(N), np.empty(N), np.empty((N, N)), np.empty(N), np.empty(N), np.empty(N),
+            np.empty((N, N)), np.empty(N))
+
+
+@njit(cache=True, nogil=True)
+def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work, ws):
     """One step of the variational midpoint rule for the Routhian
     R = 1/2 xd.h.xd + p A.xd - V_p: L_d = dt R((x0+x1)/2, (x1-x0)/dt), in position-momentum
-    form. Updates x, y, nu in place; returns (status, iterations, residual)."""
-    h = np.empty((N, N))
-    dh = np.empty((N, N, N))
-    A = np.empty(N)
-    dA = np.empty((N, N))
-    g = np.empty(N)
-    K = np.empty((N, N))
-    rx = np.empty(N)
-    G = np.empty(N)
-    dv = np.empty(N)
-    J = np.empty((N, N))
-    m = np.empty(N)
+    form, Newton on the exact Jacobian. Updates x, y, nu in place; returns (status,
+    iterations, residual). ws: midpoint_workspace()."""
+    M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, J, m, ajv, hc, LU, rr = ws
     v = work  # start from the previous step's velocity
     ysc = 0.0
     for i in range(N):
@@ -492,7 +561,8 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
     for it in range(maxit):
         for i in range(N):
             m[i] = x[i] + 0.5 * dt * v[i]
-        reduced_all(m, P, p, h, dh, A, dA, g)
+        midpoint_base_terms(m, P, M, dM, dV)
+        _midpoint_base(M, dM, dV, p, h, dh, A, dA, g)
         _rx(v, p, dh, dA, g, rx)
         res = 0.0
         for i in range(N):
@@ -508,8 +578,9 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
         if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):
             break
         prev = res
-        amended_hessian(m, P, p, K)
-        _rx_m(m, P, p, v, K)
+        metric_d2(m, P, d2M)
+        potential_d2(m, P, d2V)
+        _midpoint_jac(M, dM, d2M, d2V, p, v, S, ajv)
         for i in range(N):
             for k in range(N):
                 cik = p * dA[i, k]
@@ -517,19 +588,16 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
                 for j in range(N):
                     cik += dh[k, i, j] * v[j]
                     cki += dh[i, k, j] * v[j]
-                J[i, k] = h[i, k] + 0.5 * dt * (cik - cki) - 0.25 * dt * dt * K[i, k]
-        if not _lu_solve(J, G, dv):
+                J[i, k] = h[i, k] + 0.5 * dt * (cik - cki) - 0.25 * dt * dt * S[i, k]
+        if not _lu_solve_ws(J, G, dv, LU, rr):
             return 1, it, res
         for i in range(N):
             v[i] -= dv[i]
     else:
         return 1, maxit, res
-    # singular metric on the path: h must stay positive definite
-    hc = np.empty(N)
-    if not chol_solve(h, G, hc, 1e-10):
+    # singular metric on the path: h must stay positive definite (relative pivots)
+    if not _spd(h, LU, 1e-10):
         return 2, it, res
-    M = np.empty((NQ, NQ))
-    metric(m, P, M)
     s = p
     for i in range(N):
         s -= M[XQ[i], 1] * v[i]
@@ -538,6 +606,63 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work):
         x[i] += dt * v[i]
         y[i] += dt * rx[i]
     return 0, it, res
+
+
+@njit(cache=True, nogil=True)
+def _lu_solve_ws(J, b, out, A, r):
+    """_lu_solve with caller-provided work arrays A (n x n) and r (n)."""
+    n = J.shape[0]
+    for i in range(n):
+        r[i] = b[i]
+        for j in range(n):
+            A[i, j] = J[i, j]
+    for c in range(n):
+        piv = c
+        big = abs(A[c, c])
+        for i in range(c + 1, n):
+            if abs(A[i, c]) > big:
+                big = abs(A[i, c])
+                piv = i
+        if not (big > 0.0):
+            return False
+        if piv != c:
+            for j in range(n):
+                t = A[c, j]
+                A[c, j] = A[piv, j]
+                A[piv, j] = t
+            t = r[c]
+            r[c] = r[piv]
+            r[piv] = t
+        for i in range(c + 1, n):
+            f = A[i, c] / A[c, c]
+            for j in range(c, n):
+                A[i, j] -= f * A[c, j]
+            r[i] -= f * r[c]
+    for i in range(n - 1, -1, -1):
+        s = r[i]
+        for j in range(i + 1, n):
+            s -= A[i, j] * out[j]
+        out[i] = s / A[i, i]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _spd(H, L, tol):
+    """Cholesky pivots of H above tol times their diagonal entries (H positive definite)."""
+    n = H.shape[0]
+    for j in range(n):
+        s = H[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not (s > tol * abs(H[j, j])):
+            return False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = H[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -618,10 +743,11 @@ def integrate_reduced(kind, gammas, x, y, nu, P, p, dt, nsteps, save_every, X, Y
     Y[0, :] = y
     NU[0] = nu[0]
     row = 1
+    ws = midpoint_workspace()
     for n in range(nsteps):
         if kind == 0:
             for c in range(gammas.shape[0]):
-                st, it, res = step_midpoint(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work)
+                st, it, res = step_midpoint(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work, ws)
                 if st != 0:
                     return st, n, res, row
         else:
@@ -753,10 +879,11 @@ def ensemble_reduced(kind, gammas, X, Y, NU, PP, ps, dt, nsteps, tol, maxit, W, 
         p = ps[k]
         st = 0
         n = 0
+        ws = midpoint_workspace()
         while n < nsteps:
             if kind == 0:
                 for c in range(gammas.shape[0]):
-                    st, it, res = step_midpoint(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work)
+                    st, it, res = step_midpoint(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work, ws)
                     if st != 0:
                         break
             else:
