@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "9"
+CODEGEN_VERSION = "10"
 
 
 def cache_dir() -> Path:
@@ -114,7 +114,7 @@ def generate_source(model: Model, symbolic=None) -> str:
                         tg.append(f"d2M[{a}, {b}, {c}, {d}]")
                         ex.append(e)
     add("metric_d2", "x, P, d2M", tg, ex)
-    # everything a Newton iteration of the variational midpoint needs, in one CSE
+    # what every Newton iteration of the variational midpoint needs (M, dM, grad V), in one CSE
     tg2 = [f"M[{i}, {j}]" for i in range(nq) for j in range(nq)]
     ex2 = [M[min(i, j), max(i, j)] for i in range(nq) for j in range(nq)]
     for k, sk in enumerate(S.x):
@@ -122,12 +122,7 @@ def generate_source(model: Model, symbolic=None) -> str:
             for j in range(nq):
                 tg2.append(f"dM[{k}, {i}, {j}]")
                 ex2.append(sp.diff(M[min(i, j), max(i, j)], sk))
-    tg2 += [t.replace("d2M", "d2M") for t in tg]
-    ex2 += ex
-    tg2 += [f"dV[{i}]" for i in range(n)] + [f"d2V[{i}, {j}]" for i in range(n) for j in range(n)] + ["_V"]
-    ex2 += dV + [sp.diff(dV[min(i, j)], S.x[max(i, j)]) for i in range(n) for j in range(n)] + [V]
-    add("midpoint_terms", "x, P, M, dM, d2M, dV, d2V", tg2, ex2, ret="_V")
-    nb = nq * nq + n * nq * nq
+    nb = len(tg2)
     add("midpoint_base_terms", "x, P, M, dM, dV", tg2[:nb] + [f"dV[{i}]" for i in range(n)], ex2[:nb] + dV)
     # basic: M, ∇V, ∇g_νν and V in one CSE (the hot path of the reduced quantities)
     tg = [f"M[{i}, {j}]" for i in range(nq) for j in range(nq)] + [f"dV[{i}]" for i in range(n)] + \
@@ -409,76 +404,9 @@ def _rx(v, p, dh, dA, g, out):
 
 
 @njit(cache=True, nogil=True)
-def _rx_m(x, P, p, v, K):
-    """S[k, j] = d R_x,k / d x_j = 1/2 v.(d_jk h).v + p v.(d_jk A) - d_jk V_p, from the second
-    derivatives of M (h and A are Schur-complement and quotient forms of its blocks). On entry K
-    holds the Hessian of V_p; on exit S."""
-    M = np.empty((NQ, NQ))
-    dM = np.empty((N, NQ, NQ))
-    d2M = np.empty((N, N, NQ, NQ))
-    metric(x, P, M)
-    metric_d1(x, P, dM)
-    metric_d2(x, P, d2M)
-    g = M[1, 1]
-    av = 0.0
-    for i in range(N):
-        av += M[XQ[i], 1] * v[i]
-    ajv = np.zeros(N)
-    for jj in range(N):
-        for i in range(N):
-            ajv[jj] += dM[jj, XQ[i], 1] * v[i]
-    for kk in range(N):
-        gk = dM[kk, 1, 1]
-        for jj in range(N):
-            gj = dM[jj, 1, 1]
-            gjk = d2M[jj, kk, 1, 1]
-            ajkv = 0.0
-            Gjk = 0.0
-            for i in range(N):
-                ajkv += d2M[jj, kk, XQ[i], 1] * v[i]
-                for l in range(N):
-                    Gjk += d2M[jj, kk, XQ[i], XQ[l]] * v[i] * v[l]
-            hv = (0.5 * Gjk - (ajkv * av + ajv[kk] * ajv[jj]) / g
-                  + (ajv[kk] * av * gj + ajv[jj] * av * gk + 0.5 * av * av * gjk) / (g * g)
-                  - av * av * gj * gk / (g * g * g))
-            Av = (ajkv / g - (ajv[kk] * gj + ajv[jj] * gk + av * gjk) / (g * g) + 2.0 * av * gj * gk / (g * g * g))
-            K[kk, jj] = hv + p * Av - K[kk, jj]
-
-
-@njit(cache=True, nogil=True)
 def _lu_solve(J, b, out):
     """Solve J out = b by Gaussian elimination with partial pivoting; False if singular."""
-    n = J.shape[0]
-    A = J.copy()
-    r = b.copy()
-    for c in range(n):
-        piv = c
-        big = abs(A[c, c])
-        for i in range(c + 1, n):
-            if abs(A[i, c]) > big:
-                big = abs(A[i, c])
-                piv = i
-        if not (big > 0.0):
-            return False
-        if piv != c:
-            for j in range(n):
-                t = A[c, j]
-                A[c, j] = A[piv, j]
-                A[piv, j] = t
-            t = r[c]
-            r[c] = r[piv]
-            r[piv] = t
-        for i in range(c + 1, n):
-            f = A[i, c] / A[c, c]
-            for j in range(c, n):
-                A[i, j] -= f * A[c, j]
-            r[i] -= f * r[c]
-    for i in range(n - 1, -1, -1):
-        s = r[i]
-        for j in range(i + 1, n):
-            s -= A[i, j] * out[j]
-        out[i] = s / A[i, i]
-    return True
+    return _lu_solve_ws(J, b, out, np.empty_like(J), np.empty_like(b))
 
 
 @njit(cache=True, nogil=True)
