@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mechanics.core import Mechanics, mechanics
+from ..mechanics.core import mechanics
 from ..model.core import Model
 from .base import STATUS
 from .methods import get_method
@@ -57,38 +57,38 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
         raise ValueError(f"simulate_ensemble(parameters=...): expected shape ({K}, {len(base.P)}) (got {PP.shape})")
     if (nu_dot0 is None) == (momentum is None):
         raise ValueError("simulate_ensemble: give exactly one of nu_dot0= or momentum=")
-    Y0 = np.empty((K, n))
-    ps = np.empty(K)
-    E0 = np.empty(K)
-    for k in range(K):
-        mech = Mechanics(model, base.kernels) if parameters is None else _with_params(base, PP[k])
-        if nu_dot0 is not None:
-            nd = float(np.broadcast_to(nu_dot0, (K,))[k])
-            ps[k] = mech.momentum(np.insert(X0[k], 1, 0.0), np.insert(XD0[k], 1, nd))
+    if not np.all(np.isfinite(X0)) or not np.all(np.isfinite(XD0)):
+        raise ValueError("simulate_ensemble: x0 and xdot0 must be finite")
+    k_, nq = base.kernels, n + 1
+    nud = None if nu_dot0 is None else np.broadcast_to(np.asarray(nu_dot0, float), (K,))
+    mom = None if momentum is None else np.broadcast_to(np.asarray(momentum, float), (K,))
+    Y0, ps, E0 = np.empty((K, n)), np.empty(K), np.empty(K)
+    M, h, A, g = np.empty((nq, nq)), np.empty((n, n)), np.empty(n), np.empty(n)
+    for k in range(K):  # kernels directly: the set-up must not dominate a large ensemble
+        x = X0[k]
+        base._config(f"simulate_ensemble(x0[{k}])", x)
+        k_.metric(x, PP[k], M)
+        if nud is not None:
+            ps[k] = float(M[1] @ np.insert(XD0[k], 1, nud[k]))  # as Mechanics.momentum: runs match simulate bitwise
         else:
-            ps[k] = float(np.broadcast_to(momentum, (K,))[k])
-        red = mech.reduce(ps[k])
-        Y0[k] = red.canonical_momentum(X0[k], XD0[k])
-        E0[k] = red.energy(X0[k], XD0[k])
+            ps[k] = mom[k]
+        Vp = k_.reduced_basic(x, PP[k], ps[k], h, A, g)
+        Y0[k] = h @ XD0[k] + ps[k] * A
+        E0[k] = 0.5 * XD0[k] @ h @ XD0[k] + Vp
     nsteps = int(round(t_end / dt))
     X, Y, NU, W = X0.copy(), Y0.copy(), np.zeros(K), XD0.copy()
     status = np.zeros(K, dtype=np.int64)
     fail = np.zeros(K, dtype=np.int64)
-    base.kernels.ensemble_reduced(0 if m.lagrangian == "midpoint" else 1, m.gamma_array, X, Y, NU, PP, ps, float(dt),
-                                  nsteps, tol, max_newton, W, status, fail)
+    k_.ensemble_reduced(0 if m.lagrangian == "midpoint" else 1, m.gamma_array, X, Y, NU, PP, ps, float(dt), nsteps,
+                        tol, max_newton, W, status, fail)
     # a failed member keeps its last good state (steps only commit on success): its energy is
     # that state's; only where h itself is singular there is none (NaN, and the status says why)
     E = np.full(K, np.nan)
     for k in range(K):
-        mech = Mechanics(model, base.kernels) if parameters is None else _with_params(base, PP[k])
+        Vp = k_.reduced_basic(X[k], PP[k], ps[k], h, A, g)
+        z = Y[k] - ps[k] * A
         try:
-            E[k] = mech.reduce(ps[k]).hamiltonian(X[k], Y[k])
-        except ValueError:
+            E[k] = 0.5 * z @ np.linalg.solve(h, z) + Vp
+        except np.linalg.LinAlgError:
             pass
     return Ensemble(X, Y, NU, E0, E, ps, np.array([STATUS[int(s)] for s in status]), fail, m.name, float(dt))
-
-
-def _with_params(base: Mechanics, P) -> Mechanics:
-    mech = Mechanics(base.model, base.kernels)
-    object.__setattr__(mech, "P", np.array(P, dtype=float))
-    return mech

@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "10"
+CODEGEN_VERSION = "11"
 
 
 def cache_dir() -> Path:
@@ -594,21 +594,15 @@ def _spd(H, L, tol):
 
 
 @njit(cache=True, nogil=True)
-def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work):
+def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work, ws):
     """One step of the paper's discrete Routh scheme (eqs. 38-45): R_d(x_n, x_n+1) =
     dt [1/2 v.h(x_n).v + p A(x_n).v - V_p(x_n)], v = (x_n+1 - x_n)/dt (first order).
-    Newton on the exact Jacobian. Updates x, y, nu in place."""
-    h = np.empty((N, N))
-    dh = np.empty((N, N, N))
-    A = np.empty(N)
-    dA = np.empty((N, N))
-    g = np.empty(N)
-    rx = np.empty(N)
-    G = np.empty(N)
-    dv = np.empty(N)
-    J = np.empty((N, N))
+    Newton on the exact Jacobian (everything is evaluated at x_n once per step). Updates
+    x, y, nu in place. ws: midpoint_workspace()."""
+    M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, J, m, ajv, hc, LU, rr = ws
     v = work
-    reduced_all(x, P, p, h, dh, A, dA, g)
+    midpoint_base_terms(x, P, M, dM, dV)
+    _midpoint_base(M, dM, dV, p, h, dh, A, dA, g)
     ysc = 0.0
     for i in range(N):
         ysc = max(ysc, abs(y[i]))
@@ -637,17 +631,14 @@ def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work):
                 for l in range(N):
                     c += dh[k, j, l] * v[l]
                 J[k, j] = h[k, j] - dt * c
-        if not _lu_solve(J, G, dv):
+        if not _lu_solve_ws(J, G, dv, LU, rr):
             return 1, it, res
         for i in range(N):
             v[i] -= dv[i]
     else:
         return 1, maxit, res
-    hc = np.empty(N)
-    if not chol_solve(h, G, hc, 1e-10):
+    if not _spd(h, LU, 1e-10):
         return 2, it, res
-    M = np.empty((NQ, NQ))
-    metric(x, P, M)
     s = p
     for i in range(N):
         s -= M[XQ[i], 1] * v[i]
@@ -679,7 +670,7 @@ def integrate_reduced(kind, gammas, x, y, nu, P, p, dt, nsteps, save_every, X, Y
                 if st != 0:
                     return st, n, res, row
         else:
-            st, it, res = step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work)
+            st, it, res = step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work, ws)
             if st != 0:
                 return st, n, res, row
         if (n + 1) % save_every == 0:
@@ -815,7 +806,7 @@ def ensemble_reduced(kind, gammas, X, Y, NU, PP, ps, dt, nsteps, tol, maxit, W, 
                     if st != 0:
                         break
             else:
-                st, it, res = step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work)
+                st, it, res = step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work, ws)
             if st != 0:
                 break
             n += 1
