@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# The main job: set up the environment (first time only), then print the hinged pair's
-# model summary, closed-form mechanics and Routh-reduced quantities.
+# The main job: set up the environment (first time only), then re-derive Sanyal, Bloch &
+# McClamroch (2004) with routhlab into results/ (report.html, report.md, data/).
+# Extra arguments go to `routhlab reproduce` (e.g. --quick).
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 bash "$here/bootstrap.sh"
-"$here/.venv/bin/routhlab" show hinged-pair --length 0.005
-"$here/.venv/bin/routhlab" formulas hinged-pair --length 0.005 "$@"
+"$here/.venv/bin/routhlab" reproduce sanyal2004 --out "$here/results" "$@"

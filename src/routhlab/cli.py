@@ -343,6 +343,26 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     Console().print(f"wrote {target}")
 
 
+@app.command()
+def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
+              out: Path = typer.Option(..., "--out", help="directory for report.md, report.html and data/"),
+              quick: bool = typer.Option(False, "--quick", help="shorter simulations (same tables)")):
+    """Re-derive the paper's results with routhlab, side by side with what it printed."""
+    import time
+
+    if paper != "sanyal2004":
+        _fail(f"reproduce: unknown paper {paper!r}; available: sanyal2004")
+    from .report import reproduce as run
+
+    con = Console(stderr=True)
+    t0 = time.perf_counter()
+    with con.status("reproducing") as st:
+        res = run(out, quick=quick, progress=lambda msg: st.update(f"reproducing: {msg}"))
+    bad = [e for e in res["errata"] if not e["agrees"]]
+    Console().print(f"wrote {out}/report.html, {out}/report.md and {out}/data/ in {time.perf_counter() - t0:.0f} s; "
+                    f"{len(res['errata'])} statements checked, {len(bad)} where the paper is wrong", highlight=False)
+
+
 def main() -> None:
     app()
 

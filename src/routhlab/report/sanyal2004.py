@@ -1,0 +1,297 @@
+"""``routhlab reproduce sanyal2004``: the paper's results re-derived, side by side with what the
+paper printed, with errata produced by the analysis itself.
+
+Every number in the report is computed here from the library; the only typed-in values are
+the paper's own printed formulas and numbers (cited by equation), which are what is checked.
+Still missing (later work): the normal forms of Props. 7–8 (issue 4) and the physical-metric
+simulations of the bent cases.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..equilibria import relative_equilibria
+from ..equilibria.hinged_pair import SECTION7_CASES, family_closed_forms, paper_comparison
+from ..integrators import simulate
+from ..mechanics.core import mechanics
+from ..model.builders import hinged_pair
+
+__all__ = ["reproduce", "errata", "Erratum", "PAPER_RATES"]
+
+EPS = 0.005
+#: §7's scaled equilibrium rates as printed (ν' at ρ = 1, ε = 0.005).
+PAPER_RATES = {"x2": 1.0000375, "x4": 0.9935352, "x1": 0.9925466, "x3": 1.00754715}
+
+
+@dataclass(frozen=True)
+class Erratum:
+    """One checked statement of the paper: what it says, what routhlab finds, the evidence
+    (numbers computed on the spot) and whether they agree."""
+
+    key: str
+    where: str
+    paper: str
+    routhlab: str
+    evidence: dict
+    agrees: bool
+
+
+def _printed_49(r, a, b, m=1.0, l=EPS):
+    sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    return np.array([[2 * m, m * l * (sa - sb), -m * l * sa, -m * l * sb],
+                     [m * l * (sa - sb), 2 * m * (r * r + l * l + l * r * ca + l * r * cb), -m * l * (l + r * ca),
+                      m * l * (l + r * cb)],
+                     [-m * l * sa, -m * l * (l + r * ca), 2 * m * l * l, 0],
+                     [-m * l * sb, m * l * (l + r * cb), 0, 2 * m * l * l]])
+
+
+def errata(length: float = EPS, metric_model=None) -> list[Erratum]:
+    """The DESIGN §4 findings, each decided by a computation on the given hinged-pair length.
+    ``metric_model`` (a hinged-pair model) replaces the physical model in the metric check, so
+    that a model for which the printed metric is right yields an entry that agrees."""
+    out = []
+    phys = metric_model if metric_model is not None else hinged_pair(length=length)
+    lag = mechanics(phys)
+    r, a, b = 1.1, 0.4, 2.1
+    M = lag.inertia([r, 0.0, a, b])
+    P49 = _printed_49(r, a, b, l=length)
+    d = float(np.abs(M - P49).max())
+    out.append(Erratum("inertia-factor-2", "eq. (49)", "g_αα = g_ββ = 2ml²",
+                       f"Hessian of the kinetic energy (46): g_αα = {M[2, 2]:.6g} (ml² = {length**2:.6g})",
+                       {"max |M − (49)|": d, "state": [r, a, b]}, d < 1e-12))
+    q2 = [1.0, 0.0, 0.0, math.pi]
+    dirs = lag.singular_directions(q2)
+    det = float(np.linalg.det(lag.inertia(q2)))
+    out.append(Erratum("collinear-chart", "§5–6 (x₁, x₂, x₃, x₅)", "the chart (r, ν, α, β) is used at the collinear equilibria",
+                       "det M = m⁴l⁴r² sin²(α+β) vanishes there: " + ("; ".join(x.text for x in dirs) or "regular"),
+                       {"det M at x2": det, "null directions": [x.vector.tolist() for x in dirs]}, not dirs))
+    red = lag.reduce(math.sqrt(4 * (1 + length**2) ** 3 / (1 * (1 - length**2) ** 2)))
+    K = red.amended_potential_hessian([1.0, 0.0, math.pi])
+    l = length
+    kaa_printed = (1 + l * l) * l / (1 - l * l) ** 2 - l / (1 + l) ** 3
+    out.append(Erratum("prop3-kbb", "Proposition 3", f"K_ββ = K_αα = {kaa_printed:.10g}",
+                       f"K_αα = {K[1, 1]:.10g}, K_ββ = {K[2, 2]:.10g}",
+                       {"K_αα": float(K[1, 1]), "K_ββ": float(K[2, 2]), "printed": kaa_printed},
+                       abs(K[2, 2] - kaa_printed) < 1e-9 * abs(kaa_printed)))
+    B = red.curvature([1.1, 0.4, 2.1])
+    f = 2 * (1.21 + l * l + l * 1.1 * (math.cos(0.4) + math.cos(2.1)))
+    b12 = (2 * l * l * (l - 1.1 * math.cos(0.4)) * (math.cos(0.4) - math.cos(2.1))
+           - 2 * l * l * 1.1 * math.sin(0.4) * (math.sin(0.4) + math.sin(2.1))) / f**2
+    out.append(Erratum("curvature-68", "eq. (68)", "B₂₁ printed equal to B₁₂",
+                       f"B is antisymmetric: B₁₂ = {B[0, 1]:.6g}, B₂₁ = {B[1, 0]:.6g} (printed B₂₁ = {b12:.6g})",
+                       {"B12": float(B[0, 1]), "B21": float(B[1, 0]), "printed B21": b12},
+                       abs(B[1, 0] - b12) < 1e-9 * abs(b12)))
+    rows = {r_["equilibrium"]: r_ for r_ in paper_comparison(length=length)}
+    x4 = rows["x4"]["lagrangian"]
+    out.append(Erratum("prop1-gyroscopic", "Propositions 1, 5", "x₄ is unstable because K has a negative eigenvalue",
+                       f"physical metric: {x4['verdict']} — {x4['why']}",
+                       {"hessian_eigenvalues": x4.get("hessian_eigenvalues"), "spectrum": x4.get("spectrum")},
+                       x4["verdict"] == "unstable"))
+    hm = rows["x1"]["hinge_mass"]
+    out.append(Erratum("props7-8-hinge-mass", "Propositions 7–8", "x₁, x₃ are weakly unstable",
+                       f"with a hinge mass 0.1 m: x₁ {hm['verdict']}, x₃ {rows['x3']['hinge_mass']['verdict']} "
+                       f"(the normal-form check of the printed-metric claim is pending)",
+                       {"x1": hm.get("hessian_eigenvalues"), "x3": rows["x3"]["hinge_mass"].get("hessian_eigenvalues")},
+                       hm["verdict"] == "unstable"))
+    return out
+
+
+def _fig(fig) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def _write(path: Path, text: str | bytes) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(text if isinstance(text, bytes) else text.encode())
+    os.replace(tmp, path)
+
+
+def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
+    """Re-derive the paper into ``out``: report.md, report.html (figures embedded), data/.
+
+    quick: shorter simulations (the CI mode); the tables are the same.
+    Returns the dict of everything written (tables, errata, simulation summaries).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    (out / "data").mkdir(parents=True, exist_ok=True)
+    say = progress or (lambda msg: None)
+    say("equilibria")
+    result: dict = {"tables": {}, "figures": {}}
+    fam_rows = []
+    for metric in ("paper", "lagrangian"):
+        eqs = relative_equilibria(hinged_pair(length=EPS, metric=metric), radius=1.0, samples=1)
+        # families at the paper's α = π/6 (their midpoint α = π/2 is collinear for x4)
+        for e in list(eqs.isolated) + [f.at(alpha=math.pi / 6) for f in eqs.families]:
+            w2, p2 = family_closed_forms(e.family, 1.0, EPS, alpha=e.x[1])
+            fam_rows.append({"metric": metric, "family": e.family, "x": [round(float(v), 12) for v in e.x],
+                             "omega2_paper": w2, "omega2": e.orbital_rate**2, "p2_paper": p2, "p2": e.momentum**2,
+                             "hessian_eigenvalues": [float(v) for v in e.hessian_eigenvalues],
+                             "spectrum": [[float(s.real), float(s.imag)] for s in e.spectrum if np.isfinite(s)],
+                             "infinite_eigenvalues": int(np.sum(~np.isfinite(e.spectrum))),
+                             "verdict": e.verdict})
+    result["tables"]["families"] = fam_rows
+    say("propositions")
+    result["tables"]["propositions"] = paper_comparison(length=EPS)
+    rates = []
+    eqs = relative_equilibria(hinged_pair(length=EPS, metric="paper"), radius=1.0, samples=1)
+    for lab, printed in PAPER_RATES.items():
+        e = eqs.family("x4").at(alpha=math.pi / 6) if lab == "x4" else eqs.by_family(lab)[0]
+        rates.append({"equilibrium": lab, "paper": printed, "routhlab": e.orbital_rate,
+                      "difference": e.orbital_rate - printed})
+    result["tables"]["rates"] = rates
+    say("errata")
+    result["errata"] = [e.__dict__ for e in errata()]
+    say("simulations")
+    model = hinged_pair(length=EPS, metric="paper")
+    sims = {}
+    T = 1.0 if quick else 4.0
+    for lab, (x0, xd0, nd) in SECTION7_CASES.items():
+        runs = {}
+        for meth, dt in (("discrete_routh", 1e-3), ("composition6", 1e-2)):
+            tr = simulate(model, x0, xd0, nu_dot0=nd, t_end=T, dt=dt, method=meth, save_every=10 if dt < 1e-2 else 1,
+                          out=out / "data" / f"sim_{lab}_{meth}.nc")
+            runs[meth] = tr
+        fig, ax = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+        for meth, tr in runs.items():
+            ax[0, 0].plot(tr.time, tr.x[:, 0], label=meth)
+            ax[0, 1].plot(tr.time, tr.nu_dot, label=meth)
+            ax[1, 0].plot(tr.time, tr.x[:, 1], label=meth)
+            ax[1, 1].plot(tr.time, tr.x[:, 2], label=meth)
+            ax[2, 0].semilogy(tr.time, np.abs(tr.energy - tr.energy[0]) / abs(tr.energy[0]) + 1e-18, label=meth)
+            ax[2, 1].plot(tr.time, tr.momentum - tr.momentum[0], label=meth)
+        for a_, name in zip(ax.ravel(), ("ρ", "ν'", "α", "β", "|ΔE/E|", "Δp")):
+            a_.set_ylabel(name)
+        ax[2, 0].set_xlabel("τ")
+        ax[2, 1].set_xlabel("τ")
+        ax[0, 0].legend(fontsize=7)
+        fig.suptitle(f"§7 perturbation of {lab} (printed metric)")
+        fig.tight_layout()
+        result["figures"][f"sim_{lab}"] = _fig(fig)
+        plt.close(fig)
+        sims[lab] = {m: {"status": tr.status, "final_x": tr.x[-1].tolist(),
+                         "max_rel_energy_error": float(np.abs(tr.energy - tr.energy[0]).max() / abs(tr.energy[0]))}
+                     for m, tr in runs.items()}
+    say("long run")
+    orbits = 50 if quick else 1000
+    dt = 2 * math.pi / 32
+    x0, xd0, nd = SECTION7_CASES["x2"]
+    tr = simulate(model, x0, xd0, nu_dot0=nd, t_end=orbits * 32 * dt, dt=dt, method="composition6", save_every=32,
+                  out=out / "data" / "long_x2.nc")
+    fig, ax = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
+    ax[0].plot(tr.time / (2 * math.pi), tr.x[:, 1], ".", ms=1)
+    ax[0].set_ylabel("α at each orbit")
+    ax[1].plot(tr.time / (2 * math.pi), (tr.energy - tr.energy[0]) / abs(tr.energy[0]))
+    ax[1].set_ylabel("ΔE/E")
+    ax[1].set_xlabel("orbits")
+    fig.suptitle(f"x2 perturbation for {orbits} orbits (composition6, dt = T/32)")
+    fig.tight_layout()
+    result["figures"]["long_x2"] = _fig(fig)
+    plt.close(fig)
+    sims["long_x2"] = {"orbits": orbits, "status": tr.status,
+                       "max_rel_energy_error": float(np.abs(tr.energy - tr.energy[0]).max() / abs(tr.energy[0]))}
+    result["simulations"] = sims
+    say("report")
+    _write(out / "data" / "tables.json", json.dumps(result["tables"], indent=1, default=float))
+    _write(out / "data" / "errata.json", json.dumps(result["errata"], indent=1, default=float))
+    _write(out / "data" / "simulations.json", json.dumps(sims, indent=1))
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["metric", "family", "x", "omega2_paper", "omega2", "p2_paper", "p2", "verdict"])
+    for r_ in fam_rows:
+        w.writerow([r_["metric"], r_["family"], " ".join(map(repr, r_["x"])), repr(r_["omega2_paper"]),
+                    repr(r_["omega2"]), repr(r_["p2_paper"]), repr(r_["p2"]), r_["verdict"]])
+    _write(out / "data" / "families.csv", buf.getvalue())
+    md, page = _render(result)
+    for name, b64 in result["figures"].items():
+        _write(out / "data" / f"{name}.png", base64.b64decode(b64))
+    _write(out / "report.md", md)
+    _write(out / "report.html", page)
+    return result
+
+
+def _render(res) -> tuple[str, str]:
+    lines = ["# Sanyal, Bloch & McClamroch (2004) re-derived with routhlab", "",
+             "Every number below is computed by routhlab; the paper's values are its printed formulas "
+             "evaluated at the same point. ε = l/R = 0.005, μ = m = R = 1.", "", "## Relative equilibria at ρ = 1", "",
+             "| metric | family | x | ω² (paper eqs. 59–63) | ω² (routhlab) | p² (eqs. 77–81) | p² (routhlab) | verdict |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r_ in res["tables"]["families"]:
+        lines.append(f"| {r_['metric']} | {r_['family']} | {', '.join(f'{v:.6g}' for v in r_['x'])} | "
+                     f"{r_['omega2_paper']:.12g} | {r_['omega2']:.12g} | {r_['p2_paper']:.12g} | {r_['p2']:.12g} | "
+                     f"{r_['verdict']} |")
+    lines += ["", "## Propositions 2–8 against routhlab", "",
+              "| equilibrium | proposition | paper | printed metric | physical metric | hinge mass 0.1 |", "|---|---|---|---|---|---|"]
+    for r_ in res["tables"]["propositions"]:
+        cells = [f"{r_[k]['verdict']} ({r_[k]['agreement']})" for k in ("paper", "lagrangian", "hinge_mass")]
+        lines.append(f"| {r_['equilibrium']} | {r_['proposition']} | {r_['paper_claim']} | " + " | ".join(cells) + " |")
+    lines += ["", "## Scaled equilibrium rates of §7", "", "| equilibrium | ν' printed | ν' routhlab | difference |",
+              "|---|---|---|---|"]
+    for r_ in res["tables"]["rates"]:
+        lines.append(f"| {r_['equilibrium']} | {r_['paper']} | {r_['routhlab']:.10f} | {r_['difference']:+.2e} |")
+    lines += ["", "## Errata (each decided by the computation shown)", ""]
+    for e in res["errata"]:
+        mark = "agrees" if e["agrees"] else "**disagrees**"
+        lines.append(f"- **{e['where']}** — paper: {e['paper']}. routhlab: {e['routhlab']}. The paper {mark}. "
+                     f"Evidence: `{json.dumps(e['evidence'], default=float)[:300]}`")
+    lines += ["", "## Simulations of §7 (printed metric)", ""]
+    for name in res["figures"]:
+        lines.append(f"![{name}](data/{name}.png)")
+        lines.append("")
+    for lab, s in res["simulations"].items():
+        lines.append(f"- {lab}: `{json.dumps(s)}`")
+    lines += ["", "Not yet in this report: the normal forms of Props. 7–8 and the physical-metric simulations of the "
+              "bent cases (later work).", ""]
+    md = "\n".join(lines)
+    body = []
+    for ln in lines:
+        if ln.startswith("!["):
+            name = ln[2:ln.index("]")]
+            body.append(f'<p><img alt="{html.escape(name)}" src="data:image/png;base64,{res["figures"][name]}"></p>')
+        elif ln.startswith("# "):
+            body.append(f"<h1>{html.escape(ln[2:])}</h1>")
+        elif ln.startswith("## "):
+            body.append(f"<h2>{html.escape(ln[3:])}</h2>")
+        elif ln.startswith("|---"):
+            continue
+        elif ln.startswith("|"):
+            cells = [c.strip() for c in ln.strip("|").split("|")]
+            body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+        elif ln.startswith("- "):
+            body.append(f"<li>{html.escape(ln[2:])}</li>")
+        elif ln:
+            body.append(f"<p>{html.escape(ln)}</p>")
+    page, in_table = [], False
+    for b in body:
+        if b.startswith("<tr>") and not in_table:
+            page.append("<table>")
+            in_table = True
+        if not b.startswith("<tr>") and in_table:
+            page.append("</table>")
+            in_table = False
+        page.append(b)
+    if in_table:
+        page.append("</table>")
+    style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;font-size:12px}"
+             "td{border:1px solid #ccc;padding:2px 6px}img{max-width:100%}")
+    return md, (f"<!doctype html><html><head><meta charset='utf-8'><title>routhlab: Sanyal et al. 2004</title>"
+                f"<style>{style}</style></head><body>" + "\n".join(page) + "</body></html>")

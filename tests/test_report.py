@@ -1,0 +1,93 @@
+"""routhlab reproduce sanyal2004 (skeleton of issue 6): runs end to end, every table entry
+matches the library, errata follow the evidence, the report's figures and links resolve."""
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import routhlab as rl
+from routhlab.equilibria import relative_equilibria
+from routhlab.report import errata, reproduce
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("repro")
+    return out, reproduce(out, quick=True)
+
+
+def test_files_written(report):
+    out, res = report
+    for f in ("report.md", "report.html", "data/tables.json", "data/errata.json", "data/families.csv",
+              "data/simulations.json", "data/long_x2.nc"):
+        assert (out / f).is_file(), f
+    assert not list(out.rglob("*.tmp"))
+
+
+def test_table_entries_match_the_library(report):
+    out, res = report
+    tables = json.loads((out / "data" / "tables.json").read_text())
+    for metric in ("paper", "lagrangian"):
+        eqs = relative_equilibria(rl.models.hinged_pair(length=0.005, metric=metric), radius=1.0, samples=1)
+        rows = {r["family"]: r for r in tables["families"] if r["metric"] == metric}
+        for e in eqs.isolated:
+            assert rows[e.family]["omega2"] == pytest.approx(e.orbital_rate**2, rel=1e-13)
+            assert rows[e.family]["verdict"] == e.verdict
+        x4 = eqs.family("x4").at(alpha=math.pi / 6)
+        assert rows["x4"]["omega2"] == pytest.approx(x4.orbital_rate**2, rel=1e-13)
+        assert rows["x4"]["verdict"] == x4.verdict
+    for r in tables["families"]:
+        assert r["omega2"] == pytest.approx(r["omega2_paper"], rel=1e-11)
+        assert r["p2"] == pytest.approx(r["p2_paper"], rel=1e-11)
+    rates = {r["equilibrium"]: r for r in tables["rates"]}
+    assert abs(rates["x4"]["routhlab"] - 0.9935351719) < 1e-9
+    assert abs(rates["x2"]["routhlab"] - 1.0000375009) < 1e-9
+
+
+def test_errata_follow_the_evidence(report):
+    _, res = report
+    by = {e["key"]: e for e in res["errata"]}
+    assert not by["inertia-factor-2"]["agrees"]
+    assert by["inertia-factor-2"]["evidence"]["max |M − (49)|"] == pytest.approx(0.005**2, rel=1e-12)
+    assert not by["prop1-gyroscopic"]["agrees"] and "spectrally stable" in by["prop1-gyroscopic"]["routhlab"]
+    assert not by["prop3-kbb"]["agrees"] and not by["curvature-68"]["agrees"]
+    assert not by["collinear-chart"]["agrees"]
+    # with a model for which the printed metric is right, the entry reports agreement
+    ok = {e.key: e for e in errata(metric_model=rl.models.hinged_pair(length=0.005, metric="paper"))}
+    assert ok["inertia-factor-2"].agrees and ok["collinear-chart"].agrees
+
+
+def test_report_figures_and_links(report):
+    out, res = report
+    page = (out / "report.html").read_text()
+    imgs = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert len(imgs) == len(res["figures"]) == 5
+    import base64
+
+    for _, b64 in imgs:
+        assert base64.b64decode(b64)[:8] == b"\x89PNG\r\n\x1a\n"
+    md = (out / "report.md").read_text()
+    links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert len(links) == 5 and all((out / link).is_file() for link in links)
+
+
+def test_simulations_in_report_are_ok(report):
+    _, res = report
+    for lab in ("x1", "x2", "x3", "x4"):
+        for meth, s in res["simulations"][lab].items():
+            assert s["status"] == "ok", (lab, meth)
+            assert s["max_rel_energy_error"] < 1e-8
+    assert res["simulations"]["long_x2"]["max_rel_energy_error"] < 1e-12
+
+
+def test_cli_reproduce(tmp_path):
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+
+    res = CliRunner().invoke(app, ["reproduce", "nature2020", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "unknown paper" in res.output
