@@ -92,9 +92,7 @@ def heyoka_cost(model, orbits, truth_x, truth_nu):
     import sympy as sp
 
     S = rl.mechanics(model).symbolic
-    n = 3
     qs = sp.symbols("q0:4")
-    vs = sp.symbols("v0:4")
     sub = {**S.params, S.x[0]: qs[0], S.x[1]: qs[2], S.x[2]: qs[3]}
     M = S.numeric(S.M).xreplace(sub)
     V = S.numeric(S.V).xreplace(sub)

@@ -34,7 +34,6 @@ def reference():
     u = lambda ang: sp.cos(ang) * N.x + sp.sin(ang) * N.y  # noqa: E731
     phis = [nu + a, nu + a + s1, nu + a + s1 + s2]
     base = O.locatenew("B", r * u(nu))
-    pts, V = [], 0
     bodies = []
 
     def particle(name, P, m):

@@ -4,9 +4,7 @@ matches the library, errata follow the evidence, the report's figures and links 
 import json
 import math
 import re
-from pathlib import Path
 
-import numpy as np
 import pytest
 
 import routhlab as rl

@@ -10,8 +10,7 @@ from __future__ import annotations
 
 import csv
 import inspect
-import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,7 @@ from ..mechanics.core import ConfigurationError, Mechanics, mechanics
 from ..model.builders import BUILDERS
 from ..model.core import Model, ModelError
 from .core import RelativeEquilibrium, analyse_equilibrium, relative_equilibria
-from .solve import MomentumSystem, RadiusSystem, wrap
+from .solve import MomentumSystem, RadiusSystem
 
 __all__ = ["ContinuationPoint", "Continuation", "continue_equilibria", "continuation_parameters"]
 

@@ -266,7 +266,6 @@ def analyse_equilibrium(mech: Mechanics, x, p: float, family: str = "", residual
     B = red.curvature(x)
     K = red.amended_potential_hessian(x)
     omega = red.orbital_rate(x)
-    n = len(x)
     M = mech.inertia(np.insert(x, 1, 0.0))
     scale = np.abs(np.delete(np.delete(M, 1, 0), 1, 1).diagonal())
     sing = red.singular_directions(x)
@@ -436,7 +435,7 @@ def _real(name, v) -> float:
 
 
 def _same(system, a, b, tol=1e-7) -> bool:
-    return fam._wrapped_dist(system, a, b) < tol * max(1.0, 1.0)
+    return fam._wrapped_dist(system, a, b) < tol
 
 
 def _on_polyline(system, u, pts, closed=False, tol=None) -> bool:

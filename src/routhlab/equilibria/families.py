@@ -23,7 +23,7 @@ STEP = 0.05
 
 
 def _svd(system, u):
-    F, J = system.scaled(u)
+    _, J = system.scaled(u)
     _, sv, Vt = np.linalg.svd(J)
     return sv, Vt
 

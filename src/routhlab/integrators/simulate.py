@@ -10,10 +10,7 @@ to an uninterrupted run.
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
