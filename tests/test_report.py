@@ -63,14 +63,14 @@ def test_report_figures_and_links(report):
     out, res = report
     page = (out / "report.html").read_text()
     imgs = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
-    assert len(imgs) == len(res["figures"]) == 5
+    assert len(imgs) == len(res["figures"]) == 6
     import base64
 
     for _, b64 in imgs:
         assert base64.b64decode(b64)[:8] == b"\x89PNG\r\n\x1a\n"
     md = (out / "report.md").read_text()
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
-    assert len(links) == 5 and all((out / link).is_file() for link in links)
+    assert len(links) == 6 and all((out / link).is_file() for link in links)
 
 
 def test_simulations_in_report_are_ok(report):
@@ -80,6 +80,10 @@ def test_simulations_in_report_are_ok(report):
             assert s["status"] == "ok", (lab, meth)
             assert s["max_rel_energy_error"] < 1e-8
     assert res["simulations"]["long_x2"]["max_rel_energy_error"] < 1e-12
+    phys = res["simulations"]["x2_physical"]
+    assert phys["singular_directions"] and phys["locked_status"] == "ok"
+    # the rigid dumbbell librates more slowly than the printed-metric pair (α moves differently)
+    assert phys["alpha_final_locked"] != pytest.approx(phys["alpha_final_printed"], rel=1e-3)
 
 
 def test_cli_reproduce(tmp_path):

@@ -191,6 +191,31 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
         sims[lab] = {m: {"status": tr.status, "final_x": tr.x[-1].tolist(),
                          "max_rel_energy_error": float(np.abs(tr.energy - tr.energy[0]).max() / abs(tr.energy[0]))}
                      for m, tr in runs.items()}
+    say("physical metric")
+    # with the physical metric the taut x2 is singular; §7's x2 perturbation (α' = −β') keeps the hinge
+    # angle at π, so the physical motion is the rigid dumbbell of the locked hinge
+    x0, xd0, nd = SECTION7_CASES["x2"]
+    phys = hinged_pair(length=EPS)
+    sing = [d.text for d in mechanics(phys).singular_directions([x0[0], 0.0, x0[1], x0[2]])]
+    locked = phys.locked("hinge", x0[1] + x0[2])
+    trl = simulate(locked, [x0[0], x0[1]], [xd0[0], xd0[1]], nu_dot0=nd, t_end=T, dt=1e-2, method="composition6",
+                   out=out / "data" / "sim_x2_physical_locked.nc")
+    trp = simulate(model, x0, xd0, nu_dot0=nd, t_end=T, dt=1e-2, method="composition6")
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
+    ax[0].plot(trl.time, trl.x[:, 1], label="physical: rigid dumbbell (locked hinge)")
+    ax[0].plot(trp.time, trp.x[:, 1], "--", label="printed metric (49)")
+    ax[0].set_ylabel("α")
+    ax[0].set_xlabel("τ")
+    ax[0].legend(fontsize=7)
+    ax[1].semilogy(trl.time, np.abs(trl.energy - trl.energy[0]) / abs(trl.energy[0]) + 1e-18)
+    ax[1].set_ylabel("|ΔE/E| (locked)")
+    ax[1].set_xlabel("τ")
+    fig.suptitle("x2 perturbation: the physical system is a rigid dumbbell; the printed metric is not")
+    fig.tight_layout()
+    result["figures"]["sim_x2_physical"] = _fig(fig)
+    plt.close(fig)
+    sims["x2_physical"] = {"singular_directions": sing, "locked_status": trl.status,
+                           "alpha_final_locked": float(trl.x[-1, 1]), "alpha_final_printed": float(trp.x[-1, 1])}
     say("long run")
     orbits = 50 if quick else 1000
     dt = 2 * math.pi / 32
