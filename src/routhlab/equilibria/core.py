@@ -344,7 +344,8 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     labeler = labeler or _default_labeler(model)
     # 1. multistart
     sols, failed = [], 0
-    for u0 in system.seeds(starts, rng):
+    seeds = system.seeds(starts, rng)
+    for u0 in seeds:
         res = newton(system, u0, maxit=max_iterations)
         if not (res.converged and system.valid(res.u)):
             failed += 1
@@ -417,7 +418,7 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
         items.extend(f.sample(samples))
     status = "ok" if items else "none found"
     message = (f"{len(reps)} isolated equilibria, {len(families)} families ({len(syms)} symmetries used for "
-               f"deduplication); {failed} of {len(system.seeds(starts, np.random.default_rng(seed)))} Newton starts "
+               f"deduplication); {failed} of {len(seeds)} Newton starts "
                f"did not converge")
     if not items:
         message = "no relative equilibrium found: " + message + "; try more starts (starts=...)"
