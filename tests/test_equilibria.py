@@ -201,6 +201,16 @@ def test_continuation_reports_verdict_change():
     assert changes[0]["from"] == "unstable" and changes[0]["to"] in ("nonlinearly stable", "stable modulo family",
                                                                        "degenerate")
     assert changes[0]["value"] == pytest.approx(1.0, rel=1e-3)
+    # the stability change is a pitchfork: a branch point on the along-track branch, and the two
+    # tilted branches fold back onto it at R* (both located to within one continuation step)
+    step = (1.25 - 0.8) / 40
+    bps = [ev for ev in b.events if ev["kind"] == "branch point"]
+    assert len(bps) == 1 and abs(bps[0]["value"] - 1.0) < 1.5 * step
+    tilted = [br for br in branches if br is not b and br.points]
+    assert len(tilted) == 2
+    for br in tilted:
+        folds = [ev for ev in br.events if ev["kind"] == "fold"]
+        assert len(folds) == 1 and abs(folds[0]["value"] - 1.0) < 1.5 * step
     import csv
     import tempfile
     from pathlib import Path
@@ -257,3 +267,22 @@ def test_continuation_in_mass_ratio():
         # radial balance at α = 0, β = π: ω² (m₁(r+l) + m₂(r−l)) = μm₁/(r+l)² + μm₂/(r−l)²
         w2 = (m1 / (r + l) ** 2 + m2 / (r - l) ** 2) / (m1 * (r + l) + m2 * (r - l))
         assert pt.orbital_rate**2 == pytest.approx(w2, rel=1e-10)
+
+
+def test_fold_at_the_minimum_momentum_of_x2():
+    """At fixed momentum, x2 exists only above p_min = min_r of eq. (78): continuation in p
+    going down meets a fold there and returns along the inner branch."""
+    from scipy.optimize import minimize_scalar
+
+    l = 0.1
+    p2 = lambda r: 4 * (r**2 + l**2) ** 3 / (r * (r**2 - l**2) ** 2)  # noqa: E731  eq. (78), μ = m = 1
+    rmin = minimize_scalar(p2, bounds=(1.5 * l, 1.0), method="bounded", options={"xatol": 1e-12}).x
+    pmin = math.sqrt(p2(rmin))
+    m = rl.models.hinged_pair(length=l, metric="paper")
+    (b,) = continue_equilibria(m, "momentum", 2.0, 0.3, steps=60, equilibrium="x2")
+    folds = [ev for ev in b.events if ev["kind"] == "fold"]
+    assert len(folds) == 1
+    assert abs(folds[0]["value"] - pmin) < 1.5 * (2.0 - 0.3) / 60
+    assert min(b.values) >= pmin - 1e-9  # never below the minimum momentum
+    for pt in b.points:
+        assert pt.momentum**2 == pytest.approx(p2(pt.x[0]), rel=1e-9)
