@@ -119,3 +119,10 @@ def test_simulate_and_plot(tmp_path):
     res = runner.invoke(app, ["simulate", "hinged-pair", "--x0", "1,0", "--xdot0", "0,0,0", "--nu-dot0", "1",
                               "--t-end", "1", "--dt", "0.1", "--out", str(tmp_path / "bad.nc")])
     assert res.exit_code == 2 and "x0 must have 3 entries" in " ".join(res.output.split())
+
+
+def test_analyze_command(tmp_path):
+    res = runner.invoke(app, ["analyze", "dumbbell", "--length", "0.01", "--out", str(tmp_path), "--orbits", "0.5"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads((tmp_path / "analysis.json").read_text())
+    assert {e["verdict"] for e in doc["equilibria"]} == {"nonlinearly stable", "unstable"}

@@ -93,3 +93,22 @@ def test_cli_reproduce(tmp_path):
 
     res = CliRunner().invoke(app, ["reproduce", "nature2020", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "unknown paper" in res.output
+
+
+def test_analyze_a_model_file(tmp_path):
+    """The general pipeline on the example TOML model: every equilibrium of the library appears
+    with its verdict, and each stable one is simulated and stays close."""
+    from pathlib import Path
+
+    from routhlab.report import analyze
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "three_link_chain.toml"
+    model = rl.load_model(path)
+    doc = analyze(model, tmp_path, radius=1.0, orbits=1.0)
+    eqs = relative_equilibria(model, radius=1.0, samples=2)
+    assert [d["verdict"] for d in doc["equilibria"]] == [e.verdict for e in eqs]
+    stable = [e for e in eqs if e.verdict in ("nonlinearly stable", "stable modulo family", "spectrally stable")]
+    assert len(doc["simulations"]) == len(stable) >= 1
+    for s in doc["simulations"].values():
+        assert s["status"] == "ok" and s["max_deviation"] < 1e-2 and s["max_rel_energy_error"] < 1e-12
+    assert (tmp_path / "report.md").is_file() and (tmp_path / "analysis.json").is_file()

@@ -363,6 +363,26 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
                     f"{len(res['errata'])} statements checked, {len(bad)} where the paper is wrong", highlight=False)
 
 
+@app.command(context_settings=_EXTRA)
+def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+            out: Path = typer.Option(..., "--out", help="directory for report.md, analysis.json and figures"),
+            radius: float = typer.Option(1.0, "--radius"),
+            orbits: float = typer.Option(2.0, "--orbits", help="length of each simulation near a stable equilibrium")):
+    """The paper's study for any model: equilibria, verdicts, simulations near the stable ones."""
+    from .equilibria import EquilibriumError
+    from .report import analyze as run
+
+    m = _model(ctx, model)
+    con = Console(stderr=True)
+    try:
+        with con.status("analysing") as st:
+            doc = run(m, out, radius=radius, orbits=orbits, progress=lambda msg: st.update(f"analysing: {msg}"))
+    except (EquilibriumError, ModelError, ValueError) as exc:
+        _fail(str(exc))
+    Console().print(f"wrote {out}/report.md and {out}/analysis.json: {len(doc['equilibria'])} equilibria, "
+                    f"{len(doc['simulations'])} simulations", highlight=False)
+
+
 def main() -> None:
     app()
 

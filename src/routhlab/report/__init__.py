@@ -1,5 +1,6 @@
 """Figures, tables, reports: the paper reproduction."""
 
+from .analyze import analyze
 from .sanyal2004 import Erratum, errata, reproduce
 
-__all__ = ["Erratum", "errata", "reproduce"]
+__all__ = ["Erratum", "analyze", "errata", "reproduce"]
