@@ -68,6 +68,7 @@ def test_report_figures_and_links(report):
 
     for _, b64 in imgs:
         assert base64.b64decode(b64)[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "<b>" in page and "**" not in page and "\\u2212" not in page  # inline markdown rendered
     md = (out / "report.md").read_text()
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
     assert len(links) == 6 and all((out / link).is_file() for link in links)

@@ -254,6 +254,15 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     return result
 
 
+def _inline(text: str) -> str:
+    """Markdown's **bold** and `code` as HTML (the rest escaped)."""
+    import re
+
+    out = html.escape(text)
+    out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
+    return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
+
+
 def _render(res) -> tuple[str, str]:
     lines = ["# Sanyal, Bloch & McClamroch (2004) re-derived with routhlab", "",
              "Every number below is computed by routhlab; the paper's values are its printed formulas "
@@ -277,7 +286,7 @@ def _render(res) -> tuple[str, str]:
     for e in res["errata"]:
         mark = "agrees" if e["agrees"] else "**disagrees**"
         lines.append(f"- **{e['where']}** — paper: {e['paper']}. routhlab: {e['routhlab']}. The paper {mark}. "
-                     f"Evidence: `{json.dumps(e['evidence'], default=float)[:300]}`")
+                     f"Evidence: `{json.dumps(e['evidence'], default=float, ensure_ascii=False)[:300]}`")
     lines += ["", "## Simulations of §7 (printed metric)", ""]
     for name in res["figures"]:
         lines.append(f"![{name}](data/{name}.png)")
@@ -302,7 +311,7 @@ def _render(res) -> tuple[str, str]:
             cells = [c.strip() for c in ln.strip("|").split("|")]
             body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
         elif ln.startswith("- "):
-            body.append(f"<li>{html.escape(ln[2:])}</li>")
+            body.append(f"<li>{_inline(ln[2:])}</li>")
         elif ln:
             body.append(f"<p>{html.escape(ln)}</p>")
     page, in_table = [], False
