@@ -258,3 +258,25 @@ def test_ensemble_matches_single_runs_and_reports_status_per_trajectory():
     assert e2.status[0] == "newton failed" and e2.status[1] == "ok"
     assert e2.steps[0] < 200 and e2.steps[1] == 200
     assert np.all(np.isfinite(e2.energy)) and np.all(np.isfinite(e2.x))
+
+
+def test_resume_and_method_errors(tmp_path):
+    from routhlab.integrators import simulate_ensemble
+
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "r.nc"
+    simulate(m, x0, xd0, nu_dot0=nd, t_end=0.5, dt=0.01, method="midpoint", out=f)
+    with pytest.raises(ValueError, match=r"was run with method=Midpoint, dt=0.01, save_every=1; resume with the same"):
+        simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="composition4", out=f, resume=True)
+    with pytest.raises(ValueError, match=r"holds a run of another model"):
+        simulate(HINGE, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", out=f, resume=True)
+    with pytest.raises(ValueError, match=r"resume=True\): needs an existing out= file"):
+        simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, out=tmp_path / "none.nc", resume=True)
+    with pytest.raises(ValueError, match=r"Composition\(order=5\): order must be 4, 6 or 8"):
+        Composition(5)
+    with pytest.raises(ValueError, match=r"ensembles run the reduced methods"):
+        simulate_ensemble(m, [x0], [xd0], nu_dot0=nd, t_end=1.0, dt=0.1, method="reference")
+    with pytest.raises(ValueError, match=r"x0 and xdot0 must have shape \(K, 3\)"):
+        simulate_ensemble(m, [x0], [xd0[:2]], nu_dot0=nd, t_end=1.0, dt=0.1)
+    with pytest.raises(ValueError, match=r"exactly one of nu_dot0= or momentum="):
+        simulate_ensemble(m, [x0], [xd0], t_end=1.0, dt=0.1)

@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "11"
+CODEGEN_VERSION = "12"
 
 
 def cache_dir() -> Path:
@@ -473,6 +473,32 @@ def midpoint_workspace():
 
 
 @njit(cache=True, nogil=True)
+def _routh_residual(h, A, rx, y, v, p, cdt, G):
+    """G = h v + p A - cdt R_x - y, the discrete Legendre residual of both reduced schemes
+    (cdt = dt/2 for the midpoint rule, dt for the paper's scheme); returns max|G| / max|y|."""
+    ysc = 1e-300
+    for i in range(N):
+        ysc = max(ysc, abs(y[i]))
+    res = 0.0
+    for i in range(N):
+        s = p * A[i] - cdt * rx[i] - y[i]
+        for j in range(N):
+            s += h[i, j] * v[j]
+        G[i] = s
+        res = max(res, abs(s))
+    return res / ysc
+
+
+@njit(cache=True, nogil=True)
+def _nu_rate(M, v, p):
+    """Reconstruction (p - g_xnu . v) / g_nunu."""
+    s = p
+    for i in range(N):
+        s -= M[XQ[i], 1] * v[i]
+    return s / M[1, 1]
+
+
+@njit(cache=True, nogil=True)
 def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work, ws):
     """One step of the variational midpoint rule for the Routhian
     R = 1/2 xd.h.xd + p A.xd - V_p: L_d = dt R((x0+x1)/2, (x1-x0)/dt), in position-momentum
@@ -480,10 +506,6 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work, ws):
     iterations, residual). ws: midpoint_workspace()."""
     M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, J, m, ajv, hc, LU, rr = ws
     v = work  # start from the previous step's velocity
-    ysc = 0.0
-    for i in range(N):
-        ysc = max(ysc, abs(y[i]))
-    ysc = max(ysc, 1e-300)
     res = np.inf
     prev = np.inf
     for it in range(maxit):
@@ -492,14 +514,7 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work, ws):
         midpoint_base_terms(m, P, M, dM, dV)
         _midpoint_base(M, dM, dV, p, h, dh, A, dA, g)
         _rx(v, p, dh, dA, g, rx)
-        res = 0.0
-        for i in range(N):
-            s = p * A[i] - 0.5 * dt * rx[i] - y[i]
-            for j in range(N):
-                s += h[i, j] * v[j]
-            G[i] = s
-            res = max(res, abs(s))
-        res /= ysc
+        res = _routh_residual(h, A, rx, y, v, p, 0.5 * dt, G)
         if not np.isfinite(res):
             return 3, it, res
         # converged, or stalled at the rounding floor of the residual
@@ -526,10 +541,7 @@ def step_midpoint(x, y, nu, P, p, dt, tol, maxit, work, ws):
     # singular metric on the path: h must stay positive definite (relative pivots)
     if not _spd(h, LU, 1e-10):
         return 2, it, res
-    s = p
-    for i in range(N):
-        s -= M[XQ[i], 1] * v[i]
-    nu[0] += dt * s / M[1, 1]
+    nu[0] += dt * _nu_rate(M, v, p)
     for i in range(N):
         x[i] += dt * v[i]
         y[i] += dt * rx[i]
@@ -603,22 +615,11 @@ def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work, ws):
     v = work
     midpoint_base_terms(x, P, M, dM, dV)
     _midpoint_base(M, dM, dV, p, h, dh, A, dA, g)
-    ysc = 0.0
-    for i in range(N):
-        ysc = max(ysc, abs(y[i]))
-    ysc = max(ysc, 1e-300)
     res = np.inf
     prev = np.inf
     for it in range(maxit):
         _rx(v, p, dh, dA, g, rx)
-        res = 0.0
-        for i in range(N):
-            s = p * A[i] - dt * rx[i] - y[i]
-            for j in range(N):
-                s += h[i, j] * v[j]
-            G[i] = s
-            res = max(res, abs(s))
-        res /= ysc
+        res = _routh_residual(h, A, rx, y, v, p, dt, G)
         if not np.isfinite(res):
             return 3, it, res
         # converged, or stalled at the rounding floor of the residual
@@ -639,10 +640,7 @@ def step_discrete_routh(x, y, nu, P, p, dt, tol, maxit, work, ws):
         return 1, maxit, res
     if not _spd(h, LU, 1e-10):
         return 2, it, res
-    s = p
-    for i in range(N):
-        s -= M[XQ[i], 1] * v[i]
-    nu[0] += dt * s / M[1, 1]
+    nu[0] += dt * _nu_rate(M, v, p)
     for i in range(N):
         y[i] = p * A[i]
         for j in range(N):
