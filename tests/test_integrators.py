@@ -13,7 +13,8 @@ import pytest
 
 import routhlab as rl
 from routhlab.equilibria.hinged_pair import SECTION7_CASES
-from routhlab.integrators import Composition, DiscreteRouth, Midpoint, get_method, load_trajectory, simulate
+from routhlab.integrators import (Composition, DiscreteRouth, GaussLegendre, Midpoint, get_method, load_trajectory,
+                                  simulate)
 
 PAPER = rl.models.hinged_pair(length=0.005, metric="paper")
 HINGE = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
@@ -33,6 +34,13 @@ ORDER_PLAN = [  # (problem, method, step sizes in the asymptotic range)
     ("hinge_mass", "composition4", [0.008, 0.005, 0.004]),
     ("hinge_mass", "composition6", [0.02, 0.016, 0.01]),
     ("hinge_mass", "composition8", [0.025, 0.02, 0.016]),  # above the reference floor (~1e-11)
+    # Gauss–Legendre collocation, s = 2, 3, 4 stages (orders 4, 6, 8); large steps: errors 1e-4 … 1e-11
+    ("paper", "gauss4", [0.08, 0.0625, 0.04]),
+    ("paper", "gauss6", [0.1, 0.08, 0.0625]),
+    ("paper", "gauss8", [0.2, 0.16, 0.125]),
+    ("hinge_mass", "gauss4", [0.05, 0.04, 0.025]),
+    ("hinge_mass", "gauss6", [0.05, 0.04, 0.025]),
+    # (hinge_mass gauss8 falls from 1e-6 to the reference floor 1e-12 pre-asymptotically, slope ≈ 10)
 ]
 _REF = {}
 
@@ -61,17 +69,16 @@ def test_declared_order(problem, method, dts):
 def _one_step(mech, method, z, p, dt):
     n = mech.model.n
     x, y = z[:n].copy(), z[n:].copy()
-    kind = 0 if method.lagrangian == "midpoint" else 1
     X, Y, NU = np.empty((2, n)), np.empty((2, n)), np.empty(2)
     red = mech.reduce(p)
-    work = red.velocity(x, y)
-    st, *_ = mech.kernels.integrate_reduced(kind, method.gamma_array, x, y, np.zeros(1), mech.P, p, dt, 1, 1, X, Y,
+    work = method.initial_work(red.velocity(x, y))
+    st, *_ = mech.kernels.integrate_reduced(method.kernel_kind, method.coefficients, x, y, np.zeros(1), mech.P, p, dt, 1, 1, X, Y,
                                             NU, 1e-16, 50, work)
     assert st == 0
     return np.concatenate([x, y])
 
 
-@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Composition(4)], ids=lambda m: m.name)
+@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Composition(4), GaussLegendre(3)], ids=lambda m: m.name)
 def test_one_step_map_is_symplectic(method):
     """JᵀΩJ = Ω for the Jacobian J of (x, y) ↦ (x', y'), by Richardson-extrapolated differences."""
     mech = rl.mechanics(PAPER)
@@ -103,7 +110,8 @@ def test_symmetric_methods_are_reversible_and_discrete_routh_is_not():
     x0, xd0 = np.array([1.0, 0.1, np.pi - 0.2]), np.array([0.01, 0.3, -0.2])
     p = mech.momentum(np.insert(x0, 1, 0), np.insert(xd0, 1, 1.0))
     z0 = np.concatenate([x0, mech.reduce(p).canonical_momentum(x0, xd0)])
-    for method, symmetric in ((Midpoint, True), (Composition(6), True), (DiscreteRouth, False)):
+    for method, symmetric in ((Midpoint, True), (Composition(6), True), (GaussLegendre(3), True),
+                              (DiscreteRouth, False)):
         z = z0.copy()
         for _ in range(20):
             z = _one_step(mech, method, z, p, 0.05)
@@ -124,13 +132,14 @@ def test_exact_momentum():
     np.testing.assert_allclose(tu.nu, tr.nu, atol=1e-10)
 
 
-@pytest.mark.parametrize("model", [PAPER, HINGE], ids=["paper", "hinge_mass"])
-def test_energy_bounded_over_ten_thousand_orbits(model):
-    dt = 0.1 if model is PAPER else 0.02
+@pytest.mark.parametrize("model, method, dt", [(PAPER, "composition4", 0.1), (HINGE, "midpoint", 0.02),
+                                              (PAPER, "gauss8", 2 * np.pi / 4)],
+                         ids=["paper-composition4", "hinge_mass-midpoint", "paper-gauss8"])
+def test_energy_bounded_over_ten_thousand_orbits(model, method, dt):
     steps_per_orbit = int(round(2 * np.pi / dt))
     orbits = 10_000
     tr = simulate(model, [1, 0, np.pi], [0, 0.01, -0.01], nu_dot0=1.0000375, t_end=orbits * steps_per_orbit * dt,
-                  dt=dt, method="composition4" if model is PAPER else "midpoint", save_every=steps_per_orbit)
+                  dt=dt, method=method, save_every=steps_per_orbit)
     assert tr.ok, tr.message
     e = tr.energy - tr.energy[0]
     assert np.abs(e).max() < 1e-10 * abs(tr.energy[0])
@@ -145,8 +154,9 @@ def test_energy_bounded_over_ten_thousand_orbits(model):
 def test_section7_cases_agree_with_reference(case):
     x0, xd0, nd = SECTION7_CASES[case]
     ref = simulate(PAPER, x0, xd0, nu_dot0=nd, t_end=4.0, dt=0.01, method="reference")
-    for method, tol in (("composition6", 1e-10), ("midpoint", 1e-5)):
-        tr = simulate(PAPER, x0, xd0, nu_dot0=nd, t_end=4.0, dt=0.01, method=method)
+    for method, tol, dt in (("composition6", 1e-10, 0.01), ("midpoint", 1e-5, 0.01), ("gauss12", 1e-10, 0.1)):
+        tr = simulate(PAPER, x0, xd0, nu_dot0=nd, t_end=4.0, dt=dt, method=method)
+        ref = ref if dt == 0.01 else simulate(PAPER, x0, xd0, nu_dot0=nd, t_end=4.0, dt=dt, method="reference")
         assert tr.ok
         err = max(np.abs(tr.x - ref.x).max(), np.abs(tr.nu - ref.nu).max())
         assert err < tol, (method, err)
@@ -280,3 +290,68 @@ def test_resume_and_method_errors(tmp_path):
         simulate_ensemble(m, [x0], [xd0[:2]], nu_dot0=nd, t_end=1.0, dt=0.1)
     with pytest.raises(ValueError, match=r"exactly one of nu_dot0= or momentum="):
         simulate_ensemble(m, [x0], [xd0], t_end=1.0, dt=0.1)
+
+
+def test_gauss12_energy_error_stays_at_rounding_over_ten_thousand_orbits():
+    """Eight steps per orbit: the truncation part of the energy error is below rounding, so a
+    linear fit of a random walk is no test; bound the error itself (measured 8.9e-16) and the
+    fitted drift against it."""
+    dt = 2 * np.pi / 8
+    tr = simulate(PAPER, [1, 0, np.pi], [0, 0.01, -0.01], nu_dot0=1.0000375, t_end=10_000 * 8 * dt, dt=dt,
+                  method="gauss12", save_every=8)
+    assert tr.ok, tr.message
+    e = (tr.energy - tr.energy[0]) / abs(tr.energy[0])
+    assert np.abs(e).max() < 4e-15
+    slope = np.polyfit(tr.time, e, 1)[0]
+    assert abs(slope) * tr.time[-1] < 0.5 * np.abs(e).max()
+
+
+def test_gauss_legendre_tableau_and_one_stage_is_the_midpoint_rule():
+    from routhlab.integrators.methods import gauss_legendre_tableau
+
+    for st in (1, 2, 3, 4, 6, 8):
+        c, A, b, A2, E = gauss_legendre_tableau(st)
+        # simplifying assumptions B(2s) and C(s) of the s-stage Gauss method (Butcher 1964)
+        for k in range(1, 2 * st + 1):
+            assert abs(b @ c ** (k - 1) - 1 / k) < 1e-15
+        for k in range(1, st + 1):
+            np.testing.assert_allclose(A @ c ** (k - 1), c ** k / k, atol=2e-16)
+        np.testing.assert_allclose(A2, A @ A, atol=1e-15)
+        np.testing.assert_allclose(E @ np.ones(st), np.ones(st), atol=1e-12)  # extrapolation reproduces constants
+    c, A, b, *_ = gauss_legendre_tableau(2)     # HLW Table II.1.? : c = 1/2 ∓ √3/6, a12 = 1/4 − √3/6
+    np.testing.assert_allclose(c, [0.5 - 3 ** 0.5 / 6, 0.5 + 3 ** 0.5 / 6], rtol=1e-15)
+    np.testing.assert_allclose(A, [[0.25, 0.25 - 3 ** 0.5 / 6], [0.25 + 3 ** 0.5 / 6, 0.25]], rtol=1e-15)
+    # one stage: X = x + dt/2 V, h(X)V + pA(X) = y + dt/2 R_x — the variational midpoint rule
+    m, x0, xd0, nd = PROBLEMS["hinge_mass"]
+    g = simulate(m, x0, xd0, nu_dot0=nd, t_end=2.0, dt=0.01, method="gauss2")
+    mp = simulate(m, x0, xd0, nu_dot0=nd, t_end=2.0, dt=0.01, method="midpoint")
+    # (a different order of the same arithmetic: rounding differences, amplified over 200 steps)
+    assert np.abs(g.x - mp.x).max() < 1e-12 and np.abs(g.nu - mp.nu).max() < 1e-12
+    assert get_method("gauss12").order == 12 and get_method("gauss12").stages == 6
+    with pytest.raises(ValueError, match=r"GaussLegendre\(stages=0\): stages must be an integer from 1 to 12"):
+        GaussLegendre(0)
+
+
+def test_gauss_resume_ensemble_and_singular_metric(tmp_path):
+    """The collocation predictor (the stage velocities) is part of the resumable state; ensemble
+    members are bitwise single runs; a singular metric on the path is reported."""
+    from routhlab.integrators import simulate_ensemble
+
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    kw = dict(nu_dot0=nd, dt=0.2, method="gauss8", save_every=5)
+    full = simulate(m, x0, xd0, t_end=40.0, **kw)
+    f = tmp_path / "g.nc"
+    half = simulate(m, x0, xd0, t_end=20.0, out=f, **kw)
+    assert half.checkpoint["work"].shape == (12,)
+    resumed = simulate(m, x0, xd0, t_end=40.0, out=f, resume=True, **kw)
+    for name in ("time", "x", "xdot", "nu", "energy"):
+        np.testing.assert_array_equal(getattr(resumed, name), getattr(full, name))
+    X0 = np.array([x0, x0])
+    XD0 = np.array([xd0, [0.0, 0.01, -0.01]])
+    ens = simulate_ensemble(m, X0, XD0, nu_dot0=nd, t_end=40.0, dt=0.2, method="gauss8")
+    assert list(ens.status) == ["ok", "ok"]
+    np.testing.assert_array_equal(ens.x[0], full.x[-1])
+    sm = rl.models.hinged_pair(length=0.005)
+    tr = simulate(sm, [1.0, 0.0, np.pi - 0.02], [0.0, 0.0, 0.05], nu_dot0=1.0, t_end=2.0, dt=0.02, method="gauss8")
+    assert tr.status in ("singular metric", "newton failed") and 0 < len(tr.time) < 101
+    assert np.all(np.isfinite(tr.x))

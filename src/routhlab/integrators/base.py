@@ -36,6 +36,9 @@ class Method:
     symmetric: bool
     symplectic: bool
     reference: str = ""
+    #: Gauss–Legendre collocation: the packed tableau [s, c, b, A, A², E] (E: extrapolation of
+    #: the stage polynomial to the next step's nodes, the Newton start); empty otherwise
+    tableau: tuple = ()
 
     def __post_init__(self):
         if abs(sum(self.gammas) - 1.0) > 1e-14:
@@ -47,4 +50,21 @@ class Method:
 
     @property
     def stages(self) -> int:
-        return len(self.gammas)
+        """Sub-steps (compositions) or collocation stages (Gauss–Legendre)."""
+        return int(self.tableau[0]) if self.tableau else len(self.gammas)
+
+    @property
+    def kernel_kind(self) -> int:
+        """The compiled loops' switch: 0 midpoint compositions, 1 the paper's scheme, 2 Gauss–Legendre."""
+        return {"midpoint": 0, "discrete_routh": 1, "gauss": 2}[self.lagrangian]
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """What the compiled loops take: the composition coefficients, or the packed tableau."""
+        return np.array(self.tableau if self.tableau else self.gammas, dtype=float)
+
+    def initial_work(self, xdot) -> np.ndarray:
+        """The Newton start the loops carry (part of the resumable state): the velocity, or one
+        per collocation stage."""
+        xdot = np.asarray(xdot, dtype=float)
+        return np.tile(xdot, self.stages) if self.tableau else xdot.copy()

@@ -45,7 +45,7 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     m = get_method(method)
     if m.kind != "reduced":
         raise ValueError(f"simulate_ensemble(method={method!r}): ensembles run the reduced methods "
-                         f"(discrete_routh, midpoint, compositionN)")
+                         f"(discrete_routh, midpoint, compositionN, gaussN)")
     base = mechanics(model)
     X0 = np.atleast_2d(np.asarray(x0, float)).copy()
     XD0 = np.atleast_2d(np.asarray(xdot0, float))
@@ -74,10 +74,11 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     if bad.size:                              # the same message as a single run
         base._config(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
     nsteps = int(round(t_end / dt))
-    X, Y, NU, W = X0.copy(), Y0.copy(), np.zeros(K), XD0.copy()
+    X, Y, NU = X0.copy(), Y0.copy(), np.zeros(K)
+    W = np.ascontiguousarray(np.tile(XD0, (1, m.stages)) if m.tableau else XD0.copy())
     status = np.zeros(K, dtype=np.int64)
     fail = np.zeros(K, dtype=np.int64)
-    k_.ensemble_reduced(0 if m.lagrangian == "midpoint" else 1, m.gamma_array, X, Y, NU, PP, ps, float(dt), nsteps,
+    k_.ensemble_reduced(m.kernel_kind, m.coefficients, X, Y, NU, PP, ps, float(dt), nsteps,
                         tol, max_newton, W, status, fail)
     # a failed member keeps its last good state (steps only commit on success): its energy is
     # that state's; only where h itself is singular there is none (NaN, and the status says why)

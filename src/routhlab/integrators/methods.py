@@ -1,11 +1,17 @@
 """The methods: the paper's discrete Routh scheme, the variational midpoint rule, its
-symmetric compositions of orders 4, 6 and 8, the unreduced midpoint, and the reference."""
+symmetric compositions of orders 4, 6 and 8, Gauss–Legendre variational collocation (order
+2s), the unreduced midpoint, and the reference."""
 
 from __future__ import annotations
 
+from functools import lru_cache
+
+import numpy as np
+
 from .base import Method
 
-__all__ = ["DiscreteRouth", "Midpoint", "Composition", "UnreducedMidpoint", "Reference", "METHODS", "get_method"]
+__all__ = ["DiscreteRouth", "Midpoint", "Composition", "GaussLegendre", "gauss_legendre_tableau",
+           "UnreducedMidpoint", "Reference", "METHODS", "get_method"]
 
 #: The paper's scheme (eqs. 38–45, 83): R_d(x_n, x_{n+1}) = Δt[½vᵀh(x_n)v + pA(x_n)·v − V_p(x_n)],
 #: v = (x_{n+1} − x_n)/Δt. Symplectic, first order, not symmetric.
@@ -44,6 +50,56 @@ def Composition(order: int = 4) -> Method:
     return Method(f"Composition{order}", "reduced", "midpoint", g, order, True, True, ref)
 
 
+@lru_cache(maxsize=None)
+def gauss_legendre_tableau(s: int):
+    """(c, A, b) of the s-stage Gauss–Legendre collocation method (Butcher 1964; Hairer, Lubich &
+    Wanner, GNI §II.1.3), computed in 50-digit arithmetic (mpmath) and rounded once: c the
+    zeros of the shifted Legendre polynomial P_s(2t − 1), a_ij = ∫₀^{c_i} ℓ_j, b_j = ∫₀¹ ℓ_j."""
+    import mpmath as mp
+
+    with mp.workdps(50):
+        # P_s(2t − 1) = Σ_k (−1)^{s+k} C(s, k) C(s+k, k) t^k (Rodrigues), highest degree first
+        coef = [(-1) ** (s + k) * mp.binomial(s, k) * mp.binomial(s + k, k) for k in range(s, -1, -1)]
+        c = sorted(mp.re(r) for r in mp.polyroots(coef, maxsteps=500, extraprec=300))
+        A = [[None] * s for _ in range(s)]
+        b = [None] * s
+        for j in range(s):
+            lj = [mp.mpf(1)]                      # ℓ_j, ascending coefficients
+            for m in range(s):
+                if m != j:
+                    d = c[j] - c[m]
+                    lj = [(lj[k - 1] if k > 0 else 0) / d - (lj[k] * c[m] / d if k < len(lj) else 0)
+                          for k in range(len(lj) + 1)]
+            def integral(t):
+                return sum(a * t ** (k + 1) / (k + 1) for k, a in enumerate(lj))
+            b[j] = integral(mp.mpf(1))
+            for i in range(s):
+                A[i][j] = integral(c[i])
+        # the Newton start: the stage polynomial through (c_i, V_i) at the next step's nodes 1 + c_j
+        E = [[mp.fprod((1 + c[j] - c[m]) / (c[i] - c[m]) for m in range(s) if m != i) for i in range(s)]
+             for j in range(s)]
+        A2 = [[mp.fsum(A[i][k] * A[k][j] for k in range(s)) for j in range(s)] for i in range(s)]
+        f = lambda rows: np.array([[float(v) for v in r] for r in rows])
+        return np.array([float(v) for v in c]), f(A), np.array([float(v) for v in b]), f(A2), f(E)
+
+
+def GaussLegendre(stages: int = 4) -> Method:
+    """s-stage Gauss–Legendre variational collocation of the Routhian: symmetric, symplectic,
+    order 2s (Marsden & West 2001, §2.6.6; Hairer, Lubich & Wanner, GNI §VI.6.3: the
+    variational form of the symplectic Gauss collocation). Stage equations solved by
+    simplified Newton (one Jacobian per step); started from the previous step's collocation
+    polynomial (GNI §VIII.6.1)."""
+    if not (isinstance(stages, (int, np.integer)) and 1 <= stages <= 12):
+        raise ValueError(f"GaussLegendre(stages={stages!r}): stages must be an integer from 1 to 12")
+    s = int(stages)
+    c, A, b, A2, E = gauss_legendre_tableau(s)
+    tab = (float(s), *c, *b, *A.ravel(), *A2.ravel(), *E.ravel())
+    return Method(f"Gauss{2 * s}", "reduced", "gauss", (1.0,), 2 * s, True, True,
+                  f"{s}-stage Gauss–Legendre collocation (order {2 * s}): Marsden & West 2001 §2.6.6; "
+                  "Hairer, Lubich & Wanner 2006 §VI.6.3",
+                  tableau=tab)
+
+
 #: The variational midpoint of the unreduced Lagrangian in q = (r, ν, attitude, shape…): an
 #: independent cross-check of the reduced methods (it conserves p = π_ν to rounding).
 UnreducedMidpoint = Method("UnreducedMidpoint", "full", "midpoint", (1.0,), 2, True, True,
@@ -56,6 +112,8 @@ METHODS = {
     "discrete_routh": DiscreteRouth, "paper": DiscreteRouth,
     "midpoint": Midpoint,
     "composition4": Composition(4), "composition6": Composition(6), "composition8": Composition(8),
+    # named by order, as the compositions: gaussN has N/2 stages (gauss2 is the midpoint rule)
+    **{f"gauss{2 * s}": GaussLegendre(s) for s in (1, 2, 3, 4, 5, 6, 8)},
     "unreduced_midpoint": UnreducedMidpoint,
     "reference": Reference,
 }

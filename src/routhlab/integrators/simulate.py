@@ -108,8 +108,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
             traj.to_netcdf(out)
         return traj
     if m.kind == "reduced":
-        state = {"x": x0.copy(), "y": y0, "nu": np.array([float(nu0)]),
-                 "work": xd0.copy()}
+        state = {"x": x0.copy(), "y": y0, "nu": np.array([float(nu0)]), "work": m.initial_work(xd0)}
     else:
         q0 = np.insert(x0, 1, float(nu0))
         qd = np.insert(xd0, 1, nud0)
@@ -125,7 +124,7 @@ def _run(mech, m: Method, meta, state, done: int, previous, out, chunk_steps, pr
         chunk_steps = nsteps if out is None else max(save_every, (200_000 // save_every) * save_every)
     chunk_steps = max(save_every, (int(chunk_steps) // save_every) * save_every)
     rows = [] if previous is None else [previous]
-    gam = m.gamma_array
+    gam = m.coefficients
     status, fail_step, residual = 0, None, 0.0
     first = previous is None
     while done < nsteps or first:
@@ -133,8 +132,7 @@ def _run(mech, m: Method, meta, state, done: int, previous, out, chunk_steps, pr
         nrow = steps // save_every + 1
         if m.kind == "reduced":
             X, Y, NU = np.empty((nrow, n)), np.empty((nrow, n)), np.empty(nrow)
-            kind = 0 if m.lagrangian == "midpoint" else 1
-            st, step, res, written = k.integrate_reduced(kind, gam, state["x"], state["y"], state["nu"], mech.P,
+            st, step, res, written = k.integrate_reduced(m.kernel_kind, gam, state["x"], state["y"], state["nu"], mech.P,
                                                          meta["p"], meta["dt"], steps, save_every, X, Y, NU,
                                                          meta["tol"], meta["max_newton"], state["work"])
             chunk = {"x": X[:written], "y": Y[:written], "nu": NU[:written]}

@@ -113,7 +113,7 @@ class Trajectory:
             data[f"state_{key}"] = (("time", dim), v)
         for key, v in self.checkpoint.items():
             v = np.atleast_1d(v)
-            dim = {self.x.shape[1]: "coord", self.x.shape[1] + 1: "qcoord"}.get(len(v), "one")
+            dim = {1: "one", self.x.shape[1]: "coord", self.x.shape[1] + 1: "qcoord"}.get(len(v), f"{key}_size")
             data[f"checkpoint_{key}"] = ((dim,), v)
         ds = xr.Dataset(data, coords=coords, attrs={k: v for k, v in self.attrs.items()})
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -27,7 +27,7 @@ from ..model.core import Model
 
 __all__ = ["cache_dir", "kernel_module", "generate_source", "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "27"
+CODEGEN_VERSION = "28"
 
 
 def cache_dir() -> Path:
@@ -100,6 +100,11 @@ def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):
 @njit(cache=True, nogil=True)
 def step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work):
     return _step_midpoint_generic(x, y, nu, P, p, dt, tol, maxit, work, midpoint_workspace())
+
+
+@njit(cache=True, nogil=True)
+def gauss_stage_s(X, V, i, P, p, out):
+    return _gauss_stage_generic(X, V, i, P, p, out, midpoint_workspace())
 """
 
 
@@ -167,6 +172,7 @@ def generate_source(model: Model, symbolic=None) -> str:
     if n <= SCALAR_MAX_N:
         parts.append(scalarstep.python_source(S, S.slot_symbols))
         parts.append(scalarstep.midpoint_python_source(S, S.slot_symbols))
+        parts.append(scalarstep.gauss_stage_python_source(S, S.slot_symbols))
     else:   # the straight-line code grows like n⁴ (∂²M) and compiles for minutes at n = 6
         parts.append(_SCALAR_FALLBACK)
     # basic: M, ∇V, ∇g_νν and V in one CSE (the hot path of the reduced quantities)
@@ -687,9 +693,207 @@ def _step_dr_generic(x, y, nu, P, p, dt, tol, maxit, work, ws):
 
 
 @njit(cache=True, nogil=True)
+def _lu_factor(J, piv):
+    """In-place LU factorisation with partial pivoting (row swaps in piv); False if singular."""
+    n = J.shape[0]
+    for c in range(n):
+        pv = c
+        big = abs(J[c, c])
+        for i in range(c + 1, n):
+            if abs(J[i, c]) > big:
+                big = abs(J[i, c])
+                pv = i
+        if not (big > 0.0):
+            return False
+        piv[c] = pv
+        if pv != c:
+            for j in range(n):
+                t = J[c, j]
+                J[c, j] = J[pv, j]
+                J[pv, j] = t
+        inv = 1.0 / J[c, c]
+        for i in range(c + 1, n):
+            f = J[i, c] * inv
+            J[i, c] = f
+            for j in range(c + 1, n):
+                J[i, j] -= f * J[c, j]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _lu_back(LU, piv, b, out):
+    """Solve with the factors of _lu_factor: out = J⁻¹ b."""
+    n = LU.shape[0]
+    for i in range(n):
+        out[i] = b[i]
+    for c in range(n):       # all row swaps first (the factors' rows were swapped whole)
+        pv = piv[c]
+        if pv != c:
+            t = out[c]
+            out[c] = out[pv]
+            out[pv] = t
+    for c in range(n):
+        for i in range(c + 1, n):
+            out[i] -= LU[i, c] * out[c]
+    for i in range(n - 1, -1, -1):
+        s = out[i]
+        for j in range(i + 1, n):
+            s -= LU[i, j] * out[j]
+        out[i] = s / LU[i, i]
+
+
+@njit(cache=True, nogil=True)
+def _gauss_stage_generic(X, V, i, P, p, out, ws):
+    """One collocation stage at the point X with velocity V[i·N:(i+1)·N]: out[:N] = h v + pA
+    (the stage momentum), out[N:2N] = R_x(X, v); returns the reconstructed ν rate."""
+    M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, J, m, ajv, hc, LU, rr = ws
+    midpoint_base_terms(X, P, M, dM, dV)
+    _midpoint_base(M, dM, dV, p, h, dh, A, dA, g)
+    for k in range(N):
+        dv[k] = V[i * N + k]
+    _rx(dv, p, dh, dA, g, rx)
+    for a in range(N):
+        s = p * A[a]
+        for b in range(N):
+            s += h[a, b] * dv[b]
+        out[a] = s
+        out[N + a] = rx[a]
+    return _nu_rate(M, dv, p)
+
+
+@njit(cache=True, nogil=True)
+def gauss_workspace(s):
+    """Work arrays of _step_gauss for s stages, allocated once per loop."""
+    return (np.empty((s, N)), np.empty(s), np.empty((s * N, s * N)), np.empty(s * N, dtype=np.int64),
+            np.empty(s * N), np.empty(s * N), np.empty(N), np.empty(N), np.empty(s * N), np.empty(2 * N),
+            np.empty((N, N)))
+
+
+@njit(cache=True, nogil=True)
+def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
+    """One step of s-stage Gauss–Legendre variational collocation (order 2s) for the Routhian:
+    stage velocities V_i, X_i = x + dt Σ a_ij V_j, stage momenta h(X_i)V_i + pA(X_i) =
+    y + dt Σ a_ij R_x(X_j, V_j), then x' = x + dt Σ b_i V_i, y' = y + dt Σ b_i R_x(X_i, V_i).
+    Simplified Newton: one Jacobian per step, I⊗h + dt A⊗(C − Cᵀ) − dt² A²⊗S at the mean stage
+    point, factored once. work holds the stage velocities (s·N): on entry the start, on exit
+    the next step's start (the collocation polynomial extrapolated). tab: the packed tableau
+    (methods.GaussLegendre). Returns (status, iterations, residual)."""
+    s = int(tab[0])
+    oc = 1
+    ob = oc + s
+    oa = ob + s
+    oa2 = oa + s * s
+    oe = oa2 + s * s
+    RX, NUD, J, piv, F, dl, X, vm, Vn, st, Kc = gw
+    M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, Jn, m, ajv, hc, LU, rr = ws
+    V = work
+    # 1. the Jacobian at the mean stage point (predicted), and the metric test on the path
+    for k in range(N):
+        sv = 0.0
+        for i in range(s):
+            sv += tab[ob + i] * V[i * N + k]
+        vm[k] = sv
+        X[k] = x[k] + 0.5 * dt * sv
+    midpoint_base_terms(X, P, M, dM, dV)
+    _midpoint_base(M, dM, dV, p, h, dh, A, dA, g)
+    if not _spd(h, LU, 1e-10):
+        return 2, 0, np.inf
+    metric_d2(X, P, d2M)
+    potential_d2(X, P, d2V)
+    _midpoint_jac(M, dM, d2M, d2V, p, vm, S, ajv)
+    for a in range(N):
+        for k in range(N):
+            cak = p * dA[a, k]
+            cka = p * dA[k, a]
+            for j in range(N):
+                cak += dh[k, a, j] * vm[j]
+                cka += dh[a, k, j] * vm[j]
+            Kc[a, k] = cak - cka
+    for i in range(s):
+        for k in range(s):
+            aik = dt * tab[oa + i * s + k]
+            a2ik = dt * dt * tab[oa2 + i * s + k]
+            for a in range(N):
+                for b in range(N):
+                    e = aik * Kc[a, b] - a2ik * S[a, b]
+                    if i == k:
+                        e += h[a, b]
+                    J[i * N + a, k * N + b] = e
+    if not _lu_factor(J, piv):
+        return 1, 0, np.inf
+    ysc = 1e-300
+    for a in range(N):
+        ysc = max(ysc, abs(y[a]))
+    # 2. simplified Newton on the stage momenta
+    res = np.inf
+    prev = np.inf
+    it = 0
+    converged = False
+    while it < maxit:
+        for i in range(s):
+            for k in range(N):
+                acc = 0.0
+                for j in range(s):
+                    acc += tab[oa + i * s + j] * V[j * N + k]
+                X[k] = x[k] + dt * acc
+            if SCALAR:
+                NUD[i] = gauss_stage_s(X, V, i, P, p, st)
+            else:
+                NUD[i] = _gauss_stage_generic(X, V, i, P, p, st, ws)
+            for a in range(N):
+                F[i * N + a] = st[a] - y[a]
+                RX[i, a] = st[N + a]
+        res = 0.0
+        for i in range(s):
+            for a in range(N):
+                acc = 0.0
+                for j in range(s):
+                    acc += tab[oa + i * s + j] * RX[j, a]
+                f = F[i * N + a] - dt * acc
+                F[i * N + a] = f
+                res = max(res, abs(f))
+        res /= ysc
+        if not np.isfinite(res):
+            return 3, it, res
+        if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):
+            converged = True
+            break
+        prev = res
+        _lu_back(J, piv, F, dl)
+        for q in range(s * N):
+            V[q] -= dl[q]
+        it += 1
+    if not converged:
+        return 1, maxit, res
+    # 3. update, and the next start: the stage polynomial extrapolated to the next nodes
+    snu = 0.0
+    for i in range(s):
+        snu += tab[ob + i] * NUD[i]
+    nu[0] += dt * snu
+    for k in range(N):
+        sx = 0.0
+        sy = 0.0
+        for i in range(s):
+            sx += tab[ob + i] * V[i * N + k]
+            sy += tab[ob + i] * RX[i, k]
+        x[k] += dt * sx
+        y[k] += dt * sy
+    for j in range(s):
+        for k in range(N):
+            acc = 0.0
+            for i in range(s):
+                acc += tab[oe + j * s + i] * V[i * N + k]
+            Vn[j * N + k] = acc
+    for q in range(s * N):
+        V[q] = Vn[q]
+    return 0, it, res
+
+
+@njit(cache=True, nogil=True)
 def integrate_reduced(kind, gammas, x, y, nu, P, p, dt, nsteps, save_every, X, Y, NU, tol, maxit, work):
     """The one loop: nsteps steps of a method (kind 0: composition of midpoint steps with
-    coefficients gammas; kind 1: the paper's discrete Routh scheme), saving every save_every
+    coefficients gammas; kind 1: the paper's discrete Routh scheme; kind 2: Gauss–Legendre
+    collocation, gammas the packed tableau), saving every save_every
     steps into X, Y, NU (row 0 is the initial state). Returns (status, step, residual,
     rows written); on failure the state and rows before the failing step are kept. work holds
     the Newton start (the last velocity) and is updated: it is part of the state for resuming."""
@@ -698,8 +902,13 @@ def integrate_reduced(kind, gammas, x, y, nu, P, p, dt, nsteps, save_every, X, Y
     NU[0] = nu[0]
     row = 1
     ws = midpoint_workspace()
+    gw = gauss_workspace(int(gammas[0]) if kind == 2 else 1)
     for n in range(nsteps):
-        if kind == 0:
+        if kind == 2:
+            st, it, res = _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, gammas, gw, ws)
+            if st != 0:
+                return st, n, res, row
+        elif kind == 0:
             for c in range(gammas.shape[0]):
                 if SCALAR:
                     st, it, res = step_midpoint_s(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work)
@@ -840,8 +1049,11 @@ def ensemble_reduced(kind, gammas, X, Y, NU, PP, ps, dt, nsteps, tol, maxit, W, 
         st = 0
         n = 0
         ws = midpoint_workspace()
+        gw = gauss_workspace(int(gammas[0]) if kind == 2 else 1)
         while n < nsteps:
-            if kind == 0:
+            if kind == 2:
+                st, it, res = _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, gammas, gw, ws)
+            elif kind == 0:
                 for c in range(gammas.shape[0]):
                     if SCALAR:
                         st, it, res = step_midpoint_s(x, y, nu, P, p, gammas[c] * dt, tol, maxit, work)

@@ -460,3 +460,50 @@ def midpoint_python_source(S, slot_symbols) -> str:
         L += [f"{ind}x[{i}] = x_{i} + dt * v_{i}", f"{ind}y[{i}] = y_{i} + dt * rx_{i}", f"{ind}work[{i}] = v_{i}"]
     L.append(f"{ind}return 0, it, res")
     return "\n".join(L) + "\n"
+
+
+def gauss_stage_python_source(S, slot_symbols) -> str:
+    """``gauss_stage_s(X, V, i, P, p, out)``: one Gauss–Legendre collocation stage (as the
+    generic ``_gauss_stage_generic``) in straight-line scalar code: out[:n] = h v + pA,
+    out[n:2n] = R_x(X, v) for v = V[i·n:(i+1)·n]; returns the ν rate."""
+    import sympy as sp
+
+    n = len(S.x)
+    XQ = [0] + list(range(2, n + 1))
+    sym = _sym
+    py, _ = _printers()
+    sub = {s: sym(f"m_{i}") for i, s in enumerate(S.x)}
+    sub.update({s: sym(f"P_{k}") for k, s in enumerate(slot_symbols)})
+    sub[S.p] = sym("p")
+    ind = "    "
+    L = ["@njit(cache=True, nogil=True, inline='always')",
+         "def gauss_stage_s(X, V, i, P, p, out):",
+         f'{ind}"""One collocation stage as scalar code (routhlab.mechanics.scalarstep)."""']
+    L += [f"{ind}m_{k} = X[{k}]" for k in range(n)]
+    L += [f"{ind}v_{k} = V[i * {n} + {k}]" for k in range(n)]
+    L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
+    L.append(f"{ind}cpp = 0.5 * p * p")
+    tg, ex, Ms, dMs, dVs = _first_order_block(S)
+    reps, red = sp.cse([sp.sympify(e).xreplace(sub) for e in ex], symbols=sp.numbered_symbols("t_"), order="none")
+    L += [f"{ind}{s_} = {py.doprint(e)}" for s_, e in reps]
+    L += [f"{ind}{t} = {py.doprint(e)}" for t, e in zip(tg, red)]
+    L += [f"{ind}ig = 1.0 / M_1_1", f"{ind}ig2 = ig * ig"]
+
+    def let(name, e):
+        e = sp.sympify(e)
+        if e == 0:
+            return sp.Integer(0)
+        L.append(f"{ind}{name} = {py.doprint(e.xreplace(sub))}")
+        return sym(name)
+    A, g, dA, h, dh = _schur_terms(n, Ms, dMs, dVs, let)
+    p = sym("p")
+    v = [sym(f"v_{k}") for k in range(n)]
+    for k in range(n):
+        rx = -g[k] + sum(p * dA[(i, k)] * v[i] for i in range(n)) + \
+            sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n))
+        L.append(f"{ind}out[{n + k}] = {py.doprint(sp.sympify(rx))}")
+    for i in range(n):
+        L.append(f"{ind}out[{i}] = {py.doprint(sp.sympify(p * A[i] + sum(h[(i, j)] * v[j] for j in range(n))))}")
+    nur = (p - sum(Ms[(XQ[i], 1)] * v[i] for i in range(n))) * sym("ig")
+    L.append(f"{ind}return {py.doprint(sp.sympify(nur))}")
+    return "\n".join(L) + "\n"
