@@ -5,8 +5,9 @@ physical metric plus a hinge mass 0.1 m. All figures in one run, side by side.
     .venv/bin/python bench/bench_integrators.py [--million]
 
 * cost per orbit at matched accuracy (state error ≤ 1e-10 after 100 orbits against a
-  tight reference): routhlab's best method against SciPy DOP853 on the full equations
-  (compiled right-hand side, SciPy's Python stepping), and heyoka when it is installed
+  tight reference): routhlab's best method against SciPy DOP853 on the full equations, once
+  with routhlab's compiled right-hand side (the strongest SciPy set-up) and once on the
+  SymPy-lambdified equations (what one writes without routhlab), and heyoka when it is installed
   (``pip install heyoka`` in the bench environment; not a dependency);
 * the million-orbit run (with --million; otherwise extrapolated from 10⁴ orbits);
 * the cost of one compiled DiscreteRouth / Midpoint step;
@@ -44,25 +45,27 @@ def timed(f):
 
 def matched_accuracy(model, orbits=100):
     T = orbits * ORBIT
-    # truth: composition8 at a small step, checked against a second, smaller one
+    # truth: composition8 at a small step, checked against a second, smaller one and against gauss16
     truth = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 40000, method="composition8", save_every=40000)
     check = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 60000, method="composition8", save_every=60000)
-    floor = state_error(truth, check)
+    g16 = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 4000, method="gauss16", save_every=4000)
+    floor = max(state_error(truth, check), state_error(truth, g16))
     rows = []
-    for method in ("composition6", "composition8", "composition4", "midpoint"):
-        for nstep in (1000, 2000, 4000, 8000, 16000, 32000, 64000, 128000):
+    grids = {"gauss": [300, 350, 400, 450, 500, 600, 700, 800, 1000, 1200, 1400, 1700, 2000, 2400, 2800, 3400, 4000],
+             "composition": [1000, 1400, 2000, 2800, 4000, 5600, 8000, 11300, 16000, 22600, 32000],
+             "midpoint": [16000, 32000, 64000, 128000]}
+    for method in ("gauss8", "gauss12", "gauss16", "composition6", "composition8", "midpoint"):
+        for nstep in grids["composition" if method.startswith("comp") else method.rstrip("0123456789")]:
             dt = T / nstep
             tr = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, save_every=nstep)
             if tr.ok and state_error(tr, truth) <= 1e-10:
-                t, tr = timed(lambda: simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method,
-                                               save_every=nstep))
+                t = min(timed(lambda: simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method,
+                                                save_every=nstep))[0] for _ in range(3))
                 rows.append((t / orbits, method, dt, state_error(tr, truth)))
                 break
     best = min(rows)
     # DOP853 on the full Euler–Lagrange equations: the loosest rtol that meets the accuracy
     mech = rl.mechanics(model)
-    from scipy.integrate import solve_ivp
-
     k, P = mech.kernels, mech.P
     out = np.empty(4)
 
@@ -73,15 +76,48 @@ def matched_accuracy(model, orbits=100):
 
     q0 = np.array([1.0, 0.0, 0.0, math.pi])
     qd0 = np.array([0.0, ND0, 0.01, -0.01])
-    dop = None
+    dop = _dop853(rhs, T, q0, qd0, truth, orbits)
+    dopl = _dop853(_lambdified_rhs(model), T, q0, qd0, truth, orbits)
+    return best, rows, dop, dopl, floor
+
+
+def _lambdified_rhs(model):
+    """The full Euler–Lagrange equations as a user would write them without routhlab's
+    kernels: SymPy → lambdify (NumPy) for M(q), ∂M/∂q_k and ∇V, then M q̈ = ½[q̇ᵀ∂_kM q̇] − Ṁq̇ − ∇V
+    by numpy.linalg.solve."""
+    import sympy as sp
+
+    S = rl.mechanics(model).symbolic
+    qs = sp.symbols("q0:4")
+    sub = {**S.params, S.x[0]: qs[0], S.x[1]: qs[2], S.x[2]: qs[3]}
+    M = S.numeric(S.M).xreplace(sub)
+    V = S.numeric(S.V).xreplace(sub)
+    fM = sp.lambdify(qs, M, "numpy")
+    fdM = sp.lambdify(qs, [sp.diff(M, q) for q in qs], "numpy")
+    fdV = sp.lambdify(qs, [sp.diff(V, q) for q in qs], "numpy")
+
+    def rhs(t, z):
+        q, qd = z[:4], z[4:]
+        Mq = np.array(fM(*q), dtype=float)
+        dM = [np.array(d, dtype=float) for d in fdM(*q)]
+        quad = np.array([qd @ d @ qd for d in dM])
+        Md = sum(d * v for d, v in zip(dM, qd))
+        acc = np.linalg.solve(Mq, 0.5 * quad - Md @ qd - np.array(fdV(*q), dtype=float))
+        return np.concatenate([qd, acc])
+    return rhs
+
+
+def _dop853(rhs, T, q0, qd0, truth, orbits):
+    """DOP853 at the loosest rtol that meets the accuracy: (s/orbit, rtol, error, nfev)."""
+    from scipy.integrate import solve_ivp
+
     for rtol in (1e-10, 1e-11, 1e-12, 1e-13, 3e-14):
         t, sol = timed(lambda: solve_ivp(rhs, (0, T), np.concatenate([q0, qd0]), method="DOP853", rtol=rtol,
                                          atol=rtol * 1e-2))
         err = float(max(np.abs(sol.y[[0, 2, 3], -1] - truth.x[-1]).max(), abs(sol.y[1, -1] - truth.nu[-1])))
         if err <= 1e-10:
-            dop = (t / orbits, rtol, err, sol.nfev)
-            break
-    return best, rows, dop, floor
+            return t / orbits, rtol, err, sol.nfev
+    return None
 
 
 def heyoka_cost(model, orbits, truth_x, truth_nu):
@@ -129,18 +165,19 @@ def heyoka_cost(model, orbits, truth_x, truth_nu):
 def main():
     million = "--million" in sys.argv
     for name, model in MODELS.items():
-        for meth in ("composition4", "composition6", "composition8", "midpoint", "discrete_routh"):
+        for meth in ("composition4", "composition6", "composition8", "midpoint", "discrete_routh", "gauss8", "gauss12",
+                     "gauss16"):
             simulate(model, X0, XD0, nu_dot0=ND0, t_end=0.1, dt=0.01, method=meth)  # compile / load
-        best, rows, dop, floor = matched_accuracy(model)
+        best, rows, dop, dopl, floor = matched_accuracy(model)
         print(f"== {name}: cost per orbit at state error ≤ 1e-10 after 100 orbits (truth floor {floor:.1e})")
         for cost, method, dt, err in sorted(rows):
             print(f"   routhlab {method:13s} dt={dt:.4g}: {cost * 1e3:8.3f} ms/orbit (error {err:.1e})")
-        if dop:
-            print(f"   SciPy DOP853 (compiled RHS) rtol={dop[1]:g}: {dop[0] * 1e3:8.3f} ms/orbit (error {dop[2]:.1e}, "
-                  f"{dop[3]} RHS evaluations)")
-            print(f"   ratio DOP853 / routhlab best ({best[1]}): {dop[0] / best[0]:.1f}x")
-        else:
-            print("   SciPy DOP853 did not reach 1e-10 at any tolerance tried")
+        for label, d in (("routhlab's compiled full RHS", dop), ("SymPy-lambdified full equations", dopl)):
+            if d:
+                print(f"   SciPy DOP853 ({label}) rtol={d[1]:g}: {d[0] * 1e3:8.3f} ms/orbit (error {d[2]:.1e}, "
+                      f"{d[3]} RHS evaluations); ratio DOP853 / routhlab best ({best[1]}): {d[0] / best[0]:.1f}x")
+            else:
+                print(f"   SciPy DOP853 ({label}) did not reach 1e-10 at any tolerance tried")
         T = 100 * ORBIT
         truth = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 40000, method="composition8",
                          save_every=40000)
@@ -164,6 +201,16 @@ def main():
           f"max |ΔE/E| = {e.max():.2e}; status {tr.status}")
     half = len(e) // 2
     print(f"   energy error growth: max over first half {e[:half].max():.2e}, second half {e[half:].max():.2e}")
+    spo = 8
+    dt = ORBIT / spo
+    t, tr = timed(lambda: simulate(model, X0, XD0, nu_dot0=ND0, t_end=orbits * spo * dt, dt=dt, method="gauss12",
+                                   save_every=spo * max(1, orbits // 10000)))
+    e = np.abs(tr.energy - tr.energy[0]) / abs(tr.energy[0])
+    half = len(e) // 2
+    print(f"== {orbits} orbits, gauss12, dt = T_orbit/8: {t:.1f} s on one core "
+          f"({'measured' if million else f'1e6 orbits extrapolated: {t * 1e6 / orbits / 60:.1f} min'}); "
+          f"max |ΔE/E| = {e.max():.2e} (first half {e[:half].max():.2e}, second half {e[half:].max():.2e}); "
+          f"status {tr.status}")
     # one compiled step
     mech = rl.mechanics(model)
     k = mech.kernels

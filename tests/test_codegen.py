@@ -94,7 +94,7 @@ def test_models_differing_only_in_values_share_kernels(rng):
 def test_scalar_discrete_routh_step_is_the_generic_step(which):
     """The generated straight-line steps (mechanics/scalarstep.py: the paper's scheme and the
     midpoint rule) compute what the generic, array-based steps compute: same states to rounding
-    over 200 steps, same Newton counts."""
+    over 200 steps, same Newton counts; the same for one Gauss–Legendre stage."""
     import routhlab as rl
 
     model = {"paper": rl.models.hinged_pair(length=0.005, metric="paper"),
@@ -123,3 +123,14 @@ def test_scalar_discrete_routh_step_is_the_generic_step(which):
         assert sc[0] == sd[0] == 0 and abs(sc[1] - sd[1]) <= 1
     for u, w in list(zip(a, b)) + list(zip(c, d)):
         assert np.max(np.abs(u - w)) <= 1e-9 * max(np.max(np.abs(w)), 1e-300)   # rounding (no pivoting)
+    # the Gauss–Legendre stage: scalar kernel = generic (stage momentum, R_x, ν rate)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        X = x0 + rng.normal(0, 0.05, n) * np.r_[0.1, np.ones(n - 1)]
+        V = rng.normal(0, 0.3, 3 * n)
+        o1, o2 = np.empty(2 * n), np.empty(2 * n)
+        for i in range(3):
+            r1 = k.gauss_stage_s(X, V, i, mech.P, p, o1)
+            r2 = k._gauss_stage_generic(X, V, i, mech.P, p, o2, ws)
+            assert r1 == pytest.approx(r2, rel=1e-12)
+            np.testing.assert_allclose(o1, o2, rtol=1e-11, atol=1e-14 * np.abs(o2).max())

@@ -331,8 +331,8 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
              momentum: float = typer.Option(None, "--momentum", help="the momentum p instead of --nu-dot0"),
              t_end: float = typer.Option(..., "--t-end"), dt: float = typer.Option(..., "--dt"),
              method: str = typer.Option("midpoint", "--method",
-                                        help="discrete_routh | midpoint | composition4/6/8 | unreduced_midpoint | "
-                                             "reference"),
+                                        help="discrete_routh | midpoint | composition4/6/8 | gauss2/4/…/12/16 "
+                                             "(Gauss–Legendre, named by order) | unreduced_midpoint | reference"),
              save_every: int = typer.Option(1, "--save-every"),
              out: Path = typer.Option(..., "--out", help="netCDF file (written chunk by chunk)"),
              resume: bool = typer.Option(False, "--resume", help="continue the run stored in --out")):

@@ -83,6 +83,22 @@ def gauss_legendre_tableau(s: int):
         return np.array([float(v) for v in c]), f(A), np.array([float(v) for v in b]), f(A2), f(E)
 
 
+def _eigen_blocks(A):
+    """The Newton matrix I⊗h + dt A⊗K − dt² A²⊗S is block-diagonalised by the eigenvectors of
+    A = TΛT⁻¹ (Butcher 1976; Hairer & Wanner, Solving ODEs II §IV.8): one complex N×N block
+    h + dt λK − dt²λ²S per eigenvalue, and one per conjugate pair suffices for a real residual.
+    Packed: [m, then per block λ_re, λ_im, weight (1 real, 2 pair), T[:, k] re, im, T⁻¹[k, :] re, im]."""
+    lam, T = np.linalg.eig(A)
+    Ti = np.linalg.inv(T)
+    keep = [k for k in range(len(lam)) if lam[k].imag > 1e-14 or abs(lam[k].imag) <= 1e-14]
+    out = [float(len(keep))]
+    for k in keep:
+        real = abs(lam[k].imag) <= 1e-14
+        out += [lam[k].real, 0.0 if real else lam[k].imag, 1.0 if real else 2.0]
+        out += list(T[:, k].real) + list(T[:, k].imag) + list(Ti[k, :].real) + list(Ti[k, :].imag)
+    return out
+
+
 def GaussLegendre(stages: int = 4) -> Method:
     """s-stage Gauss–Legendre variational collocation of the Routhian: symmetric, symplectic,
     order 2s (Marsden & West 2001, §2.6.6; Hairer, Lubich & Wanner, GNI §VI.6.3: the
@@ -93,7 +109,7 @@ def GaussLegendre(stages: int = 4) -> Method:
         raise ValueError(f"GaussLegendre(stages={stages!r}): stages must be an integer from 1 to 12")
     s = int(stages)
     c, A, b, A2, E = gauss_legendre_tableau(s)
-    tab = (float(s), *c, *b, *A.ravel(), *A2.ravel(), *E.ravel())
+    tab = (float(s), *c, *b, *A.ravel(), *A2.ravel(), *E.ravel(), *_eigen_blocks(A))
     return Method(f"Gauss{2 * s}", "reduced", "gauss", (1.0,), 2 * s, True, True,
                   f"{s}-stage Gauss–Legendre collocation (order {2 * s}): Marsden & West 2001 §2.6.6; "
                   "Hairer, Lubich & Wanner 2006 §VI.6.3",

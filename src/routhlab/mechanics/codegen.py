@@ -693,53 +693,54 @@ def _step_dr_generic(x, y, nu, P, p, dt, tol, maxit, work, ws):
 
 
 @njit(cache=True, nogil=True)
-def _lu_factor(J, piv):
-    """In-place LU factorisation with partial pivoting (row swaps in piv); False if singular."""
-    n = J.shape[0]
+def _lu_factor(B, piv, q):
+    """In-place LU factorisation with partial pivoting of the block B[q] (row swaps in piv[q]);
+    False if singular. (Blocks indexed in place: a view per call costs more than the solve.)"""
+    n = B.shape[1]
     for c in range(n):
         pv = c
-        big = abs(J[c, c])
+        big = abs(B[q, c, c])
         for i in range(c + 1, n):
-            if abs(J[i, c]) > big:
-                big = abs(J[i, c])
+            if abs(B[q, i, c]) > big:
+                big = abs(B[q, i, c])
                 pv = i
         if not (big > 0.0):
             return False
-        piv[c] = pv
+        piv[q, c] = pv
         if pv != c:
             for j in range(n):
-                t = J[c, j]
-                J[c, j] = J[pv, j]
-                J[pv, j] = t
-        inv = 1.0 / J[c, c]
+                t = B[q, c, j]
+                B[q, c, j] = B[q, pv, j]
+                B[q, pv, j] = t
+        inv = 1.0 / B[q, c, c]
         for i in range(c + 1, n):
-            f = J[i, c] * inv
-            J[i, c] = f
+            f = B[q, i, c] * inv
+            B[q, i, c] = f
             for j in range(c + 1, n):
-                J[i, j] -= f * J[c, j]
+                B[q, i, j] -= f * B[q, c, j]
     return True
 
 
 @njit(cache=True, nogil=True)
-def _lu_back(LU, piv, b, out):
-    """Solve with the factors of _lu_factor: out = J⁻¹ b."""
-    n = LU.shape[0]
+def _lu_back(B, piv, q, b, out):
+    """Solve with the factors of _lu_factor: out = B[q]⁻¹ b."""
+    n = B.shape[1]
     for i in range(n):
         out[i] = b[i]
     for c in range(n):       # all row swaps first (the factors' rows were swapped whole)
-        pv = piv[c]
+        pv = piv[q, c]
         if pv != c:
             t = out[c]
             out[c] = out[pv]
             out[pv] = t
     for c in range(n):
         for i in range(c + 1, n):
-            out[i] -= LU[i, c] * out[c]
+            out[i] -= B[q, i, c] * out[c]
     for i in range(n - 1, -1, -1):
-        s = out[i]
+        t = out[i]
         for j in range(i + 1, n):
-            s -= LU[i, j] * out[j]
-        out[i] = s / LU[i, i]
+            t -= B[q, i, j] * out[j]
+        out[i] = t / B[q, i, i]
 
 
 @njit(cache=True, nogil=True)
@@ -764,9 +765,10 @@ def _gauss_stage_generic(X, V, i, P, p, out, ws):
 @njit(cache=True, nogil=True)
 def gauss_workspace(s):
     """Work arrays of _step_gauss for s stages, allocated once per loop."""
-    return (np.empty((s, N)), np.empty(s), np.empty((s * N, s * N)), np.empty(s * N, dtype=np.int64),
-            np.empty(s * N), np.empty(s * N), np.empty(N), np.empty(N), np.empty(s * N), np.empty(2 * N),
-            np.empty((N, N)))
+    m = (s + 1) // 2
+    return (np.empty((s, N)), np.empty(s), np.empty((m, N, N), dtype=np.complex128), np.empty((m, N), dtype=np.int64),
+            np.empty(s * N), np.empty(N, dtype=np.complex128), np.empty(N), np.empty(N), np.empty(s * N),
+            np.empty(2 * N), np.empty((N, N)), np.empty(N, dtype=np.complex128))
 
 
 @njit(cache=True, nogil=True)
@@ -775,16 +777,20 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
     stage velocities V_i, X_i = x + dt Σ a_ij V_j, stage momenta h(X_i)V_i + pA(X_i) =
     y + dt Σ a_ij R_x(X_j, V_j), then x' = x + dt Σ b_i V_i, y' = y + dt Σ b_i R_x(X_i, V_i).
     Simplified Newton: one Jacobian per step, I⊗h + dt A⊗(C − Cᵀ) − dt² A²⊗S at the mean stage
-    point, factored once. work holds the stage velocities (s·N): on entry the start, on exit
-    the next step's start (the collocation polynomial extrapolated). tab: the packed tableau
-    (methods.GaussLegendre). Returns (status, iterations, residual)."""
+    point, block-diagonalised by the eigenvectors of A (complex N×N blocks, factored once).
+    work holds the stage velocities (s·N): on entry the start, on exit the next step's start
+    (the collocation polynomial extrapolated). tab: the packed tableau (methods.GaussLegendre).
+    Returns (status, iterations, residual)."""
     s = int(tab[0])
     oc = 1
     ob = oc + s
     oa = ob + s
     oa2 = oa + s * s
     oe = oa2 + s * s
-    RX, NUD, J, piv, F, dl, X, vm, Vn, st, Kc = gw
+    ow = oe + s * s
+    nb = int(tab[ow])
+    bw = 3 + 4 * s
+    RX, NUD, B, piv, F, Gk, X, vm, Vn, st, Kc, Zk = gw
     M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, Jn, m, ajv, hc, LU, rr = ws
     V = work
     # 1. the Jacobian at the mean stage point (predicted), and the metric test on the path
@@ -809,18 +815,15 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
                 cak += dh[k, a, j] * vm[j]
                 cka += dh[a, k, j] * vm[j]
             Kc[a, k] = cak - cka
-    for i in range(s):
-        for k in range(s):
-            aik = dt * tab[oa + i * s + k]
-            a2ik = dt * dt * tab[oa2 + i * s + k]
-            for a in range(N):
-                for b in range(N):
-                    e = aik * Kc[a, b] - a2ik * S[a, b]
-                    if i == k:
-                        e += h[a, b]
-                    J[i * N + a, k * N + b] = e
-    if not _lu_factor(J, piv):
-        return 1, 0, np.inf
+    for q in range(nb):
+        o = ow + 1 + q * bw
+        lam = complex(tab[o], tab[o + 1]) * dt
+        lam2 = lam * lam
+        for a in range(N):
+            for b in range(N):
+                B[q, a, b] = h[a, b] + lam * Kc[a, b] - lam2 * S[a, b]
+        if not _lu_factor(B, piv, q):
+            return 1, 0, np.inf
     ysc = 1e-300
     for a in range(N):
         ysc = max(ysc, abs(y[a]))
@@ -859,9 +862,21 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
             converged = True
             break
         prev = res
-        _lu_back(J, piv, F, dl)
-        for q in range(s * N):
-            V[q] -= dl[q]
+        # the correction: δ = Σ_blocks w Re(T[:, k] ⊗ B_k⁻¹ Σ_i T⁻¹[k, i] F_i)
+        for q in range(nb):
+            o = ow + 1 + q * bw
+            w = tab[o + 2]
+            for a in range(N):
+                acc = 0.0 + 0.0j
+                for i in range(s):
+                    acc += complex(tab[o + 3 + 2 * s + i], tab[o + 3 + 3 * s + i]) * F[i * N + a]
+                Gk[a] = acc
+            _lu_back(B, piv, q, Gk, Zk)
+            for i in range(s):
+                tr = tab[o + 3 + i] * w
+                ti = tab[o + 3 + s + i] * w
+                for a in range(N):
+                    V[i * N + a] -= tr * Zk[a].real - ti * Zk[a].imag
         it += 1
     if not converged:
         return 1, maxit, res
