@@ -292,18 +292,20 @@ def test_resume_and_method_errors(tmp_path):
         simulate_ensemble(m, [x0], [xd0], t_end=1.0, dt=0.1)
 
 
-def test_gauss12_energy_error_stays_at_rounding_over_ten_thousand_orbits():
+def test_gauss12_energy_error_stays_at_rounding_over_a_hundred_thousand_orbits():
     """Eight steps per orbit: the truncation part of the energy error is below rounding, so a
-    linear fit of a random walk is no test; bound the error itself (measured 8.9e-16) and the
-    fitted drift against it."""
+    linear fit's σ (independent residuals) is no test of a round-off signal. Bound the error
+    (measured 8.9e-16) and its mean level: the first and last tenth of the run agree to 0.3 ulp
+    (the mean of 1000 samples has σ ≈ 0.03 ulp; stopping Newton at a fixed tolerance instead of
+    the rounding floor drifted 1.1 ulp per 10⁵ orbits, ≈ 0.35 ulp at a 0.7× stall)."""
     dt = 2 * np.pi / 8
-    tr = simulate(PAPER, [1, 0, np.pi], [0, 0.01, -0.01], nu_dot0=1.0000375, t_end=10_000 * 8 * dt, dt=dt,
-                  method="gauss12", save_every=8)
+    tr = simulate(PAPER, [1, 0, np.pi], [0, 0.01, -0.01], nu_dot0=1.0000375, t_end=100_000 * 8 * dt, dt=dt,
+                  method="gauss12", save_every=80)
     assert tr.ok, tr.message
-    e = (tr.energy - tr.energy[0]) / abs(tr.energy[0])
-    assert np.abs(e).max() < 4e-15
-    slope = np.polyfit(tr.time, e, 1)[0]
-    assert abs(slope) * tr.time[-1] < 0.5 * np.abs(e).max()
+    e = (tr.energy - tr.energy[0]) / abs(tr.energy[0]) / np.finfo(float).eps
+    assert np.abs(e).max() < 20
+    k = len(e) // 10
+    assert abs(e[-k:].mean() - e[1:k + 1].mean()) < 0.3, (e[1:k + 1].mean(), e[-k:].mean())
 
 
 def test_gauss_legendre_tableau_and_one_stage_is_the_midpoint_rule():
@@ -342,7 +344,7 @@ def test_gauss_resume_ensemble_and_singular_metric(tmp_path):
     full = simulate(m, x0, xd0, t_end=40.0, **kw)
     f = tmp_path / "g.nc"
     half = simulate(m, x0, xd0, t_end=20.0, out=f, **kw)
-    assert half.checkpoint["work"].shape == (12,)
+    assert half.checkpoint["work"].shape == (4 * 3 + 2 * 3 + 1,)   # stage velocities, compensations
     resumed = simulate(m, x0, xd0, t_end=40.0, out=f, resume=True, **kw)
     for name in ("time", "x", "xdot", "nu", "energy"):
         np.testing.assert_array_equal(getattr(resumed, name), getattr(full, name))

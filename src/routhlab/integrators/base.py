@@ -65,6 +65,9 @@ class Method:
 
     def initial_work(self, xdot) -> np.ndarray:
         """The Newton start the loops carry (part of the resumable state): the velocity, or one
-        per collocation stage."""
+        per collocation stage plus the compensations of the update."""
         xdot = np.asarray(xdot, dtype=float)
-        return np.tile(xdot, self.stages) if self.tableau else xdot.copy()
+        if not self.tableau:
+            return xdot.copy()
+        # Gauss–Legendre: the stage velocities, then the compensated-summation terms of x, y, ν
+        return np.concatenate([np.tile(xdot, self.stages), np.zeros(2 * xdot.size + 1)])

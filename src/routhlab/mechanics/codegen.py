@@ -693,54 +693,59 @@ def _step_dr_generic(x, y, nu, P, p, dt, tol, maxit, work, ws):
 
 
 @njit(cache=True, nogil=True)
-def _lu_factor(B, piv, q):
-    """In-place LU factorisation with partial pivoting of the block B[q] (row swaps in piv[q]);
-    False if singular. (Blocks indexed in place: a view per call costs more than the solve.)"""
-    n = B.shape[1]
+def _cinv(Ar, Ai, q, Rr, Ri):
+    """Rr[q] + i Ri[q] = (Ar + i Ai)⁻¹ by Gauss–Jordan elimination with partial pivoting, in
+    real arithmetic (Ar, Ai are destroyed); False if singular. Numba's complex division and
+    abs cost more than the whole small solve, hence the split form."""
+    n = Ar.shape[0]
+    for i in range(n):
+        for j in range(n):
+            Rr[q, i, j] = 1.0 if i == j else 0.0
+            Ri[q, i, j] = 0.0
     for c in range(n):
         pv = c
-        big = abs(B[q, c, c])
+        big = abs(Ar[c, c]) + abs(Ai[c, c])
         for i in range(c + 1, n):
-            if abs(B[q, i, c]) > big:
-                big = abs(B[q, i, c])
+            t = abs(Ar[i, c]) + abs(Ai[i, c])
+            if t > big:
+                big = t
                 pv = i
         if not (big > 0.0):
             return False
-        piv[q, c] = pv
         if pv != c:
             for j in range(n):
-                t = B[q, c, j]
-                B[q, c, j] = B[q, pv, j]
-                B[q, pv, j] = t
-        inv = 1.0 / B[q, c, c]
-        for i in range(c + 1, n):
-            f = B[q, i, c] * inv
-            B[q, i, c] = f
-            for j in range(c + 1, n):
-                B[q, i, j] -= f * B[q, c, j]
+                t = Ar[c, j]
+                Ar[c, j] = Ar[pv, j]
+                Ar[pv, j] = t
+                t = Ai[c, j]
+                Ai[c, j] = Ai[pv, j]
+                Ai[pv, j] = t
+                t = Rr[q, c, j]
+                Rr[q, c, j] = Rr[q, pv, j]
+                Rr[q, pv, j] = t
+                t = Ri[q, c, j]
+                Ri[q, c, j] = Ri[q, pv, j]
+                Ri[q, pv, j] = t
+        d = Ar[c, c] * Ar[c, c] + Ai[c, c] * Ai[c, c]
+        ir = Ar[c, c] / d                   # 1 / pivot
+        ii = -Ai[c, c] / d
+        for j in range(n):
+            xr, xi = Ar[c, j], Ai[c, j]
+            Ar[c, j] = xr * ir - xi * ii
+            Ai[c, j] = xr * ii + xi * ir
+            xr, xi = Rr[q, c, j], Ri[q, c, j]
+            Rr[q, c, j] = xr * ir - xi * ii
+            Ri[q, c, j] = xr * ii + xi * ir
+        for i in range(n):
+            if i == c:
+                continue
+            fr, fi = Ar[i, c], Ai[i, c]
+            for j in range(n):
+                Ar[i, j] -= fr * Ar[c, j] - fi * Ai[c, j]
+                Ai[i, j] -= fr * Ai[c, j] + fi * Ar[c, j]
+                Rr[q, i, j] -= fr * Rr[q, c, j] - fi * Ri[q, c, j]
+                Ri[q, i, j] -= fr * Ri[q, c, j] + fi * Rr[q, c, j]
     return True
-
-
-@njit(cache=True, nogil=True)
-def _lu_back(B, piv, q, b, out):
-    """Solve with the factors of _lu_factor: out = B[q]⁻¹ b."""
-    n = B.shape[1]
-    for i in range(n):
-        out[i] = b[i]
-    for c in range(n):       # all row swaps first (the factors' rows were swapped whole)
-        pv = piv[q, c]
-        if pv != c:
-            t = out[c]
-            out[c] = out[pv]
-            out[pv] = t
-    for c in range(n):
-        for i in range(c + 1, n):
-            out[i] -= B[q, i, c] * out[c]
-    for i in range(n - 1, -1, -1):
-        t = out[i]
-        for j in range(i + 1, n):
-            t -= B[q, i, j] * out[j]
-        out[i] = t / B[q, i, i]
 
 
 @njit(cache=True, nogil=True)
@@ -766,9 +771,9 @@ def _gauss_stage_generic(X, V, i, P, p, out, ws):
 def gauss_workspace(s):
     """Work arrays of _step_gauss for s stages, allocated once per loop."""
     m = (s + 1) // 2
-    return (np.empty((s, N)), np.empty(s), np.empty((m, N, N), dtype=np.complex128), np.empty((m, N), dtype=np.int64),
-            np.empty(s * N), np.empty(N, dtype=np.complex128), np.empty(N), np.empty(N), np.empty(s * N),
-            np.empty(2 * N), np.empty((N, N)), np.empty(N, dtype=np.complex128))
+    return (np.empty((s, N)), np.empty(s), np.empty((m, N, N)), np.empty((m, N, N)), np.empty(s * N),
+            np.empty(4 * N), np.empty(N), np.empty(N), np.empty(s * N), np.empty(2 * N), np.empty((N, N)),
+            np.empty((2, N, N)))
 
 
 @njit(cache=True, nogil=True)
@@ -777,9 +782,9 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
     stage velocities V_i, X_i = x + dt Σ a_ij V_j, stage momenta h(X_i)V_i + pA(X_i) =
     y + dt Σ a_ij R_x(X_j, V_j), then x' = x + dt Σ b_i V_i, y' = y + dt Σ b_i R_x(X_i, V_i).
     Simplified Newton: one Jacobian per step, I⊗h + dt A⊗(C − Cᵀ) − dt² A²⊗S at the mean stage
-    point, block-diagonalised by the eigenvectors of A (complex N×N blocks, factored once).
+    point, block-diagonalised by the eigenvectors of A (complex N×N blocks, inverted once).
     work holds the stage velocities (s·N): on entry the start, on exit the next step's start
-    (the collocation polynomial extrapolated). tab: the packed tableau (methods.GaussLegendre).
+    (the collocation polynomial extrapolated), then the compensations of x, y, ν (2N + 1). tab: the packed tableau (methods.GaussLegendre).
     Returns (status, iterations, residual)."""
     s = int(tab[0])
     oc = 1
@@ -790,7 +795,7 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
     ow = oe + s * s
     nb = int(tab[ow])
     bw = 3 + 4 * s
-    RX, NUD, B, piv, F, Gk, X, vm, Vn, st, Kc, Zk = gw
+    RX, NUD, BR, BI, F, gz, X, vm, Vn, st, Kc, Bs = gw
     M, dM, d2M, dV, d2V, h, dh, A, dA, g, S, rx, G, dv, Jn, m, ajv, hc, LU, rr = ws
     V = work
     # 1. the Jacobian at the mean stage point (predicted), and the metric test on the path
@@ -815,14 +820,17 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
                 cak += dh[k, a, j] * vm[j]
                 cka += dh[a, k, j] * vm[j]
             Kc[a, k] = cak - cka
-    for q in range(nb):
+    for q in range(nb):     # the inverse of each block h + dt λK − dt²λ²S
         o = ow + 1 + q * bw
-        lam = complex(tab[o], tab[o + 1]) * dt
-        lam2 = lam * lam
+        lr = dt * tab[o]
+        li = dt * tab[o + 1]
+        l2r = lr * lr - li * li
+        l2i = 2.0 * lr * li
         for a in range(N):
             for b in range(N):
-                B[q, a, b] = h[a, b] + lam * Kc[a, b] - lam2 * S[a, b]
-        if not _lu_factor(B, piv, q):
+                Bs[0, a, b] = h[a, b] + lr * Kc[a, b] - l2r * S[a, b]
+                Bs[1, a, b] = li * Kc[a, b] - l2i * S[a, b]
+        if not _cinv(Bs[0], Bs[1], q, BR, BI):
             return 1, 0, np.inf
     ysc = 1e-300
     for a in range(N):
@@ -858,7 +866,10 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
         res /= ysc
         if not np.isfinite(res):
             return 3, it, res
-        if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):
+        # below tol/4, or at the rounding floor (the residual stops falling by 10 %): stopping at
+        # tol or at a 2× stall leaves a correlated error — the energy drifted ~1 ulp per 10⁵ orbits
+        # (measured, bench/bench_million_orbits.py)
+        if res <= 0.25 * tol or (res <= 1e3 * tol and res >= 0.9 * prev):
             converged = True
             break
         prev = res
@@ -866,33 +877,55 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
         for q in range(nb):
             o = ow + 1 + q * bw
             w = tab[o + 2]
-            for a in range(N):
-                acc = 0.0 + 0.0j
+            for a in range(N):          # g = Σ_i T⁻¹[k, i] F_i
+                gr = 0.0
+                gi = 0.0
                 for i in range(s):
-                    acc += complex(tab[o + 3 + 2 * s + i], tab[o + 3 + 3 * s + i]) * F[i * N + a]
-                Gk[a] = acc
-            _lu_back(B, piv, q, Gk, Zk)
-            for i in range(s):
+                    gr += tab[o + 3 + 2 * s + i] * F[i * N + a]
+                    gi += tab[o + 3 + 3 * s + i] * F[i * N + a]
+                gz[a] = gr
+                gz[N + a] = gi
+            for a in range(N):          # z = B_k⁻¹ g
+                zr = 0.0
+                zi = 0.0
+                for b in range(N):
+                    zr += BR[q, a, b] * gz[b] - BI[q, a, b] * gz[N + b]
+                    zi += BR[q, a, b] * gz[N + b] + BI[q, a, b] * gz[b]
+                gz[2 * N + a] = zr
+                gz[3 * N + a] = zi
+            for i in range(s):          # δ_i += w Re(T[i, k] z)
                 tr = tab[o + 3 + i] * w
                 ti = tab[o + 3 + s + i] * w
                 for a in range(N):
-                    V[i * N + a] -= tr * Zk[a].real - ti * Zk[a].imag
+                    V[i * N + a] -= tr * gz[2 * N + a] - ti * gz[3 * N + a]
         it += 1
     if not converged:
         return 1, maxit, res
     # 3. update, and the next start: the stage polynomial extrapolated to the next nodes
+    # compensated sums (Kahan; Hairer, McLachlan & Razakarivony 2008): the rounding of x + Δx is
+    # carried in work[s·N:]; ν grows without bound (2π per orbit) and would lose ~1e-16 ν per step
+    oc = s * N
     snu = 0.0
     for i in range(s):
         snu += tab[ob + i] * NUD[i]
-    nu[0] += dt * snu
+    d = dt * snu + V[oc + 2 * N]
+    t = nu[0] + d
+    V[oc + 2 * N] = (nu[0] - t) + d
+    nu[0] = t
     for k in range(N):
         sx = 0.0
         sy = 0.0
         for i in range(s):
             sx += tab[ob + i] * V[i * N + k]
             sy += tab[ob + i] * RX[i, k]
-        x[k] += dt * sx
-        y[k] += dt * sy
+        d = dt * sx + V[oc + k]
+        t = x[k] + d
+        V[oc + k] = (x[k] - t) + d
+        x[k] = t
+        d = dt * sy + V[oc + N + k]
+        t = y[k] + d
+        V[oc + N + k] = (y[k] - t) + d
+        y[k] = t
     for j in range(s):
         for k in range(N):
             acc = 0.0
