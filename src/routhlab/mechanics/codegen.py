@@ -506,11 +506,25 @@ def _midpoint_jac(M, dM, d2M, d2V, p, v, S, ajv):
 
 
 @njit(cache=True, nogil=True)
+def _skew_c(p, v, dh, dA, Kc):
+    """Kc = C − Cᵀ, C[a, k] = ∂(h v + pA)_a/∂x_k = p ∂A[a, k] + Σ_j ∂h[k, a, j] v_j (the
+    gyroscopic part of both Newton matrices)."""
+    for a in range(N):
+        for k in range(N):
+            cak = p * dA[a, k]
+            cka = p * dA[k, a]
+            for j in range(N):
+                cak += dh[k, a, j] * v[j]
+                cka += dh[a, k, j] * v[j]
+            Kc[a, k] = cak - cka
+
+
+@njit(cache=True, nogil=True)
 def midpoint_workspace():
     """Work arrays of step_midpoint, allocated once per loop."""
     return (np.empty((NQ, NQ)), np.empty((N, NQ, NQ)), np.empty((N, N, NQ, NQ)), np.empty(N), np.empty((N, N)),
             np.empty((N, N)), np.empty((N, N, N)), np.empty(N), np.empty((N, N)), np.empty(N), np.empty((N, N)),
-            np.empty(N), np.empty(N), np.empty(N), np.empty((N, N)), np.empty(N), np.empty(N), np.empty(N),
+            np.empty(N), np.empty(N), np.empty(N), np.empty((N, N)), np.empty(N), np.empty(N), np.empty((N, N)),
             np.empty((N, N)), np.empty(N))
 
 
@@ -566,14 +580,10 @@ def _step_midpoint_generic(x, y, nu, P, p, dt, tol, maxit, work, ws):
         metric_d2(m, P, d2M)
         potential_d2(m, P, d2V)
         _midpoint_jac(M, dM, d2M, d2V, p, v, S, ajv)
+        _skew_c(p, v, dh, dA, hc)
         for i in range(N):
             for k in range(N):
-                cik = p * dA[i, k]
-                cki = p * dA[k, i]
-                for j in range(N):
-                    cik += dh[k, i, j] * v[j]
-                    cki += dh[i, k, j] * v[j]
-                J[i, k] = h[i, k] + 0.5 * dt * (cik - cki) - 0.25 * dt * dt * S[i, k]
+                J[i, k] = h[i, k] + 0.5 * dt * hc[i, k] - 0.25 * dt * dt * S[i, k]
         if not _lu_solve_ws(J, G, dv, LU, rr):
             return 1, it, res
         for i in range(N):
@@ -812,14 +822,7 @@ def _step_gauss(x, y, nu, P, p, dt, tol, maxit, work, tab, gw, ws):
     metric_d2(X, P, d2M)
     potential_d2(X, P, d2V)
     _midpoint_jac(M, dM, d2M, d2V, p, vm, S, ajv)
-    for a in range(N):
-        for k in range(N):
-            cak = p * dA[a, k]
-            cka = p * dA[k, a]
-            for j in range(N):
-                cak += dh[k, a, j] * vm[j]
-                cka += dh[a, k, j] * vm[j]
-            Kc[a, k] = cak - cka
+    _skew_c(p, vm, dh, dA, Kc)
     for q in range(nb):     # the inverse of each block h + dt λK − dt²λ²S
         o = ow + 1 + q * bw
         lr = dt * tab[o]

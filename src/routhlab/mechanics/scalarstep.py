@@ -325,6 +325,15 @@ def _emit(S, slot_symbols, lang) -> str:
     return "\n".join(L) + "\n"
 
 
+def _scalar_kernel_head(S, slot_symbols, pos, name, args, doc):
+    """The common start of a generated scalar kernel: the substitution of the model's symbols
+    (coordinates → ``pos``_i, parameters → P_k, p), and the decorated signature."""
+    sub = {s: _sym(f"{pos}_{i}") for i, s in enumerate(S.x)}
+    sub.update({s: _sym(f"P_{k}") for k, s in enumerate(slot_symbols)})
+    sub[S.p] = _sym("p")
+    return sub, ["@njit(cache=True, nogil=True, inline='always')", f"def {name}({args}):", f'    """{doc}"""']
+
+
 def midpoint_python_source(S, slot_symbols) -> str:
     """``step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work)``: the variational midpoint step of
     the Routhian (as the generic ``_step_midpoint_generic``) in straight-line scalar code."""
@@ -336,14 +345,9 @@ def midpoint_python_source(S, slot_symbols) -> str:
     M = S.M
     sym = _sym
     py, _ = _printers()
-    ms = [sym(f"m_{i}") for i in range(n)]
-    sub = {s: ms[i] for i, s in enumerate(S.x)}
-    sub.update({s: sym(f"P_{k}") for k, s in enumerate(slot_symbols)})
-    sub[S.p] = sym("p")
+    sub, L = _scalar_kernel_head(S, slot_symbols, "m", "step_midpoint_s", "x, y, nu, P, p, dt, tol, maxit, work",
+                                 "The variational midpoint step as scalar code (routhlab.mechanics.scalarstep).")
     ind = "    "
-    L = ["@njit(cache=True, nogil=True, inline='always')",
-         "def step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work):",
-         f'{ind}"""The variational midpoint step as scalar code (routhlab.mechanics.scalarstep)."""']
     L += [f"{ind}x_{i} = x[{i}]" for i in range(n)]
     L += [f"{ind}y_{i} = y[{i}]" for i in range(n)]
     L += [f"{ind}v_{i} = work[{i}]" for i in range(n)]
@@ -472,13 +476,9 @@ def gauss_stage_python_source(S, slot_symbols) -> str:
     XQ = [0] + list(range(2, n + 1))
     sym = _sym
     py, _ = _printers()
-    sub = {s: sym(f"m_{i}") for i, s in enumerate(S.x)}
-    sub.update({s: sym(f"P_{k}") for k, s in enumerate(slot_symbols)})
-    sub[S.p] = sym("p")
+    sub, L = _scalar_kernel_head(S, slot_symbols, "m", "gauss_stage_s", "X, V, i, P, p, out",
+                                 "One collocation stage as scalar code (routhlab.mechanics.scalarstep).")
     ind = "    "
-    L = ["@njit(cache=True, nogil=True, inline='always')",
-         "def gauss_stage_s(X, V, i, P, p, out):",
-         f'{ind}"""One collocation stage as scalar code (routhlab.mechanics.scalarstep)."""']
     L += [f"{ind}m_{k} = X[{k}]" for k in range(n)]
     L += [f"{ind}v_{k} = V[i * {n} + {k}]" for k in range(n)]
     L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
