@@ -78,7 +78,8 @@ def _one_step(mech, method, z, p, dt):
     return np.concatenate([x, y])
 
 
-@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Composition(4), GaussLegendre(3)], ids=lambda m: m.name)
+@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Composition(4), GaussLegendre(3)],
+                         ids=lambda m: m.name)
 def test_one_step_map_is_symplectic(method):
     """JᵀΩJ = Ω for the Jacobian J of (x, y) ↦ (x', y'), by Richardson-extrapolated differences."""
     mech = rl.mechanics(PAPER)

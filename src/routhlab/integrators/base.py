@@ -45,10 +45,6 @@ class Method:
             raise ValueError(f"Method({self.name}): composition coefficients must sum to 1 (got {sum(self.gammas)!r})")
 
     @property
-    def gamma_array(self) -> np.ndarray:
-        return np.array(self.gammas, dtype=float)
-
-    @property
     def stages(self) -> int:
         """Sub-steps (compositions) or collocation stages (Gauss–Legendre)."""
         return int(self.tableau[0]) if self.tableau else len(self.gammas)
@@ -65,9 +61,11 @@ class Method:
 
     def initial_work(self, xdot) -> np.ndarray:
         """The Newton start the loops carry (part of the resumable state): the velocity, or one
-        per collocation stage plus the compensations of the update."""
+        per collocation stage plus the compensations of the update; xdot (n,) or (K, n)."""
         xdot = np.asarray(xdot, dtype=float)
         if not self.tableau:
-            return xdot.copy()
+            return np.array(xdot, copy=True)
         # Gauss–Legendre: the stage velocities, then the compensated-summation terms of x, y, ν
-        return np.concatenate([np.tile(xdot, self.stages), np.zeros(2 * xdot.size + 1)])
+        n = xdot.shape[-1]
+        reps = (1,) * (xdot.ndim - 1) + (self.stages,)
+        return np.concatenate([np.tile(xdot, reps), np.zeros(xdot.shape[:-1] + (2 * n + 1,))], axis=-1)

@@ -75,7 +75,7 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
         base._config(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
     nsteps = int(round(t_end / dt))
     X, Y, NU = X0.copy(), Y0.copy(), np.zeros(K)
-    W = np.ascontiguousarray(np.array([m.initial_work(v) for v in XD0]).reshape(K, -1))
+    W = np.ascontiguousarray(m.initial_work(XD0))
     status = np.zeros(K, dtype=np.int64)
     fail = np.zeros(K, dtype=np.int64)
     k_.ensemble_reduced(m.kernel_kind, m.coefficients, X, Y, NU, PP, ps, float(dt), nsteps,

@@ -52,9 +52,10 @@ def Composition(order: int = 4) -> Method:
 
 @lru_cache(maxsize=None)
 def gauss_legendre_tableau(s: int):
-    """(c, A, b) of the s-stage Gauss–Legendre collocation method (Butcher 1964; Hairer, Lubich &
-    Wanner, GNI §II.1.3), computed in 50-digit arithmetic (mpmath) and rounded once: c the
-    zeros of the shifted Legendre polynomial P_s(2t − 1), a_ij = ∫₀^{c_i} ℓ_j, b_j = ∫₀¹ ℓ_j."""
+    """(c, A, b, A², E) of the s-stage Gauss–Legendre collocation method (Butcher 1964; Hairer,
+    Lubich & Wanner, GNI §II.1.3), computed in 50-digit arithmetic (mpmath) and rounded once: c
+    the zeros of the shifted Legendre polynomial P_s(2t − 1), a_ij = ∫₀^{c_i} ℓ_j, b_j = ∫₀¹ ℓ_j;
+    A² for the Newton matrix, E_ji = ℓ_i(1 + c_j) for the next step's start. Cached: do not modify."""
     import mpmath as mp
 
     with mp.workdps(50):

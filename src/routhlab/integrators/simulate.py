@@ -132,8 +132,8 @@ def _run(mech, m: Method, meta, state, done: int, previous, out, chunk_steps, pr
         nrow = steps // save_every + 1
         if m.kind == "reduced":
             X, Y, NU = np.empty((nrow, n)), np.empty((nrow, n)), np.empty(nrow)
-            st, step, res, written = k.integrate_reduced(m.kernel_kind, gam, state["x"], state["y"], state["nu"], mech.P,
-                                                         meta["p"], meta["dt"], steps, save_every, X, Y, NU,
+            st, step, res, written = k.integrate_reduced(m.kernel_kind, gam, state["x"], state["y"], state["nu"],
+                                                         mech.P, meta["p"], meta["dt"], steps, save_every, X, Y, NU,
                                                          meta["tol"], meta["max_newton"], state["work"])
             chunk = {"x": X[:written], "y": Y[:written], "nu": NU[:written]}
         else:
