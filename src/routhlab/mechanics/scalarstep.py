@@ -78,6 +78,36 @@ def _schur_terms(n, Ms, dMs, dVs, let):
     return A, g, dA, h, dh
 
 
+def _rx_expr(n, g, dA, dh, v, p, k):
+    """R_x,k = ½ v·∂_k h·v + p Σ_i ∂A[i, k] v_i − ∂_k V_p, from the Schur-term symbols."""
+    import sympy as sp
+    return -g[k] + sum(p * dA[(i, k)] * v[i] for i in range(n)) + \
+        sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n))
+
+
+def _py_emitters(L, sub, py):
+    """emit_cse(targets, exprs, level) and let(name, expr, level) appending Python lines to L
+    (let skips a structural zero and returns the name's symbol)."""
+    import sympy as sp
+    ind = "    "
+
+    def emit_cse(tg, ex, level):
+        ex = [sp.sympify(e).xreplace(sub) for e in ex]
+        reps, red = sp.cse(ex, symbols=sp.numbered_symbols("t_"), order="none")
+        for s_, e in reps:
+            L.append(f"{ind * level}{s_} = {py.doprint(e)}")
+        for t, e in zip(tg, red):
+            L.append(f"{ind * level}{t} = {py.doprint(e)}")
+
+    def let(name, e, level):
+        e = sp.sympify(e)
+        if e == 0:
+            return sp.Integer(0)
+        L.append(f"{ind * level}{name} = {py.doprint(e.xreplace(sub))}")
+        return _sym(name)
+    return emit_cse, let
+
+
 def statements(S):
     """(kind, …) statements of the step for symbolic mechanics S (see module docstring)."""
     import sympy as sp
@@ -106,8 +136,7 @@ def statements(S):
     ys = [sym(f"y_{i}") for i in range(n)]
     loop_body = []
     for k in range(n):
-        rx = -g[k] + sum(p * dA[(i, k)] * v[i] for i in range(n)) + \
-            sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n))
+        rx = _rx_expr(n, g, dA, dh, v, p, k)
         loop_body.append(("set", f"rx_{k}", rx))
     for i in range(n):
         G = p * A[i] - dt * sym(f"rx_{i}") - ys[i] + sum(h[(i, j)] * v[j] for j in range(n))
@@ -357,20 +386,7 @@ def midpoint_python_source(S, slot_symbols) -> str:
           f"{ind}converged = False", f"{ind}while it < maxit:"]
     lv = 2
 
-    def emit_cse(tg, ex, level):
-        ex = [sp.sympify(e).xreplace(sub) for e in ex]
-        reps, red = sp.cse(ex, symbols=sp.numbered_symbols("t_"), order="none")
-        for s_, e in reps:
-            L.append(f"{ind * level}{s_} = {py.doprint(e)}")
-        for t, e in zip(tg, red):
-            L.append(f"{ind * level}{t} = {py.doprint(e)}")
-
-    def let(name, e, level):
-        e = sp.sympify(e)
-        if e == 0:
-            return sp.Integer(0)
-        L.append(f"{ind * level}{name} = {py.doprint(e.xreplace(sub))}")
-        return sym(name)
+    emit_cse, let = _py_emitters(L, sub, py)
     L += [f"{ind * lv}m_{i} = x_{i} + 0.5 * dt * v_{i}" for i in range(n)]
     # M, dM, dV at the midpoint, then the Schur terms
     tg, ex, Ms, dMs, dVs = _first_order_block(S)
@@ -381,8 +397,7 @@ def midpoint_python_source(S, slot_symbols) -> str:
     A, g, dA, h, dh = _schur_terms(n, Ms, dMs, dVs, lambda name, e: let(name, e, lv))
     v = [sym(f"v_{i}") for i in range(n)]
     for k in range(n):
-        rx = -g[k] + sum(p * dA[(i, k)] * v[i] for i in range(n)) + \
-            sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n))
+        rx = _rx_expr(n, g, dA, dh, v, p, k)
         L.append(f"{ind * lv}rx_{k} = {py.doprint(sp.sympify(rx))}")
     for i in range(n):
         G = p * A[i] - dt / 2 * sym(f"rx_{i}") - sym(f"y_{i}") + sum(h[(i, j)] * v[j] for j in range(n))
@@ -483,24 +498,15 @@ def gauss_stage_python_source(S, slot_symbols) -> str:
     L += [f"{ind}v_{k} = V[i * {n} + {k}]" for k in range(n)]
     L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
     L.append(f"{ind}cpp = 0.5 * p * p")
+    emit_cse, let = _py_emitters(L, sub, py)
     tg, ex, Ms, dMs, dVs = _first_order_block(S)
-    reps, red = sp.cse([sp.sympify(e).xreplace(sub) for e in ex], symbols=sp.numbered_symbols("t_"), order="none")
-    L += [f"{ind}{s_} = {py.doprint(e)}" for s_, e in reps]
-    L += [f"{ind}{t} = {py.doprint(e)}" for t, e in zip(tg, red)]
+    emit_cse(tg, ex, 1)
     L += [f"{ind}ig = 1.0 / M_1_1", f"{ind}ig2 = ig * ig"]
-
-    def let(name, e):
-        e = sp.sympify(e)
-        if e == 0:
-            return sp.Integer(0)
-        L.append(f"{ind}{name} = {py.doprint(e.xreplace(sub))}")
-        return sym(name)
-    A, g, dA, h, dh = _schur_terms(n, Ms, dMs, dVs, let)
+    A, g, dA, h, dh = _schur_terms(n, Ms, dMs, dVs, lambda name, e: let(name, e, 1))
     p = sym("p")
     v = [sym(f"v_{k}") for k in range(n)]
     for k in range(n):
-        rx = -g[k] + sum(p * dA[(i, k)] * v[i] for i in range(n)) + \
-            sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n))
+        rx = _rx_expr(n, g, dA, dh, v, p, k)
         L.append(f"{ind}out[{n + k}] = {py.doprint(sp.sympify(rx))}")
     for i in range(n):
         L.append(f"{ind}out[{i}] = {py.doprint(sp.sympify(p * A[i] + sum(h[(i, j)] * v[j] for j in range(n))))}")
