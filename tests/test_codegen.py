@@ -90,11 +90,27 @@ def test_models_differing_only_in_values_share_kernels(rng):
     assert ma.inertia(q)[1, 1] != pytest.approx(gnn, rel=1e-3)
 
 
+def _generic_step(mech, method, state, p, dt):
+    """One step of the generic scheme page (integrators/kernels/), as the loop runs it for forced
+    runs and N > 4: a force that is present (feedback) but zero takes that path, and adds
+    exactly nothing."""
+    from routhlab.integrators import forces, get_method
+
+    n = mech.model.n
+    m = get_method(method)
+    zero = forces.feedback(np.zeros((n, n)))
+    x, y, nu, work = state
+    st, step, res, rows = m.entry(mech.kernels)(m.coefficients, x, y, nu, np.zeros(1), mech.P, p, 0, dt, 1, 1,
+                                                np.empty((2, n)), np.empty((2, n)), np.empty(2), np.empty(2), 1e-15, 30,
+                                                work, zero.data(1), zero.compiled_function())
+    return st, step, res
+
+
 @pytest.mark.parametrize("which", ["paper", "hinge_mass", "chain3"])
 def test_scalar_discrete_routh_step_is_the_generic_step(which):
     """The generated straight-line steps (mechanics/scalarstep.py: the paper's scheme and the
-    midpoint rule) compute what the generic, array-based steps compute: same states to rounding
-    over 200 steps, same Newton counts; the same for one Gauss–Legendre stage."""
+    midpoint rule) compute what the generic scheme pages compute: same states to rounding over
+    200 steps (a handful of Newton corrections each); the same for the terms at one point."""
     import routhlab as rl
 
     model = {"paper": rl.models.hinged_pair(length=0.005, metric="paper"),
@@ -111,26 +127,27 @@ def test_scalar_discrete_routh_step_is_the_generic_step(which):
     y0 = mech.reduce(p).canonical_momentum(x0, xd0)
     a = [x0.copy(), y0.copy(), np.zeros(1), xd0.copy()]
     b = [x0.copy(), y0.copy(), np.zeros(1), xd0.copy()]
-    ws = k.midpoint_workspace()
     c = [x0.copy(), y0.copy(), np.zeros(1), xd0.copy()]
     d = [x0.copy(), y0.copy(), np.zeros(1), xd0.copy()]
     for _ in range(200):
         sa = k.step_discrete_routh_s(a[0], a[1], a[2], mech.P, p, 1e-3, 1e-15, 30, a[3])
-        sb = k._step_dr_generic(b[0], b[1], b[2], mech.P, p, 1e-3, 1e-15, 30, b[3], ws)
-        assert sa[0] == sb[0] == 0 and abs(sa[1] - sb[1]) <= 1
+        sb = _generic_step(mech, "discrete_routh", b, p, 1e-3)
+        assert sa[0] == sb[0] == 0 and 1 <= sa[1] <= 6
         sc = k.step_midpoint_s(c[0], c[1], c[2], mech.P, p, 1e-2, 1e-15, 30, c[3])
-        sd = k._step_midpoint_generic(d[0], d[1], d[2], mech.P, p, 1e-2, 1e-15, 30, d[3], ws)
-        assert sc[0] == sd[0] == 0 and abs(sc[1] - sd[1]) <= 1
+        sd = _generic_step(mech, "midpoint", d, p, 1e-2)
+        assert sc[0] == sd[0] == 0 and 1 <= sc[1] <= 6
     for u, w in list(zip(a, b)) + list(zip(c, d)):
         assert np.max(np.abs(u - w)) <= 1e-9 * max(np.max(np.abs(w)), 1e-300)   # rounding (no pivoting)
-    # the Gauss–Legendre stage: scalar kernel = generic (stage momentum, R_x, ν rate)
+    # the terms at one point (Gauss–Legendre stages): scalar kernel = generic (momentum, R_x,
+    # the sizes of their terms, ν rate)
     rng = np.random.default_rng(5)
+    pw = k.point_workspace()
     for _ in range(20):
         X = x0 + rng.normal(0, 0.05, n) * np.r_[0.1, np.ones(n - 1)]
         V = rng.normal(0, 0.3, 3 * n)
-        o1, o2 = np.empty(2 * n), np.empty(2 * n)
+        o1, o2 = np.empty(4 * n), np.empty(4 * n)
         for i in range(3):
-            r1 = k.gauss_stage_s(X, V, i, mech.P, p, o1)
-            r2 = k._gauss_stage_generic(X, V, i, mech.P, p, o2, ws)
+            r1 = k.point_terms_s(X, V, i, mech.P, p, o1)
+            r2 = k.point_terms(X, V, i, mech.P, p, o2, *pw)
             assert r1 == pytest.approx(r2, rel=1e-12)
             np.testing.assert_allclose(o1, o2, rtol=1e-11, atol=1e-14 * np.abs(o2).max())

@@ -13,8 +13,8 @@ import pytest
 
 import routhlab as rl
 from routhlab.equilibria.hinged_pair import SECTION7_CASES
-from routhlab.integrators import (Composition, DiscreteRouth, GaussLegendre, Midpoint, get_method, load_trajectory,
-                                  simulate)
+from routhlab.integrators import (METHODS, Composition, DiscreteRouth, Force, GaussLegendre, Midpoint, Trapezoid,
+                                  get_method, load_trajectory, simulate)
 
 PAPER = rl.models.hinged_pair(length=0.005, metric="paper")
 HINGE = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
@@ -29,6 +29,8 @@ ORDER_PLAN = [  # (problem, method, step sizes in the asymptotic range)
     ("paper", "composition6", [0.05, 0.04, 0.025]),
     ("paper", "composition8", [0.08, 0.0625, 0.05]),
     ("paper", "unreduced_midpoint", [0.04, 0.02, 0.01]),
+    ("paper", "trapezoid", [0.04, 0.02, 0.01]),
+    ("hinge_mass", "trapezoid", [0.04, 0.02, 0.01]),
     ("hinge_mass", "discrete_routh", [0.002, 0.001, 0.0005]),
     ("hinge_mass", "midpoint", [0.04, 0.02, 0.01]),
     ("hinge_mass", "composition4", [0.008, 0.005, 0.004]),
@@ -72,13 +74,14 @@ def _one_step(mech, method, z, p, dt):
     X, Y, NU = np.empty((2, n)), np.empty((2, n)), np.empty(2)
     red = mech.reduce(p)
     work = method.initial_work(red.velocity(x, y))
-    st, *_ = mech.kernels.integrate_reduced(method.kernel_kind, method.coefficients, x, y, np.zeros(1), mech.P, p, dt, 1, 1, X, Y,
-                                            NU, 1e-16, 50, work)
+    st, *_ = method.entry(mech.kernels)(method.coefficients, x, y, np.zeros(1), np.zeros(1), mech.P, p, 0, dt, 1, 1, X,
+                                        Y, NU, np.empty(2), 1e-16, 50, work, Force(n).data(1),
+                                        Force(n).compiled_function())
     assert st == 0
     return np.concatenate([x, y])
 
 
-@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Composition(4), GaussLegendre(3)],
+@pytest.mark.parametrize("method", [DiscreteRouth, Midpoint, Trapezoid, Composition(4), GaussLegendre(3)],
                          ids=lambda m: m.name)
 def test_one_step_map_is_symplectic(method):
     """JᵀΩJ = Ω for the Jacobian J of (x, y) ↦ (x', y'), by Richardson-extrapolated differences."""
@@ -111,7 +114,7 @@ def test_symmetric_methods_are_reversible_and_discrete_routh_is_not():
     x0, xd0 = np.array([1.0, 0.1, np.pi - 0.2]), np.array([0.01, 0.3, -0.2])
     p = mech.momentum(np.insert(x0, 1, 0), np.insert(xd0, 1, 1.0))
     z0 = np.concatenate([x0, mech.reduce(p).canonical_momentum(x0, xd0)])
-    for method, symmetric in ((Midpoint, True), (Composition(6), True), (GaussLegendre(3), True),
+    for method, symmetric in ((Midpoint, True), (Trapezoid, True), (Composition(6), True), (GaussLegendre(3), True),
                               (DiscreteRouth, False)):
         z = z0.copy()
         for _ in range(20):
@@ -125,7 +128,9 @@ def test_symmetric_methods_are_reversible_and_discrete_routh_is_not():
 def test_exact_momentum():
     m, x0, xd0, nd = PROBLEMS["paper"]
     tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=10.0, dt=0.01, method="midpoint")
-    assert np.all(tr.momentum == tr.momentum[0])
+    # p is a parameter of the reduced flow; tr.momentum recomputes g_νν ν̇ + g_xν·ẋ from the saved
+    # (x, y) through ẋ = h⁻¹(y − pA) and the reconstruction: p to rounding (measured ≤ 2 ulp)
+    assert np.abs(tr.momentum - tr.attrs["p"]).max() <= 4e-15 * abs(tr.attrs["p"])
     tu = simulate(m, x0, xd0, nu_dot0=nd, t_end=10.0, dt=0.01, method="unreduced_midpoint")
     assert np.abs(tu.momentum - tu.momentum[0]).max() <= 4e-15 * abs(tu.momentum[0])
     # the reduced and unreduced midpoint rules agree (discrete Routh reduction of the same scheme)
@@ -183,7 +188,7 @@ def test_netcdf_file_layout(tmp_path):
             assert v in ds
         for a in ("model", "method", "dt", "status", "routhlab_version"):
             assert a in ds.attrs
-        assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "Midpoint"
+        assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "midpoint"   # as the CLI spells it
         np.testing.assert_array_equal(ds["x"].values, tr.x)
     assert len(tr.time) == 11
     assert not list(tmp_path.glob("*.tmp"))
@@ -191,7 +196,8 @@ def test_netcdf_file_layout(tmp_path):
 
 def test_interrupt_and_resume_are_bitwise_identical(tmp_path):
     m, x0, xd0, nd = PROBLEMS["paper"]
-    kw = dict(nu_dot0=nd, t_end=400.0, dt=0.005, method="composition4", save_every=100)
+    # 800 000 steps in 400 chunks: long enough to be killed mid-run (chunks are cheap to write now)
+    kw = dict(nu_dot0=nd, t_end=4000.0, dt=0.005, method="composition4", save_every=100)
     full = simulate(m, x0, xd0, out=tmp_path / "full.nc", chunk_steps=2000, **kw)
     part = tmp_path / "part.nc"
     code = (f"import numpy as np, routhlab as rl\nfrom routhlab.integrators import simulate\n"
@@ -210,7 +216,7 @@ def test_interrupt_and_resume_are_bitwise_identical(tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     killed = load_trajectory(part)
-    assert killed.status == "partial" and int(killed.attrs["steps_done"]) < 80000
+    assert killed.status == "partial" and int(killed.attrs["steps_done"]) < 800000
     resumed = simulate(m, x0, xd0, out=part, resume=True, chunk_steps=2000, **kw)
     assert resumed.status == "ok"
     for name in ("time", "x", "xdot", "nu", "nu_dot", "energy", "momentum"):
@@ -277,7 +283,7 @@ def test_resume_and_method_errors(tmp_path):
     m, x0, xd0, nd = PROBLEMS["paper"]
     f = tmp_path / "r.nc"
     simulate(m, x0, xd0, nu_dot0=nd, t_end=0.5, dt=0.01, method="midpoint", out=f)
-    with pytest.raises(ValueError, match=r"was run with method=Midpoint, dt=0.01, save_every=1; resume with the same"):
+    with pytest.raises(ValueError, match=r"was run with method=midpoint, dt=0.01, save_every=1; resume with the same"):
         simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="composition4", out=f, resume=True)
     with pytest.raises(ValueError, match=r"holds a run of another model"):
         simulate(HINGE, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", out=f, resume=True)
@@ -358,3 +364,39 @@ def test_gauss_resume_ensemble_and_singular_metric(tmp_path):
     tr = simulate(sm, [1.0, 0.0, np.pi - 0.02], [0.0, 0.0, 0.05], nu_dot0=1.0, t_end=2.0, dt=0.02, method="gauss8")
     assert tr.status in ("singular metric", "newton failed") and 0 < len(tr.time) < 101
     assert np.all(np.isfinite(tr.x))
+
+
+# the Kepler ellipse of issue 12: e = 0.4, ṙ = 0 at the start (y = m ṙ = 0 at both apsides)
+KEPLER = rl.models.point_mass(mass=2.0, mu=3.0)
+KEPLER_T = 2 * np.pi * np.sqrt((1 / 0.6) ** 3 / 3)
+
+
+@pytest.mark.parametrize("method", sorted(set(METHODS) - {"paper"}))
+def test_kepler_ellipse_at_every_method_and_twenty_step_sizes(method):
+    """The residual is scaled per component by the sizes of its own terms: dividing by max|y|
+    failed every Gauss method at the apsides (gauss12 at T/999: |residual| = 3.5e+282)."""
+    steps = sorted(set(np.unique(np.round(np.geomspace(24, 1500, 19)).astype(int)).tolist() + [999]))
+    assert len(steps) == 20
+    for n in steps:
+        tr = simulate(KEPLER, [1.0], [0.0], nu_dot0=4.2 ** 0.5, t_end=KEPLER_T, dt=KEPLER_T / n, method=method,
+                      save_every=n)
+        assert tr.ok, (n, tr.message)
+        if method == "gauss12" and n >= 200:    # one period: back at the periapsis (closed form)
+            assert abs(tr.x[-1, 0] - 1.0) < 1e-12 and abs(tr.nu[-1] - 2 * np.pi) < 1e-12, (n, tr.x[-1], tr.nu[-1])
+
+
+def test_tumbling_angles_enter_the_kernels_reduced():
+    """A chain tumbled to α = 55500 rad (8833 turns; ulp(α) = 7e-12) runs as the same chain started
+    at the same angle modulo 2π: the angle is reduced inside the kernels (the model is periodic in
+    it), so the residual floor does not rise with ulp(α) — unreduced, every evaluation point
+    carried 7e-12 of rounding and Newton stalled above its floor window at the first step — and
+    the runs agree to the rounding of the stored α."""
+    chain = rl.models.chain((1.0, 2.0, 1.0), lengths=0.01, base_mass=0.5, stiffness=1e-4)
+    assert chain.periodic == (False, True, False, False)    # springs on the shape angles
+    x0, xd0 = np.array([1.0, 55500.0, 0.3, -0.2]), np.array([0.0, 2.0, 0.1, -0.1])
+    shift = np.array([0.0, 8833 * 2 * np.pi, 0.0, 0.0])
+    for method in ("gauss12", "midpoint"):
+        a = simulate(chain, x0, xd0, nu_dot0=1.0, t_end=20.0, dt=0.05, method=method, save_every=100)
+        b = simulate(chain, x0 - shift, xd0, nu_dot0=1.0, t_end=20.0, dt=0.05, method=method, save_every=100)
+        assert a.ok and b.ok, (a.message, b.message)
+        np.testing.assert_allclose(a.x - shift, b.x, rtol=0, atol=1e-9)

@@ -1,71 +1,100 @@
-"""What an integrator is: a discrete Lagrangian (Routhian) with declared properties.
+"""What an integrator is: a discrete Lagrangian (Routhian) with declared properties and typed
+coefficients.
 
-Every method is a :class:`Method`; the stepping itself lives in compiled kernels generated per
-model (``routhlab.mechanics.codegen``), and one loop (:func:`routhlab.integrators.simulate`)
-runs them all.
+Every method is a :class:`Method`: the scheme it steps with (a page in ``integrators/kernels/``,
+compiled into ``integrate_<page>`` by ``kernels/driver.py``), its :class:`Coefficients` (composition sub-steps, a
+collocation tableau) and its declared order and geometry (tested). One Newton driver and one
+loop (compiled with the model's kernels) run them all; :func:`routhlab.integrators.simulate`
+owns saving, files and status.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Method", "STATUS"]
+__all__ = ["Method", "Coefficients", "STATUS"]
 
 #: Status codes of the compiled loops.
 STATUS = {0: "ok", 1: "newton failed", 2: "singular metric", 3: "non-finite state"}
 
 
-@dataclass(frozen=True)
+class Coefficients(NamedTuple):
+    """The numbers a scheme takes, as the compiled loop reads them (float arrays, fixed ranks).
+
+    gammas: composition sub-steps γ_c (the step is Σ_c γ_c Δt; (1,) for the base scheme).
+    c, b, a: the collocation tableau (nodes, weights, matrix; one node 1/2 otherwise).
+    e: E[j, i] = ℓ_i(1 + c_j), the stage polynomial at the next step's nodes (the Newton start).
+    lam (m, 3), t (m, 4, s): the eigen-decomposition A = TΛT⁻¹ that block-diagonalises the
+    simplified-Newton matrix, one row per eigenvalue kept (one of each conjugate pair): lam[k] =
+    (Re λ, Im λ, weight: 2 for a pair, 1 for a real one), t[k] = (Re T[:, k], Im T[:, k],
+    Re T⁻¹[k, :], Im T⁻¹[k, :]).
+    """
+
+    gammas: np.ndarray
+    c: np.ndarray
+    b: np.ndarray
+    a: np.ndarray
+    e: np.ndarray
+    lam: np.ndarray
+    t: np.ndarray
+
+    @classmethod
+    def composition(cls, gammas=(1.0,)) -> "Coefficients":
+        return cls(np.array(gammas, dtype=float), np.array([0.5]), np.array([1.0]), np.full((1, 1), 0.5),
+                   np.ones((1, 1)), np.array([[0.5, 0.0, 1.0]]), np.array([[[1.0], [0.0], [1.0], [0.0]]]))
+
+
+@dataclass(frozen=True, eq=False)
 class Method:
     """A variational integrator.
 
-    name: literature name. kind: ``"reduced"`` (on (x, y) at fixed p), ``"full"`` (unreduced
-    q, ν included) or ``"reference"`` (adaptive DOP853, not variational). lagrangian:
-    ``"midpoint"`` or ``"discrete_routh"``. gammas: composition coefficients (sub-steps
-    γᵢ·Δt of the base method; (1,) for the base method itself). order, symmetric,
-    symplectic: declared properties (tested). reference: where the coefficients come from.
+    name: the name as the CLI and the run file spell it (``midpoint``, ``gauss12``). title: the
+    literature name (``Midpoint``, ``Gauss12``). kind: ``"reduced"`` (on (x, y) at fixed p),
+    ``"full"`` (unreduced q, ν included) or ``"reference"`` (adaptive DOP853, not variational).
+    scheme: the compiled scheme, the name of its page in ``integrators/kernels/`` (``midpoint``,
+    ``discrete_routh``, ``gauss``, ``trapezoid``, ``unreduced``). coefficients: :class:`Coefficients`. order, symmetric, symplectic:
+    declared properties (tested). reference: where the scheme and its coefficients come from.
     """
 
     name: str
+    title: str
     kind: str
-    lagrangian: str
-    gammas: tuple
+    scheme: str
     order: int
     symmetric: bool
     symplectic: bool
     reference: str = ""
-    #: Gauss–Legendre collocation: the packed tableau [s, c, b, A, A², E] (E: extrapolation of
-    #: the stage polynomial to the next step's nodes, the Newton start); empty otherwise
-    tableau: tuple = ()
+    coefficients: Coefficients = field(default_factory=Coefficients.composition, repr=False)
 
     def __post_init__(self):
-        if abs(sum(self.gammas) - 1.0) > 1e-14:
-            raise ValueError(f"Method({self.name}): composition coefficients must sum to 1 (got {sum(self.gammas)!r})")
+        g = self.coefficients.gammas
+        if abs(float(np.sum(g)) - 1.0) > 1e-14:
+            raise ValueError(f"Method({self.name}): composition coefficients must sum to 1 (got {float(np.sum(g))!r})")
+
+    @property
+    def gammas(self) -> tuple:
+        """Composition sub-steps."""
+        return tuple(float(v) for v in self.coefficients.gammas)
 
     @property
     def stages(self) -> int:
         """Sub-steps (compositions) or collocation stages (Gauss–Legendre)."""
-        return int(self.tableau[0]) if self.tableau else len(self.gammas)
+        return int(self.coefficients.b.shape[0]) if self.scheme == "gauss" else len(self.gammas)
 
-    @property
-    def kernel_kind(self) -> int:
-        """The compiled loops' switch: 0 midpoint compositions, 1 the paper's scheme, 2 Gauss–Legendre."""
-        return {"midpoint": 0, "discrete_routh": 1, "gauss": 2}[self.lagrangian]
-
-    @property
-    def coefficients(self) -> np.ndarray:
-        """What the compiled loops take: the composition coefficients, or the packed tableau."""
-        return np.array(self.tableau if self.tableau else self.gammas, dtype=float)
+    def entry(self, kernels, what: str = "integrate"):
+        """The compiled entry point of this method's scheme in a model's kernel module:
+        ``integrate_<scheme>`` (a run) or ``ensemble_<scheme>`` (kernels/driver.py)."""
+        return getattr(kernels, f"{what}_{self.scheme}")
 
     def initial_work(self, xdot) -> np.ndarray:
         """The Newton start the loops carry (part of the resumable state): the velocity, or one
         per collocation stage plus the compensations of the update; xdot (n,) or (K, n)."""
         xdot = np.asarray(xdot, dtype=float)
-        if not self.tableau:
+        if self.scheme != "gauss":
             return np.array(xdot, copy=True)
-        # Gauss–Legendre: the stage velocities, then the compensated-summation terms of x, y, ν
         n = xdot.shape[-1]
         reps = (1,) * (xdot.ndim - 1) + (self.stages,)
         return np.concatenate([np.tile(xdot, reps), np.zeros(xdot.shape[:-1] + (2 * n + 1,))], axis=-1)

@@ -1,5 +1,5 @@
-"""Ensembles: many independent trajectories of one model structure, integrated in parallel by
-one compiled loop (numba prange), with a status per trajectory."""
+"""Ensembles: many independent trajectories of one model structure, integrated in parallel
+(numba prange) by the same compiled loop as a single run, with a status per trajectory."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import numpy as np
 from ..mechanics.core import mechanics
 from ..model.core import Model
 from .base import STATUS
+from .forces import Force, stack
 from .methods import get_method
+from .simulate import check_force
 
 __all__ = ["Ensemble", "simulate_ensemble"]
 
@@ -18,12 +20,13 @@ __all__ = ["Ensemble", "simulate_ensemble"]
 @dataclass(frozen=True)
 class Ensemble:
     """Final states of an ensemble: x, y (canonical momenta), nu, energy at the start and the
-    end, status per trajectory (strings) and the step where each one stopped. A member that
-    failed holds its last good state."""
+    end, the work of each member's force, status per trajectory (strings) and the step where
+    each one stopped. A member that failed holds its last good state."""
 
     x: np.ndarray
     y: np.ndarray
     nu: np.ndarray
+    work: np.ndarray
     energy0: np.ndarray
     energy: np.ndarray
     momentum: np.ndarray
@@ -38,10 +41,13 @@ class Ensemble:
 
 
 def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t_end: float, dt: float,
-                      method="midpoint", parameters=None, tol: float = 1e-15, max_newton: int = 30) -> Ensemble:
+                      method="midpoint", parameters=None, force=None, tol: float = 1e-15,
+                      max_newton: int = 30) -> Ensemble:
     """Integrate K trajectories: x0, xdot0 of shape (K, n); nu_dot0 or momentum of shape (K,)
     (or scalars); ``parameters``: optional (K, len(model.slots())) parameter vectors (one model
-    structure, different values: a parameter ensemble). Reduced methods only."""
+    structure, different values: a parameter ensemble); ``force``: one :class:`Force` for all
+    members, or a list of K (None for an unforced member; sample grids of one length, at most
+    one compiled callable). Reduced methods only. Each member is bitwise the single run."""
     m = get_method(method)
     if m.kind != "reduced":
         raise ValueError(f"simulate_ensemble(method={method!r}): ensembles run the reduced methods "
@@ -52,7 +58,7 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     K, n = X0.shape
     if n != model.n or XD0.shape != (K, n):
         raise ValueError(f"simulate_ensemble: x0 and xdot0 must have shape (K, {model.n}) (got {X0.shape}, {XD0.shape})")
-    PP = np.tile(base.P, (K, 1)) if parameters is None else np.ascontiguousarray(parameters, dtype=float)
+    PP = np.tile(base.P, (K, 1)) if parameters is None else np.array(parameters, dtype=float, order="C")
     if PP.shape != (K, len(base.P)):
         raise ValueError(f"simulate_ensemble(parameters=...): expected shape ({K}, {len(base.P)}) (got {PP.shape})")
     if (nu_dot0 is None) == (momentum is None):
@@ -73,15 +79,25 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     bad = np.nonzero(~(rmin > 1e-20 * scale))[0]
     if bad.size:                              # the same message as a single run
         base._config(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
+    if isinstance(force, (list, tuple)):
+        if len(force) != K:
+            raise ValueError(f"simulate_ensemble(force=[...]): expected {K} forces, one per member (got {len(force)})")
+        forces = [check_force(f, model, "simulate_ensemble") for f in force]
+    else:
+        forces = [check_force(force, model, "simulate_ensemble")] * K
+    frc = stack(forces, n)
+    with_fn = [f for f in forces if f is not None and f.function is not None]
+    fn = with_fn[0].compiled_function() if with_fn else Force(n).compiled_function()
     nsteps = int(round(t_end / dt))
-    X, Y, NU = X0.copy(), Y0.copy(), np.zeros(K)
+    X, Y, NU, ACC = X0.copy(), Y0.copy(), np.zeros((K, 1)), np.zeros((K, 1))
+    PP.flags.writeable = False          # as a single run's mech.P: one compiled loop serves both
     W = np.ascontiguousarray(m.initial_work(XD0))
     status = np.zeros(K, dtype=np.int64)
     fail = np.zeros(K, dtype=np.int64)
-    k_.ensemble_reduced(m.kernel_kind, m.coefficients, X, Y, NU, PP, ps, float(dt), nsteps,
-                        tol, max_newton, W, status, fail)
+    m.entry(k_, "ensemble")(m.coefficients, X, Y, NU, ACC, PP, ps, float(dt), nsteps, tol, max_newton, W, frc, fn,
+                             status, fail)
     # a failed member keeps its last good state (steps only commit on success): its energy is
     # that state's; only where h itself is singular there is none (NaN, and the status says why)
     E = np.full(K, np.nan)
     k_.ensemble_energy(X, Y, PP, ps, E)
-    return Ensemble(X, Y, NU, E0, E, ps, np.array([STATUS[int(s)] for s in status]), fail, m.name, float(dt))
+    return Ensemble(X, Y, NU[:, 0], ACC[:, 0], E0, E, ps, np.array([STATUS[int(s)] for s in status]), fail, m.name, float(dt))

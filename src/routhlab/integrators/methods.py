@@ -1,6 +1,7 @@
 """The methods: the paper's discrete Routh scheme, the variational midpoint rule, its
 symmetric compositions of orders 4, 6 and 8, Gauss–Legendre variational collocation (order
-2s), the unreduced midpoint, and the reference."""
+2s), the trapezoidal (Lobatto IIIA–IIIB) discrete Routhian, the unreduced midpoint, and the
+reference. Each is a scheme page in ``kernels/`` plus its coefficients."""
 
 from __future__ import annotations
 
@@ -8,18 +9,23 @@ from functools import lru_cache
 
 import numpy as np
 
-from .base import Method
+from .base import Coefficients, Method
 
 __all__ = ["DiscreteRouth", "Midpoint", "Composition", "GaussLegendre", "gauss_legendre_tableau",
-           "UnreducedMidpoint", "Reference", "METHODS", "get_method"]
+           "Trapezoid", "UnreducedMidpoint", "Reference", "METHODS", "get_method"]
 
 #: The paper's scheme (eqs. 38–45, 83): R_d(x_n, x_{n+1}) = Δt[½vᵀh(x_n)v + pA(x_n)·v − V_p(x_n)],
 #: v = (x_{n+1} − x_n)/Δt. Symplectic, first order, not symmetric.
-DiscreteRouth = Method("DiscreteRouth", "reduced", "discrete_routh", (1.0,), 1, False, True,
+DiscreteRouth = Method("discrete_routh", "DiscreteRouth", "reduced", "discrete_routh", 1, False, True,
                        "Sanyal, Bloch & McClamroch 2004, eqs. (38)-(45), (83)")
 
 #: L_d = Δt R((x₀+x₁)/2, (x₁−x₀)/Δt): symmetric, symplectic, order 2.
-Midpoint = Method("Midpoint", "reduced", "midpoint", (1.0,), 2, True, True, "Marsden & West 2001, §2.6")
+Midpoint = Method("midpoint", "Midpoint", "reduced", "midpoint", 2, True, True, "Marsden & West 2001, §2.6")
+
+#: L_d = ½Δt [R(x₀, v) + R(x₁, v)]: the Lobatto IIIA–IIIB pair (Störmer–Verlet for separable
+#: systems); symmetric, symplectic, order 2; Newton on first derivatives only.
+Trapezoid = Method("trapezoid", "Trapezoid", "reduced", "trapezoid", 2, True, True,
+                   "Marsden & West 2001, §2.6.5; Hairer, Lubich & Wanner 2006, §VI.6.3 (Lobatto IIIA–IIIB)")
 
 _TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 #: Symmetric compositions of the midpoint rule. Order 4: the triple jump (Yoshida 1990,
@@ -47,7 +53,8 @@ def Composition(order: int = 4) -> Method:
     if order not in COMPOSITIONS:
         raise ValueError(f"Composition(order={order!r}): order must be 4, 6 or 8")
     g, ref = COMPOSITIONS[order]
-    return Method(f"Composition{order}", "reduced", "midpoint", g, order, True, True, ref)
+    return Method(f"composition{order}", f"Composition{order}", "reduced", "midpoint", order, True, True, ref,
+                  Coefficients.composition(g))
 
 
 @lru_cache(maxsize=None)
@@ -88,16 +95,16 @@ def _eigen_blocks(A):
     """The Newton matrix I⊗h + dt A⊗K − dt² A²⊗S is block-diagonalised by the eigenvectors of
     A = TΛT⁻¹ (Butcher 1976; Hairer & Wanner, Solving ODEs II §IV.8): one complex N×N block
     h + dt λK − dt²λ²S per eigenvalue, and one per conjugate pair suffices for a real residual.
-    Packed: [m, then per block λ_re, λ_im, weight (1 real, 2 pair), T[:, k] re, im, T⁻¹[k, :] re, im]."""
+    Returns lam (m, 3) and t (m, 4, s) of :class:`Coefficients`."""
     lam, T = np.linalg.eig(A)
     Ti = np.linalg.inv(T)
     keep = [k for k in range(len(lam)) if lam[k].imag > 1e-14 or abs(lam[k].imag) <= 1e-14]
-    out = [float(len(keep))]
+    rows, blocks = [], []
     for k in keep:
         real = abs(lam[k].imag) <= 1e-14
-        out += [lam[k].real, 0.0 if real else lam[k].imag, 1.0 if real else 2.0]
-        out += list(T[:, k].real) + list(T[:, k].imag) + list(Ti[k, :].real) + list(Ti[k, :].imag)
-    return out
+        rows.append([lam[k].real, 0.0 if real else lam[k].imag, 1.0 if real else 2.0])
+        blocks.append([T[:, k].real, T[:, k].imag, Ti[k, :].real, Ti[k, :].imag])
+    return np.ascontiguousarray(rows, dtype=float), np.ascontiguousarray(blocks, dtype=float)
 
 
 def GaussLegendre(stages: int = 4) -> Method:
@@ -110,24 +117,24 @@ def GaussLegendre(stages: int = 4) -> Method:
         raise ValueError(f"GaussLegendre(stages={stages!r}): stages must be an integer from 1 to 12")
     s = int(stages)
     c, A, b, A2, E = gauss_legendre_tableau(s)
-    tab = (float(s), *c, *b, *A.ravel(), *A2.ravel(), *E.ravel(), *_eigen_blocks(A))
-    return Method(f"Gauss{2 * s}", "reduced", "gauss", (1.0,), 2 * s, True, True,
+    co = Coefficients(np.ones(1), c.copy(), b.copy(), A.copy(), E.copy(), *_eigen_blocks(A))
+    return Method(f"gauss{2 * s}", f"Gauss{2 * s}", "reduced", "gauss", 2 * s, True, True,
                   f"{s}-stage Gauss–Legendre collocation (order {2 * s}): Marsden & West 2001 §2.6.6; "
-                  "Hairer, Lubich & Wanner 2006 §VI.6.3",
-                  tableau=tab)
+                  "Hairer, Lubich & Wanner 2006 §VI.6.3", co)
 
 
 #: The variational midpoint of the unreduced Lagrangian in q = (r, ν, attitude, shape…): an
 #: independent cross-check of the reduced methods (it conserves p = π_ν to rounding).
-UnreducedMidpoint = Method("UnreducedMidpoint", "full", "midpoint", (1.0,), 2, True, True,
+UnreducedMidpoint = Method("unreduced_midpoint", "UnreducedMidpoint", "full", "unreduced", 2, True, True,
                            "Marsden & West 2001; Noether: the ν-momentum is an exact invariant")
 
 #: SciPy DOP853 on the unreduced Euler–Lagrange equations (test oracle).
-Reference = Method("Reference", "reference", "", (1.0,), 8, False, False, "Hairer, Nørsett & Wanner, DOP853")
+Reference = Method("reference", "Reference", "reference", "", 8, False, False, "Hairer, Nørsett & Wanner, DOP853")
 
 METHODS = {
     "discrete_routh": DiscreteRouth, "paper": DiscreteRouth,
     "midpoint": Midpoint,
+    "trapezoid": Trapezoid,
     "composition4": Composition(4), "composition6": Composition(6), "composition8": Composition(8),
     # named by order, as the compositions: gaussN has N/2 stages (gauss2 is the midpoint rule)
     **{f"gauss{2 * s}": GaussLegendre(s) for s in (1, 2, 3, 4, 5, 6, 8)},

@@ -1,9 +1,20 @@
-"""What a simulation returns: states, reconstructed ν, energy, momentum, status; netCDF files."""
+"""What a simulation returns: states, reconstructed ν, energy, momentum, the force and its work,
+status; netCDF files written chunk by chunk.
+
+A file-backed run (``simulate(..., out="run.nc")``) writes each finished chunk once, as its own
+small file in ``run.nc.parts/`` (NumPy ``.npz``, atomic: temporary file + rename; a netCDF write
+costs ~5 ms of fixed overhead, an ``.npz`` ~0.3 ms); ``run.nc`` itself is written after the first
+chunk and at the end, when the parts are merged into it and removed. So the
+cost of the files grows linearly with the run (no whole-file rewrite per chunk), an interrupt
+leaves every finished chunk on disk, and :func:`load_trajectory` reads ``run.nc`` plus any
+parts not yet merged, as one trajectory.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,14 +23,19 @@ import numpy as np
 
 __all__ = ["Trajectory", "load_trajectory"]
 
+_ROW_FIELDS = ("time", "x", "xdot", "nu", "nu_dot", "energy", "momentum", "work", "force")
+
 
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """A simulated trajectory (arrays over saved times).
 
-    time, x (time×n), xdot, nu, nu_dot, energy, momentum; status ("ok", "newton failed",
-    "singular metric", "non-finite state", "interrupted"), message, method name, dt; attrs
-    (the file attributes); checkpoint (the exact integrator state for resuming).
+    time, x (time×n), xdot, nu, nu_dot, energy, momentum (recomputed from the saved state:
+    g_νν ν̇ + g_xν·ẋ for the reduced methods, π_ν for the unreduced one); status ("ok",
+    "newton failed", "singular metric", "non-finite state", "partial"), message, method name
+    (as the CLI spells it), dt; attrs (the file attributes); checkpoint (the exact integrator
+    state for resuming); work (the force's accumulated discrete work ∫Q·ẋ dt) and force (Q at
+    the saved rows, time×n), both zero without a force.
     """
 
     time: np.ndarray
@@ -37,6 +53,8 @@ class Trajectory:
     attrs: dict = field(default_factory=dict)
     checkpoint: dict = field(default_factory=dict, repr=False)
     rows: dict = field(default_factory=dict, repr=False)
+    work: np.ndarray | None = field(default=None, repr=False)
+    force: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -46,65 +64,73 @@ class Trajectory:
         """The integrator's own saved variables ((x, y, ν) or (q, π)) and times."""
         return {k: np.array(v) for k, v in self.rows.items()}
 
-    @classmethod
-    def from_states(cls, mech, method, meta, cat, status, message, steps_done, checkpoint):
-        model = mech.model
+    @staticmethod
+    def derive(mech, meta, cat) -> dict:
+        """The saved rows' derived quantities, in compiled kernels (mechanics/kernels/reduced.py):
+        from the integrator's own variables ``cat`` ((x, y, ν) or (q, π), time, work)."""
         k, P = mech.kernels, mech.P
-        n = model.n
-        p = meta["p"]
+        n = mech.model.n
         nt = len(cat["time"])
+        XD, NUD, E, MOM = np.empty((nt, n)), np.empty(nt), np.empty(nt), np.empty(nt)
         if "x" in cat:
-            X, Y, NU = cat["x"], cat["y"], cat["nu"]
-            XD, NUD, E = np.empty((nt, n)), np.empty(nt), np.empty(nt)
-            h, A, g = np.empty((n, n)), np.empty(n), np.empty(n)
-            M = np.empty((n + 1, n + 1))
-            for i in range(nt):
-                xi = np.ascontiguousarray(X[i])
-                Vp = k.reduced_basic(xi, P, p, h, A, g)
-                z = Y[i] - p * A
-                XD[i] = np.linalg.solve(h, z)
-                E[i] = 0.5 * z @ XD[i] + Vp
-                k.metric(xi, P, M)
-                NUD[i] = (p - np.delete(M[:, 1], 1) @ XD[i]) / M[1, 1]
-            mom = np.full(nt, p)
-            rows = {"time": cat["time"], "y": Y, "x": X, "nu": NU}
+            X = np.ascontiguousarray(cat["x"])
+            k.derived_rows(X, np.ascontiguousarray(cat["y"]), P, float(meta["p"]), XD, NUD, E, MOM)
+            NU = cat["nu"]
+            rows = {"time": cat["time"], "y": cat["y"], "x": X, "nu": NU}
         else:
-            Q, PI = cat["q"], cat["pi"]
-            X = np.delete(Q, 1, axis=1)
-            NU = Q[:, 1]
-            XD, NUD, E = np.empty((nt, n)), np.empty(nt), np.empty(nt)
-            M = np.empty((n + 1, n + 1))
-            for i in range(nt):
-                xi = np.ascontiguousarray(X[i])
-                k.metric(xi, P, M)
-                qd = np.linalg.solve(M, PI[i])
-                XD[i] = np.delete(qd, 1)
-                NUD[i] = qd[1]
-                E[i] = 0.5 * PI[i] @ qd + k.potential(xi, P)
-            mom = PI[:, 1].copy()
+            Q, PI = np.ascontiguousarray(cat["q"]), np.ascontiguousarray(cat["pi"])
+            X = np.ascontiguousarray(np.delete(Q, 1, axis=1))
+            NU = Q[:, 1].copy()
+            k.derived_rows_full(Q, PI, P, XD, NUD, E)
+            MOM = PI[:, 1].copy()
             rows = {"time": cat["time"], "q": Q, "pi": PI}
+        W = np.asarray(cat.get("work", np.zeros(nt)), dtype=float)
+        F = np.zeros((nt, n))
+        force = meta.get("force")
+        if force is not None and nt:
+            k.force_rows(force.data(1), 0, force.compiled_function(), np.ascontiguousarray(cat["time"], dtype=float),
+                         X, XD, F)
+        return {"time": np.asarray(cat["time"], float), "x": X, "xdot": XD, "nu": NU, "nu_dot": NUD, "energy": E,
+                "momentum": MOM, "work": W, "force": F, "rows": rows}
+
+    @classmethod
+    def build(cls, mech, method, meta, pieces, status, message, steps_done, checkpoint) -> "Trajectory":
+        """A trajectory from derived pieces (:meth:`derive`, one per chunk), concatenated."""
+        model = mech.model
+        cat = {f: np.concatenate([p[f] for p in pieces]) for f in _ROW_FIELDS}
+        rows = {key: np.concatenate([p["rows"][key] for p in pieces]) for key in pieces[0]["rows"]}
         from .. import __version__
+        from .forces import describe
 
         attrs = {
             "model": json.dumps({"name": model.name, "parameters": dict(model.parameters), **model.to_data()},
                                 default=repr),
             "model_key": model.key, "method": method.name, "dt": meta["dt"], "status": status, "message": message,
-            "routhlab_version": __version__, "p": p, "save_every": meta["save_every"], "steps_done": steps_done,
+            "routhlab_version": __version__, "p": meta["p"], "save_every": meta["save_every"], "steps_done": steps_done,
             "nsteps": meta["nsteps"], "order": method.order, "symmetric": int(method.symmetric),
-            "symplectic": int(method.symplectic),
+            "symplectic": int(method.symplectic), "tol": meta.get("tol", 0.0),
+            "force": describe(meta.get("force")),
         }
-        return cls(np.asarray(cat["time"], float), X, XD, NU, NUD, E, mom, status, message, method.name,
-                   meta["dt"], tuple(model.coordinates), attrs, checkpoint, rows)
+        return cls(cat["time"], cat["x"], cat["xdot"], cat["nu"], cat["nu_dot"], cat["energy"], cat["momentum"],
+                   status, message, method.name, meta["dt"], tuple(model.coordinates), attrs, checkpoint, rows,
+                   cat["work"], cat["force"])
 
-    def to_netcdf(self, path) -> Path:
-        """Write the trajectory (and its checkpoint) to netCDF atomically."""
+    @classmethod
+    def from_states(cls, mech, method, meta, cat, status, message, steps_done, checkpoint) -> "Trajectory":
+        """A trajectory from the integrator's own variables (one piece)."""
+        return cls.build(mech, method, meta, [cls.derive(mech, meta, cat)], status, message, steps_done, checkpoint)
+
+    def _dataset(self):
         import xarray as xr
 
-        path = Path(path)
         coords = {"time": self.time, "coord": list(self.coordinates)}
+        n = len(self.coordinates)
+        nt = len(self.time)
         data = {
             "x": (("time", "coord"), self.x), "xdot": (("time", "coord"), self.xdot), "nu": ("time", self.nu),
             "nu_dot": ("time", self.nu_dot), "energy": ("time", self.energy), "momentum": ("time", self.momentum),
+            "work": ("time", self.work if self.work is not None else np.zeros(nt)),
+            "force": (("time", "coord"), self.force if self.force is not None else np.zeros((nt, n))),
         }
         for key, v in self.rows.items():
             if key in ("time", "x", "nu"):
@@ -113,23 +139,66 @@ class Trajectory:
             data[f"state_{key}"] = (("time", dim), v)
         for key, v in self.checkpoint.items():
             v = np.atleast_1d(v)
-            dim = {1: "one", self.x.shape[1]: "coord", self.x.shape[1] + 1: "qcoord"}.get(len(v), f"{key}_size")
+            dim = {1: "one", n: "coord", n + 1: "qcoord"}.get(len(v), f"{key}_size")
             data[f"checkpoint_{key}"] = ((dim,), v)
-        ds = xr.Dataset(data, coords=coords, attrs={k: v for k, v in self.attrs.items()})
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".nc.tmp")
-        os.close(fd)
+        return xr.Dataset(data, coords=coords, attrs={k: v for k, v in self.attrs.items()})
+
+    def to_netcdf(self, path) -> Path:
+        """Write the trajectory (and its checkpoint) to netCDF atomically."""
+        path = Path(path)
+        _write(self._dataset(), path)
+        return path
+
+    # ---------------------------------------------------------------- chunked files
+    @staticmethod
+    def parts_dir(path) -> Path:
+        path = Path(path)
+        return path.with_name(path.name + ".parts")
+
+    def write_part(self, path, index: int) -> None:
+        """This trajectory (one chunk's new rows) as part ``index`` of the run file ``path``."""
+        d = self.parts_dir(path)
+        d.mkdir(parents=True, exist_ok=True)
+        arrays = {f: getattr(self, f) for f in _ROW_FIELDS}
+        arrays.update({f"rows_{k}": v for k, v in self.rows.items()})
+        arrays.update({f"checkpoint_{k}": np.atleast_1d(v) for k, v in self.checkpoint.items()})
+        arrays["attrs"] = np.array(json.dumps({**self.attrs, "method": self.method, "coordinates": list(self.coordinates)},
+                                              default=float))
+        fd, tmp = tempfile.mkstemp(dir=d, suffix=".npz.tmp")
         try:
-            ds.to_netcdf(tmp, engine="scipy")
-            os.replace(tmp, path)
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, **arrays)
+            os.replace(tmp, d / f"part-{index:06d}.npz")
         finally:
             if os.path.exists(tmp):
                 os.remove(tmp)
+
+    def write_merged(self, path, parts_merged: int) -> Path:
+        """Write the whole run to ``path`` (recording that parts up to ``parts_merged`` are in it),
+        then remove the parts."""
+        path = Path(path)
+        ds = self._dataset()
+        ds.attrs["parts_merged"] = int(parts_merged)
+        _write(ds, path)
+        d = self.parts_dir(path)
+        if d.is_dir():
+            shutil.rmtree(d, ignore_errors=True)
         return path
 
 
-def load_trajectory(path) -> Trajectory:
-    """Read a trajectory written by :meth:`Trajectory.to_netcdf`."""
+def _write(ds, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".nc.tmp")
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="scipy")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _read(path) -> Trajectory:
     import xarray as xr
 
     with xr.open_dataset(path, engine="scipy") as ds:
@@ -141,6 +210,47 @@ def load_trajectory(path) -> Trajectory:
     elif "state_q" in ds:
         rows.update(q=ds["state_q"].values, pi=ds["state_pi"].values)
     ck = {k[len("checkpoint_"):]: ds[k].values for k in ds.data_vars if k.startswith("checkpoint_")}
+    nt = ds.sizes["time"]
+    work = ds["work"].values if "work" in ds else np.zeros(nt)
+    force = ds["force"].values if "force" in ds else np.zeros((nt, ds.sizes["coord"]))
     return Trajectory(ds["time"].values, ds["x"].values, ds["xdot"].values, ds["nu"].values, ds["nu_dot"].values,
                       ds["energy"].values, ds["momentum"].values, attrs["status"], attrs["message"], attrs["method"],
-                      float(attrs["dt"]), tuple(str(c) for c in ds["coord"].values), attrs, ck, rows)
+                      float(attrs["dt"]), tuple(str(c) for c in ds["coord"].values), attrs, ck, rows, work, force)
+
+
+def _read_part(path) -> Trajectory:
+    with np.load(path) as z:
+        a = {k: z[k] for k in z.files}
+    attrs = json.loads(str(a.pop("attrs")))
+    rows = {k[len("rows_"):]: v for k, v in a.items() if k.startswith("rows_")}
+    ck = {k[len("checkpoint_"):]: v for k, v in a.items() if k.startswith("checkpoint_")}
+    return Trajectory(a["time"], a["x"], a["xdot"], a["nu"], a["nu_dot"], a["energy"], a["momentum"], attrs["status"],
+                      attrs["message"], attrs.pop("method"), float(attrs["dt"]), tuple(attrs.pop("coordinates")), attrs,
+                      ck, rows, a["work"], a["force"])
+
+
+def _part_index(p: Path) -> int:
+    return int(p.name.split("-")[1].split(".")[0])
+
+
+def load_trajectory(path) -> Trajectory:
+    """Read a trajectory written by :meth:`Trajectory.to_netcdf` or by a file-backed run:
+    ``path`` plus its unmerged parts (an interrupted run), as one trajectory."""
+    path = Path(path)
+    base = _read(path) if path.is_file() else None
+    merged = int(base.attrs.get("parts_merged", 0)) if base is not None else 0
+    d = Trajectory.parts_dir(path)
+    parts = sorted((p for p in d.glob("part-*.npz") if _part_index(p) > merged), key=_part_index) if d.is_dir() else []
+    if base is None and not parts:
+        raise FileNotFoundError(f"load_trajectory({str(path)!r}): no such run file")
+    pieces = ([base] if base is not None else []) + [_read_part(p) for p in parts]
+    if len(pieces) == 1:
+        return pieces[0]
+    last = pieces[-1]
+    cat = {f: np.concatenate([getattr(p, f) for p in pieces]) for f in _ROW_FIELDS}
+    rows = {k: np.concatenate([p.rows[k] for p in pieces]) for k in last.rows}
+    attrs = dict(last.attrs)
+    attrs["parts_merged"] = merged
+    return Trajectory(cat["time"], cat["x"], cat["xdot"], cat["nu"], cat["nu_dot"], cat["energy"], cat["momentum"],
+                      last.status, last.message, last.method, last.dt, last.coordinates, attrs, last.checkpoint, rows,
+                      cat["work"], cat["force"])

@@ -1,6 +1,6 @@
 """The paper's discrete Routh step generated as straight-line scalar code for one model.
 
-The generic step (``codegen._GENERIC``) works on small heap arrays: the compiler cannot keep
+The generic step (``integrators/kernels/``) works on small heap arrays: the compiler cannot keep
 them in registers (possible aliasing) nor fold the structural zeros of ∂M through the Schur
 complement, and a C compiler given stack arrays can. Here the whole step — M, ∂M, ∇V (CSE'd),
 h, ∂h, A, ∂A, ∇V_p (with 1/g_νν as a placeholder symbol, so zeros fold and the reciprocal is
@@ -52,7 +52,7 @@ def _first_order_block(S):
 
 
 def _schur_terms(n, Ms, dMs, dVs, let):
-    """A, ∇V_p, ∂A, h, ∂h from the placeholders (as the generic _midpoint_base, with ig = 1/g_νν,
+    """A, ∇V_p, ∂A, h, ∂h from the placeholders (as the generic schur_terms, with ig = 1/g_νν,
     ig2 = ig², cpp = p²/2); ``let(name, expr)`` emits an assignment and returns its symbol."""
     XQ = [0] + list(range(2, n + 1))
     ig, ig2, c = _sym("ig"), _sym("ig2"), _sym("cpp")
@@ -78,11 +78,20 @@ def _schur_terms(n, Ms, dMs, dVs, let):
     return A, g, dA, h, dh
 
 
-def _rx_expr(n, g, dA, dh, v, p, k):
-    """R_x,k = ½ v·∂_k h·v + p Σ_i ∂A[i, k] v_i − ∂_k V_p, from the Schur-term symbols."""
+def _rx_parts(n, dA, dh, v, p, k):
+    """The velocity terms of R_x,k = ½ v·∂_k h·v + p Σ_i ∂A[i, k] v_i − ∂_k V_p, from the
+    Schur-term symbols: (p Σ_i ∂A[i, k] v_i, ½ v·∂_k h·v) (their sizes enter the residual scale)."""
     import sympy as sp
-    return -g[k] + sum(p * dA[(i, k)] * v[i] for i in range(n)) + \
-        sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n))
+    return (sum(p * dA[(i, k)] * v[i] for i in range(n)),
+            sum(sp.Rational(1, 2) * dh[(k, i, j)] * v[i] * v[j] for i in range(n) for j in range(n)))
+
+
+def _scale_expr(n, i, y, h, A, v, p, cdt, dVs, dMs, ra, rb):
+    """The residual scale of component i (integrators/kernels/newton.py): |y| + |pA| + Σ_j |h_ij v_j|
+    + cdt (|∂V| + |p²∂g_νν/(2g_νν²)| + |p ∂A·v| + ½|v·∂h·v|)."""
+    import sympy as sp
+    return (sp.Abs(y) + sp.Abs(p * A[i]) + sum(sp.Abs(h[(i, j)] * v[j]) for j in range(n))
+            + sp.Abs(cdt) * (sp.Abs(dVs[i]) + sp.Abs(_sym("cpp") * dMs[(i, 1, 1)] * _sym("ig2")) + sp.Abs(ra) + sp.Abs(rb)))
 
 
 def _py_emitters(L, sub, py):
@@ -134,14 +143,17 @@ def statements(S):
     # 3. Newton: residual G = h v + p A − dt R_x − y, R_x,k = ½ v·∂_k h·v + p Σ ∂A[i,k] v_i − g_k
     v = [sym(f"v_{i}") for i in range(n)]
     ys = [sym(f"y_{i}") for i in range(n)]
-    loop_body = []
+    loop_body, scale = [], []
     for k in range(n):
-        rx = _rx_expr(n, g, dA, dh, v, p, k)
-        loop_body.append(("set", f"rx_{k}", rx))
+        ra, rb = _rx_parts(n, dA, dh, v, p, k)
+        loop_body += [("set", f"ra_{k}", ra), ("set", f"rb_{k}", rb),
+                      ("set", f"rx_{k}", sym(f"ra_{k}") + sym(f"rb_{k}") - g[k])]
+        scale.append(("set", f"sc_{k}", _scale_expr(n, k, ys[k], h, A, v, p, dt, dVs, dMs, sym(f"ra_{k}"),
+                                                     sym(f"rb_{k}"))))
     for i in range(n):
         G = p * A[i] - dt * sym(f"rx_{i}") - ys[i] + sum(h[(i, j)] * v[j] for j in range(n))
         loop_body.append(("set", f"G_{i}", G))
-    out.append(("newton", loop_body, n))
+    out.append(("newton", loop_body, n, scale))
     jac = []
     for k in range(n):
         for j in range(n):
@@ -157,24 +169,8 @@ def statements(S):
 
 
 def _printers():
-    import sympy as sp
-    from sympy.printing.c import C99CodePrinter
-
-    from .codegen import _printer
-
-    class CP(C99CodePrinter):
-        def _print_Pow(self, expr):
-            b, e = expr.base, expr.exp
-            if isinstance(e, sp.Rational) and e.q == 2 and abs(e.p) in (1, 3, 5):
-                base = self.parenthesize(b, 100)
-                k = (abs(e.p) - 1) // 2
-                pos = "*".join([base] * k + [f"sqrt({self._print(b)})"])
-                return f"(1.0/({pos}))" if e.p < 0 else f"({pos})"
-            if e == 2:
-                base = self.parenthesize(b, 100)
-                return f"({base}*{base})"
-            return super()._print_Pow(expr)
-    return _printer(), CP()
+    from .printing import c_printer, python_printer
+    return python_printer(), c_printer()
 
 
 def python_source(S, slot_symbols) -> str:
@@ -236,37 +232,40 @@ def _emit(S, slot_symbols, lang) -> str:
         elif kind == "newton":
             body = st[1]
             if lang == "py":
-                L.append(f"{ind}ysc = max(1e-300, " + ", ".join(f"abs(y_{i})" for i in range(n)) + ")" if n > 1
-                         else f"{ind}ysc = max(1e-300, abs(y_0))")
                 L.append(f"{ind}res = np.inf")
                 L.append(f"{ind}prev = np.inf")
                 L.append(f"{ind}it = 0")
-                L.append(f"{ind}converged = False")
+                L.append(f"{ind}conv = False")
                 L.append(f"{ind}while it < maxit:")
                 for _, name, e in body:
                     assign(name, e, level=2)
-                L.append(f"{ind * 2}res = max(" + ", ".join(f"abs(G_{i})" for i in range(n)) + ") / ysc" if n > 1
-                         else f"{ind * 2}res = abs(G_0) / ysc")
+                L.append(f"{ind * 2}if it == 0:     # the residual scale, from the terms at the start")
+                for _, name, e in st[3]:
+                    assign(name, e, level=3)
+                L.append(f"{ind * 2}res = max(" + ", ".join(f"abs(G_{i}) / max(sc_{i}, 1e-300)" for i in range(n))
+                         + (", 0.0)" if n == 1 else ")"))
                 L.append(f"{ind * 2}if not np.isfinite(res):")
                 L.append(f"{ind * 3}return 3, it, res")
-                L.append(f"{ind * 2}if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):")
-                L.append(f"{ind * 3}converged = True")
+                L.append(f"{ind * 2}if converged(res, prev, tol):")
+                L.append(f"{ind * 3}conv = True")
                 L.append(f"{ind * 3}break")
                 L.append(f"{ind * 2}prev = res")
             else:
-                L.append(f"{ind}double ysc = 1e-300;")
-                L += [f"{ind}ysc = fmax(ysc, fabs(y_{i}));" for i in range(n)]
                 L.append(f"{ind}double res = INFINITY, prev = INFINITY;")
                 L.append(f"{ind}int it = 0, converged = 0;")
-                L += [f"{ind}double rx_{i}, G_{i};" for i in range(n)]
+                L += [f"{ind}double ra_{i}, rb_{i}, rx_{i}, G_{i}, sc_{i} = 0.0;" for i in range(n)]
                 L.append(f"{ind}while (it < maxit) {{")
                 for _, name, e in body:
                     assign(name, e, new=False, level=2)
+                L.append(f"{ind * 2}if (it == 0) {{")
+                for _, name, e in st[3]:
+                    assign(name, e, new=False, level=3)
+                L.append(f"{ind * 2}}}")
                 L.append(f"{ind * 2}res = 0.0;")
-                L += [f"{ind * 2}res = fmax(res, fabs(G_{i}));" for i in range(n)]
-                L.append(f"{ind * 2}res /= ysc;")
+                L += [f"{ind * 2}res = fmax(res, fabs(G_{i}) / fmax(sc_{i}, 1e-300));" for i in range(n)]
                 L.append(f"{ind * 2}if (!isfinite(res)) return 3;")
-                L.append(f"{ind * 2}if (res <= tol || (res <= 1e3 * tol && res >= 0.5 * prev)) {{ converged = 1; break; }}")
+                L.append(f"{ind * 2}if (res <= 0.25 * tol || (res <= 1e3 * tol && res >= 0.9 * prev)) "
+                         "{ converged = 1; break; }")
                 L.append(f"{ind * 2}prev = res;")
         elif kind == "jacobian":
             for _, name, e in st[1]:
@@ -277,9 +276,7 @@ def _emit(S, slot_symbols, lang) -> str:
                 row = ", ".join(f"abs(a_{cc}_{j})" for j in range(cc, n))
                 if lang == "py":
                     L.append(f"{ind * lv}if not (abs(a_{cc}_{cc}) > 1e-13 * max(" + row + ", 0.0)):")
-                    L.append(f"{ind * (lv + 1)}# a small pivot: this step by the generic, pivoted solver")
-                    L.append(f"{ind * (lv + 1)}return _step_dr_generic(x, y, nu, P, p, dt, tol, maxit, work, "
-                             f"midpoint_workspace())")
+                    L.append(f"{ind * (lv + 1)}return -1, it, res    # a small pivot: the generic, pivoted step decides")
                 else:
                     L.append(f"{ind * lv}{'double ' if cc == 0 else ''}rmax = 0.0;")
                     L += [f"{ind * lv}rmax = fmax(rmax, fabs(a_{cc}_{j}));" for j in range(cc, n)]
@@ -308,7 +305,7 @@ def _emit(S, slot_symbols, lang) -> str:
             if lang == "c":
                 L.append(f"{ind}}}")
             if lang == "py":
-                L.append(f"{ind}if not converged:")
+                L.append(f"{ind}if not conv:")
                 L.append(f"{ind * 2}return 1, maxit, res")
             else:
                 L.append(f"{ind}if (!converged) return 1;")
@@ -365,7 +362,7 @@ def _scalar_kernel_head(S, slot_symbols, pos, name, args, doc):
 
 def midpoint_python_source(S, slot_symbols) -> str:
     """``step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work)``: the variational midpoint step of
-    the Routhian (as the generic ``_step_midpoint_generic``) in straight-line scalar code."""
+    the Routhian (as integrators/kernels/midpoint.py, unforced) in straight-line scalar code."""
     import sympy as sp
 
     n = len(S.x)
@@ -381,9 +378,8 @@ def midpoint_python_source(S, slot_symbols) -> str:
     L += [f"{ind}y_{i} = y[{i}]" for i in range(n)]
     L += [f"{ind}v_{i} = work[{i}]" for i in range(n)]
     L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
-    L += [f"{ind}ysc = max(1e-300, " + ", ".join(f"abs(y_{i})" for i in range(n)) + (", 0.0)" if n == 1 else ")"),
-          f"{ind}cpp = 0.5 * p * p", f"{ind}res = np.inf", f"{ind}prev = np.inf", f"{ind}it = 0",
-          f"{ind}converged = False", f"{ind}while it < maxit:"]
+    L += [f"{ind}cpp = 0.5 * p * p", f"{ind}res = np.inf", f"{ind}prev = np.inf", f"{ind}it = 0",
+          f"{ind}conv = False", f"{ind}while it < maxit:"]
     lv = 2
 
     emit_cse, let = _py_emitters(L, sub, py)
@@ -396,17 +392,24 @@ def midpoint_python_source(S, slot_symbols) -> str:
     L.append(f"{ind * lv}ig2 = ig * ig")
     A, g, dA, h, dh = _schur_terms(n, Ms, dMs, dVs, lambda name, e: let(name, e, lv))
     v = [sym(f"v_{i}") for i in range(n)]
+    ys = [sym(f"y_{i}") for i in range(n)]
     for k in range(n):
-        rx = _rx_expr(n, g, dA, dh, v, p, k)
-        L.append(f"{ind * lv}rx_{k} = {py.doprint(sp.sympify(rx))}")
+        ra, rb = _rx_parts(n, dA, dh, v, p, k)
+        L.append(f"{ind * lv}ra_{k} = {py.doprint(sp.sympify(ra))}")
+        L.append(f"{ind * lv}rb_{k} = {py.doprint(sp.sympify(rb))}")
+        L.append(f"{ind * lv}rx_{k} = {py.doprint(sp.sympify(sym(f'ra_{k}') + sym(f'rb_{k}') - g[k]))}")
     for i in range(n):
-        G = p * A[i] - dt / 2 * sym(f"rx_{i}") - sym(f"y_{i}") + sum(h[(i, j)] * v[j] for j in range(n))
+        G = p * A[i] - dt / 2 * sym(f"rx_{i}") - ys[i] + sum(h[(i, j)] * v[j] for j in range(n))
         L.append(f"{ind * lv}G_{i} = {py.doprint(sp.sympify(G))}")
-    L.append(f"{ind * lv}res = max(" + ", ".join(f"abs(G_{i})" for i in range(n)) + (", 0.0" if n == 1 else "")
-             + ") / ysc")
+    L.append(f"{ind * lv}if it == 0:     # the residual scale, from the terms at the start")
+    for i in range(n):
+        sc = _scale_expr(n, i, ys[i], h, A, v, p, dt / 2, dVs, dMs, sym(f"ra_{i}"), sym(f"rb_{i}"))
+        L.append(f"{ind * (lv + 1)}sc_{i} = {py.doprint(sp.sympify(sc))}")
+    L.append(f"{ind * lv}res = max(" + ", ".join(f"abs(G_{i}) / max(sc_{i}, 1e-300)" for i in range(n))
+             + (", 0.0" if n == 1 else "") + ")")
     L += [f"{ind * lv}if not np.isfinite(res):", f"{ind * (lv + 1)}return 3, it, res",
-          f"{ind * lv}if res <= tol or (res <= 1e3 * tol and res >= 0.5 * prev):",
-          f"{ind * (lv + 1)}converged = True", f"{ind * (lv + 1)}break", f"{ind * lv}prev = res"]
+          f"{ind * lv}if converged(res, prev, tol):",
+          f"{ind * (lv + 1)}conv = True", f"{ind * (lv + 1)}break", f"{ind * lv}prev = res"]
     # second derivatives at the midpoint and the Jacobian S = ∂R_x/∂x (as _midpoint_jac)
     tg, ex, d2M, d2V = [], [], {}, {}
     for a in range(n):
@@ -450,8 +453,7 @@ def midpoint_python_source(S, slot_symbols) -> str:
     for cc in range(n):
         row = ", ".join(f"abs(a_{cc}_{j})" for j in range(cc, n))
         L.append(f"{ind * lv}if not (abs(a_{cc}_{cc}) > 1e-13 * max({row}, 0.0)):")
-        L.append(f"{ind * (lv + 1)}return _step_midpoint_generic(x, y, nu, P, p, dt, tol, maxit, work, "
-                 f"midpoint_workspace())")
+        L.append(f"{ind * (lv + 1)}return -1, it, res    # a small pivot: the generic, pivoted step decides")
         for i in range(cc + 1, n):
             L.append(f"{ind * lv}f_{i}_{cc} = a_{i}_{cc} / a_{cc}_{cc}")
             for j in range(cc + 1, n):
@@ -462,7 +464,7 @@ def midpoint_python_source(S, slot_symbols) -> str:
         L.append(f"{ind * lv}d_{i} = ({terms}) / a_{i}_{i}")
     L += [f"{ind * lv}v_{i} -= d_{i}" for i in range(n)]
     L.append(f"{ind * lv}it += 1")
-    L += [f"{ind}if not converged:", f"{ind * 2}return 1, maxit, res"]
+    L += [f"{ind}if not conv:", f"{ind * 2}return 1, maxit, res"]
     # Cholesky test of h at the last midpoint, then the update
     H = [[h[(i, j)] for j in range(n)] for i in range(n)]
     for j in range(n):
@@ -481,18 +483,19 @@ def midpoint_python_source(S, slot_symbols) -> str:
     return "\n".join(L) + "\n"
 
 
-def gauss_stage_python_source(S, slot_symbols) -> str:
-    """``gauss_stage_s(X, V, i, P, p, out)``: one Gauss–Legendre collocation stage (as the
-    generic ``_gauss_stage_generic``) in straight-line scalar code: out[:n] = h v + pA,
-    out[n:2n] = R_x(X, v) for v = V[i·n:(i+1)·n]; returns the ν rate."""
+def point_terms_python_source(S, slot_symbols) -> str:
+    """``point_terms_s(X, V, i, P, p, out)``: the terms of the reduced Lagrangian at one point
+    (as the generic ``point_terms`` of mechanics/kernels/reduced.py) in straight-line scalar code:
+    out[:n] = h v + pA, out[n:2n] = R_x(X, v), out[2n:4n] the sizes of their terms, for
+    v = V[i·n:(i+1)·n]; returns the ν rate."""
     import sympy as sp
 
     n = len(S.x)
     XQ = [0] + list(range(2, n + 1))
     sym = _sym
     py, _ = _printers()
-    sub, L = _scalar_kernel_head(S, slot_symbols, "m", "gauss_stage_s", "X, V, i, P, p, out",
-                                 "One collocation stage as scalar code (routhlab.mechanics.scalarstep).")
+    sub, L = _scalar_kernel_head(S, slot_symbols, "m", "point_terms_s", "X, V, i, P, p, out",
+                                 "The terms at one point as scalar code (routhlab.mechanics.scalarstep).")
     ind = "    "
     L += [f"{ind}m_{k} = X[{k}]" for k in range(n)]
     L += [f"{ind}v_{k} = V[i * {n} + {k}]" for k in range(n)]
@@ -505,11 +508,16 @@ def gauss_stage_python_source(S, slot_symbols) -> str:
     A, g, dA, h, dh = _schur_terms(n, Ms, dMs, dVs, lambda name, e: let(name, e, 1))
     p = sym("p")
     v = [sym(f"v_{k}") for k in range(n)]
+    pr = lambda e: py.doprint(sp.sympify(e))  # noqa: E731
     for k in range(n):
-        rx = _rx_expr(n, g, dA, dh, v, p, k)
-        L.append(f"{ind}out[{n + k}] = {py.doprint(sp.sympify(rx))}")
+        ra, rb = _rx_parts(n, dA, dh, v, p, k)
+        L += [f"{ind}ra_{k} = {pr(ra)}", f"{ind}rb_{k} = {pr(rb)}",
+              f"{ind}out[{n + k}] = ra_{k} + rb_{k} - ({pr(g[k])})",
+              f"{ind}out[{3 * n + k}] = {pr(sp.Abs(dVs[k]) + sp.Abs(sym('cpp') * dMs[(k, 1, 1)] * sym('ig2')))}"
+              f" + abs(ra_{k}) + abs(rb_{k})"]
     for i in range(n):
-        L.append(f"{ind}out[{i}] = {py.doprint(sp.sympify(p * A[i] + sum(h[(i, j)] * v[j] for j in range(n))))}")
+        L.append(f"{ind}out[{i}] = {pr(p * A[i] + sum(h[(i, j)] * v[j] for j in range(n)))}")
+        L.append(f"{ind}out[{2 * n + i}] = {pr(sp.Abs(p * A[i]) + sum(sp.Abs(h[(i, j)] * v[j]) for j in range(n)))}")
     nur = (p - sum(Ms[(XQ[i], 1)] * v[i] for i in range(n))) * sym("ig")
-    L.append(f"{ind}return {py.doprint(sp.sympify(nur))}")
+    L.append(f"{ind}return {pr(nur)}")
     return "\n".join(L) + "\n"

@@ -276,6 +276,20 @@ class Model:
         return ("r", "nu") + self.coordinates[1:]
 
     @property
+    def periodic(self) -> tuple[bool, ...]:
+        """Per reduced coordinate: is the dynamics 2π-periodic in it? An angle is, when it enters
+        only through u(φ) with integer coefficients (no spring on it, no custom expression)."""
+        if any(pm.expression is not None for pm in self.masses):
+            return (False,) * self.n
+        sprung = {c for s in self.springs for c in s.angle.coefficients}
+        angles = [seg.angle for pm in self.masses for seg in pm.path] + [b.angle for b in self.bodies]
+        out = [False]
+        for c in self.coordinates[1:]:
+            coeffs = [a.coefficients[c] for a in angles if c in a.coefficients]
+            out.append(c not in sprung and all(float(v).is_integer() for v in coeffs))
+        return tuple(out)
+
+    @property
     def total_mass(self) -> float:
         return float(sum(pm.mass for pm in self.masses))
 

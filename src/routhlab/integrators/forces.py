@@ -1,0 +1,290 @@
+"""Inputs: generalised forces Q(t, x, ẋ) on the reduced coordinates, for every scheme.
+
+A :class:`Force` is a sum of parts, each optional:
+
+* open-loop samples on a time grid, held (piecewise constant: Q = U_j on [t_j, t_{j+1})) or
+  interpolated linearly, and held at the end values outside the grid;
+* linear state feedback Q = −K (x − x_ref) − D ẋ; joint dampers are feedback with K = 0 and a
+  diagonal D (:func:`damper`);
+* a compiled callable ``f(t, x, xdot, out)`` (a Numba ``@njit`` function) for anything else.
+
+Forces enter the discrete Euler–Lagrange equations by the discrete Lagrange–d'Alembert principle
+with the scheme's own quadrature (each scheme's page in ``kernels/`` says how). They act on the
+reduced coordinates x = (r, attitude, shape…), never on ν: internal torques on attitude and
+shape leave the momentum p exactly conserved, and the energy changes by their work, which every
+run accumulates (``Trajectory.work``). The angles a force sees are those the trajectory shows
+(not reduced modulo 2π).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["Force", "piecewise", "feedback", "damper", "compiled", "ForceData", "FORCE_SIGNATURE"]
+
+# the bits of ForceData.kind (kernels/forces.py)
+_HOLD, _LINEAR, _FEEDBACK, _CALLABLE = 1, 2, 4, 8
+
+
+class ForceData(NamedTuple):
+    """What the compiled schemes read, one row per ensemble member (K = 1 for a single run)."""
+
+    kind: np.ndarray        # (K,) int64 bit mask
+    times: np.ndarray       # (K, m)
+    values: np.ndarray      # (K, m, n)
+    gain: np.ndarray        # (K, n, n)
+    ref: np.ndarray         # (K, n)
+    damping: np.ndarray     # (K, n, n)
+
+
+def _signature():
+    from numba import types
+    return types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
+
+
+#: the signature of a compiled callable force: f(t, x, xdot, out) writes Q into out
+FORCE_SIGNATURE = "void(float64, float64[::1], float64[::1], float64[::1])"
+
+_NONE_FN = None
+
+
+def _no_function():
+    """The compiled placeholder passed when a force has no callable part (never called)."""
+    global _NONE_FN
+    if _NONE_FN is None:
+        from numba import cfunc
+
+        @cfunc(_signature(), cache=True)
+        def none(t, x, v, out):  # pragma: no cover - compiled
+            for i in range(out.shape[0]):
+                out[i] = 0.0
+        _NONE_FN = none
+    return _NONE_FN
+
+
+def _matrix(name, v, n, where):
+    a = np.asarray(v, dtype=float)
+    if a.ndim == 1 and a.shape == (n,):
+        a = np.diag(a)
+    if a.shape != (n, n):
+        raise ValueError(f"{where}({name}=...): expected an ({n}, {n}) matrix or {n} diagonal entries (got shape {a.shape})")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{where}({name}=...): entries must be finite")
+    return np.ascontiguousarray(a)
+
+
+@dataclass(frozen=True, eq=False)
+class Force:
+    """A generalised force on the reduced coordinates: samples + feedback + a callable.
+
+    times (m,), values (m, n) and hold (``"constant"`` or ``"linear"``): open-loop samples;
+    gain K (n, n), reference x_ref (n,), damping D (n, n): Q −= K (x − x_ref) + D ẋ;
+    function: a compiled ``f(t, x, xdot, out)``. Combine parts with ``+``. ``n`` is the number
+    of reduced coordinates of the model it is used with (checked by ``simulate``).
+    """
+
+    n: int
+    times: np.ndarray | None = None
+    values: np.ndarray | None = None
+    hold: str = "constant"
+    gain: np.ndarray | None = None
+    reference: np.ndarray | None = None
+    damping: np.ndarray | None = None
+    function: object = None
+
+    def __add__(self, other: "Force") -> "Force":
+        if not isinstance(other, Force):
+            return NotImplemented
+        if other.n != self.n:
+            raise ValueError(f"Force + Force: the forces act on {self.n} and {other.n} coordinates")
+        if self.times is not None and other.times is not None:
+            raise ValueError("Force + Force: both have open-loop samples; merge them into one grid")
+        if self.function is not None and other.function is not None:
+            raise ValueError("Force + Force: both have a compiled callable; write one that sums them")
+        s = self.times is not None
+        fb = [f for f in (self, other) if f.gain is not None]
+        gain = sum(f.gain for f in fb) if fb else None
+        ref = None
+        if fb:
+            # Σ K_i (x − r_i) = K (x − r) with r = K⁻¹ Σ K_i r_i when K is invertible
+            total = sum(f.gain @ f.reference for f in fb)
+            if len(fb) == 1:
+                ref = fb[0].reference
+            elif np.allclose(total, 0.0):
+                ref = np.zeros(self.n)
+            else:
+                ref = np.linalg.solve(gain, total)
+        dm = [f.damping for f in (self, other) if f.damping is not None]
+        return Force(self.n, (self if s else other).times, (self if s else other).values,
+                     (self if s else other).hold, gain, ref, sum(dm) if dm else None,
+                     self.function if self.function is not None else other.function)
+
+    @property
+    def kind(self) -> int:
+        k = 0
+        if self.times is not None:
+            k |= _HOLD if self.hold == "constant" else _LINEAR
+        if self.gain is not None or self.damping is not None:
+            k |= _FEEDBACK
+        if self.function is not None:
+            k |= _CALLABLE
+        return k
+
+    def data(self, K: int = 1) -> ForceData:
+        """The compiled loops' form, repeated for K members."""
+        return stack([self] * K, self.n)
+
+    def describe(self) -> dict:
+        """A JSON-able description (the run file's ``force`` attribute)."""
+        d: dict = {"n": self.n}
+        if self.times is not None:
+            d.update(times=self.times.tolist(), values=self.values.tolist(), hold=self.hold)
+        if self.gain is not None:
+            d.update(gain=self.gain.tolist(), reference=self.reference.tolist())
+        if self.damping is not None:
+            d.update(damping=self.damping.tolist())
+        if self.function is not None:
+            fn = getattr(self.function, "py_func", self.function)
+            d.update(function=f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}")
+        return d
+
+    def compiled_function(self):
+        """The callable as a first-class compiled function (one loop serves every callable)."""
+        if self.function is None:
+            return _no_function()
+        return _as_cfunc(self.function)
+
+
+_CFUNCS: dict = {}
+
+
+def _as_cfunc(f):
+    from numba import cfunc
+    from numba.core.ccallback import CFunc
+
+    if isinstance(f, CFunc):
+        return f
+    key = id(f)
+    if key not in _CFUNCS:
+        py = getattr(f, "py_func", f)
+        _CFUNCS[key] = (f, cfunc(_signature())(py))
+    return _CFUNCS[key][1]
+
+
+def stack(forces, n: int) -> ForceData:
+    """One ForceData for K members (one Force each; None: no force). Members with samples must
+    share the number of samples; the arrays of members without a part are zeros."""
+    K = len(forces)
+    ms = {len(f.times) for f in forces if f is not None and f.times is not None}
+    if len(ms) > 1:
+        raise ValueError(f"simulate_ensemble(force=...): members' sample grids differ in length {sorted(ms)}; "
+                         "give every member the same number of samples")
+    m = ms.pop() if ms else 1
+    fns = {id(f.function) for f in forces if f is not None and f.function is not None}
+    if len(fns) > 1:
+        raise ValueError("simulate_ensemble(force=...): members use different compiled callables; "
+                         "one callable serves the ensemble (give it the member's data through its state)")
+    kind = np.zeros(K, dtype=np.int64)
+    times = np.zeros((K, m))
+    values = np.zeros((K, m, n))
+    gain = np.zeros((K, n, n))
+    ref = np.zeros((K, n))
+    damping = np.zeros((K, n, n))
+    for k, f in enumerate(forces):
+        if f is None:
+            continue
+        if f.n != n:
+            raise ValueError(f"force: acts on {f.n} coordinates, the model has {n}")
+        kind[k] = f.kind
+        if f.times is not None:
+            times[k], values[k] = f.times, f.values
+        if f.gain is not None:
+            gain[k], ref[k] = f.gain, f.reference
+        if f.damping is not None:
+            damping[k] = f.damping
+    return ForceData(kind, times, values, gain, ref, damping)
+
+
+def piecewise(times, values, hold: str = "constant") -> Force:
+    """Open-loop samples: ``values[j]`` (n generalised-force components) at ``times[j]``
+    (strictly increasing), held (``hold="constant"``: Q = values[j] on [times[j], times[j+1]))
+    or interpolated (``"linear"``); outside the grid the end values hold."""
+    t = np.asarray(times, dtype=float).ravel()
+    u = np.asarray(values, dtype=float)
+    if u.ndim == 1:
+        u = u[:, None]
+    if t.size < 1 or u.shape[0] != t.size:
+        raise ValueError(f"piecewise(times, values): need one row of values per time (got {t.size} times, "
+                         f"values of shape {u.shape})")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(u))):
+        raise ValueError("piecewise(times, values): times and values must be finite")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError("piecewise(times=...): times must be strictly increasing")
+    if hold not in ("constant", "linear"):
+        raise ValueError(f"piecewise(hold={hold!r}): hold must be 'constant' or 'linear'")
+    return Force(u.shape[1], np.ascontiguousarray(t), np.ascontiguousarray(u), hold)
+
+
+def feedback(gain, reference=None, damping=None) -> Force:
+    """Linear state feedback Q = −K (x − x_ref) − D ẋ (K: ``gain`` (n, n); D: ``damping``,
+    (n, n) or its diagonal; x_ref: ``reference``, default 0)."""
+    K = np.asarray(gain, dtype=float)
+    n = K.shape[0] if K.ndim >= 1 else 0
+    K = _matrix("gain", K, n, "feedback")
+    ref = np.zeros(n) if reference is None else np.asarray(reference, dtype=float).ravel()
+    if ref.shape != (n,) or not np.all(np.isfinite(ref)):
+        raise ValueError(f"feedback(reference=...): expected {n} finite entries (got {np.asarray(reference).ravel().tolist()})")
+    D = None if damping is None else _matrix("damping", damping, n, "feedback")
+    return Force(n, gain=K, reference=ref, damping=D)
+
+
+def damper(model, coefficients: dict) -> Force:
+    """Linear dampers on named coordinates: Q_j = −c_j ẋ_j (``{"beta": 0.01}``). Only attitude and
+    shape coordinates: a damper on r would act against the orbit itself."""
+    n = model.n
+    D = np.zeros((n, n))
+    for name, c in dict(coefficients).items():
+        if name not in model.coordinates[1:]:
+            raise ValueError(f"damper(coefficients={{{name!r}: ...}}): {name!r} is not an attitude or shape "
+                             f"coordinate of the model {model.coordinates[1:]!r}")
+        c = float(c)
+        if not (c >= 0 and np.isfinite(c)):
+            raise ValueError(f"damper(coefficients={{{name!r}: {c!r}}}): a damping coefficient must be >= 0")
+        i = model.coordinates.index(name)
+        D[i, i] = c
+    return Force(n, damping=D)
+
+
+def compiled(function, n: int) -> Force:
+    """A compiled callable force ``function(t, x, xdot, out)`` (Numba ``@njit`` or ``@cfunc``
+    with :data:`FORCE_SIGNATURE`) on n coordinates; it writes Q into ``out``."""
+    if not callable(function):
+        raise ValueError(f"compiled(function={function!r}): expected a Numba @njit function f(t, x, xdot, out)")
+    return Force(int(n), function=function)
+
+
+def from_description(d: dict, function=None) -> Force | None:
+    """The :class:`Force` of :meth:`Force.describe` (a callable must be given again)."""
+    if not d:
+        return None
+    n = int(d["n"])
+    f = Force(n)
+    if "times" in d:
+        f = f + piecewise(d["times"], d["values"], d["hold"])
+    if "gain" in d:
+        f = f + feedback(d["gain"], d["reference"])
+    if "damping" in d:
+        f = f + Force(n, damping=np.asarray(d["damping"], dtype=float))
+    if "function" in d:
+        if function is None:
+            raise ValueError(f"the stored run used the compiled force {d['function']}; pass it again as force=")
+        f = f + compiled(function, n)
+    return f
+
+
+def describe(force) -> str:
+    return json.dumps(force.describe() if force is not None else {})

@@ -1,0 +1,129 @@
+"""The Newton driver and the advance loop, for single runs and ensembles — one source for every
+scheme (compiled in each model's module).
+
+# routhlab: instantiated per scheme
+mechanics/codegen.py compiles this file once per scheme page: every ``SCHEME`` in it becomes the
+page's name (``midpoint``, ``gauss``…; a page is a kernel file that defines ``<name>_prepare``,
+``<name>_residual``, ``<name>_correct``, ``<name>_finish`` and ``<name>_fast``). So each scheme
+gets its own ``integrate_<name>`` and ``ensemble_<name>`` with its functions called directly:
+no run-time dispatch, and a model compiles only the schemes it runs (a cached module holds all).
+
+A scheme page supplies ``prepare`` (what is fixed during the step: a geometry, a factored
+simplified-Newton matrix; returns a status), ``residual`` (fills ws.big[G_] and ws.big[SC_],
+returns the scaled residual), ``correct`` (one Newton correction of the unknowns; False if its
+matrix is singular), ``finish`` (the update of the state; returns a status) and ``fast`` (the
+straight-line generated step for unforced runs with N ≤ 4, or ``no_fast_step``). Compositions
+are sub-steps γ_c·Δt of the base scheme. Status codes (routhlab.integrators.base.STATUS): 0 ok,
+1 Newton did not converge, 2 singular metric, 3 non-finite state.
+"""
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit, prange
+
+if TYPE_CHECKING:   # the template is read against the midpoint page
+    from ...mechanics.primitives import SCALAR
+    from .midpoint import midpoint_correct as SCHEME_correct
+    from .midpoint import midpoint_fast as SCHEME_fast
+    from .midpoint import midpoint_finish as SCHEME_finish
+    from .midpoint import midpoint_prepare as SCHEME_prepare
+    from .midpoint import midpoint_residual as SCHEME_residual
+    from .newton import converged
+    from .workspace import FRESH, workspace
+
+
+@njit(cache=True, nogil=True)
+def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, fn, ws):
+    """Solve the scheme's discrete Euler–Lagrange equations for its unknowns v (updated in
+    place; on entry the start). Returns (status, iterations, residual): status 0 converged,
+    1 no convergence in maxit iterations (or a singular Newton matrix), 2 singular metric,
+    3 non-finite residual. On success ws holds the terms at the solution (for ``finish``)."""
+    ws.scal[FRESH] = 1.0
+    st = SCHEME_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws)
+    if st != 0:
+        return st, 0, np.inf
+    prev = np.inf
+    res = np.inf
+    for it in range(maxit):
+        res = SCHEME_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws)
+        if not np.isfinite(res):
+            return 3, it, res
+        if converged(res, prev, tol):
+            return 0, it, res
+        prev = res
+        if not SCHEME_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+            return 1, it, res
+    return 1, maxit, res
+
+
+@njit(cache=True, nogil=True)
+def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, fn, ws):
+    """One step from time t; updates x, y, nu, acc (the work of the force) and work (the
+    unknowns' start) in place only on success. Returns (status, iterations, residual)."""
+    if SCALAR and frc.kind[k] == 0:
+        st, it, res = SCHEME_fast(x, y, nu, P, p, dt, tol, maxit, work)
+        if st >= 0:     # −1: no fast kernel, or a small pivot in its unpivoted elimination
+            return st, it, res
+    st, it, res = newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, work, frc, k, fn, ws)
+    if st == 0:
+        st = SCHEME_finish(co, x, y, nu, acc, t, P, p, dt, work, frc, k, fn, ws)
+    return st, it, res
+
+
+@njit(cache=True, nogil=True)
+def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, k, fn,
+                   ws):
+    """nsteps steps from step number n0 (time n0·Δt), saving every save_every steps into X, Y,
+    NU, W (row 0: the initial state). Returns (status, steps done, residual, rows written); on
+    failure the state and the rows before the failing step are kept."""
+    X[0, :] = x
+    Y[0, :] = y
+    NU[0] = nu[0]
+    W[0] = acc[0]
+    row = 1
+    for n in range(nsteps):
+        t = (n0 + n) * dt
+        for c in range(co.gammas.shape[0]):
+            h = co.gammas[c] * dt
+            st, it, res = step_SCHEME(co, x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, fn, ws)
+            if st != 0:
+                return st, n, res, row
+            t += h
+        if (n + 1) % save_every == 0:
+            X[row, :] = x
+            Y[row, :] = y
+            NU[row] = nu[0]
+            W[row] = acc[0]
+            row += 1
+    return 0, nsteps, 0.0, row
+
+
+@njit(cache=True, nogil=True)
+def integrate_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, fn):
+    """A single run: :func:`advance_SCHEME` with its own workspace (member 0 of frc)."""
+    ws = workspace(co.b.shape[0])
+    return advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc,
+                          np.int64(0), fn, ws)
+
+
+@njit(cache=True, parallel=True)
+def ensemble_SCHEME(co, X, Y, NU, ACC, PP, ps, dt, nsteps, tol, maxit, WK, frc, fn, status, fail_step):
+    """K independent runs in parallel (numba prange), each by :func:`advance_SCHEME` exactly as
+    a single run: row k of X, Y, NU (K, 1), ACC (K, 1), WK holds member k's state (updated in
+    place), PP[k] its parameters (read-only, as a single run's), ps[k] its momentum, member k of
+    frc its force; status[k] and fail_step[k] report how each one ended. The arguments of
+    advance_SCHEME have the single run's types exactly (one compilation serves both)."""
+    K = X.shape[0]
+    nx = X.shape[1]
+    for j in prange(K):
+        k = np.int64(j)
+        ws = workspace(co.b.shape[0])
+        Xs = np.empty((1, nx))
+        Ys = np.empty((1, nx))
+        NUs = np.empty(1)
+        Ws = np.empty(1)
+        st, n, res, row = advance_SCHEME(co, X[k], Y[k], NU[k], ACC[k], PP[k], ps[k], np.int64(0), dt, nsteps,
+                                         nsteps + 1, Xs, Ys, NUs, Ws, tol, maxit, WK[k], frc, k, fn, ws)
+        status[k] = st
+        fail_step[k] = n

@@ -1,0 +1,105 @@
+"""Generalised forces on the reduced coordinates, evaluated inside the schemes (compiled in
+each model's module). The data come from ``routhlab.integrators.forces.Force``: per ensemble
+member k, open-loop samples (held or linear), linear feedback −K(x − x_ref) − D ẋ, and a
+compiled callable, summed."""
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numba import njit
+
+if TYPE_CHECKING:
+    from ...mechanics.primitives import N
+    from .workspace import FQ, FT, FV, FX, QVM, QX
+
+HOLD = 1        # piecewise-constant samples
+LINEAR = 2      # piecewise-linear samples
+FEEDBACK = 4    # −K (x − x_ref) − D ẋ
+CALLABLE = 8    # fn(t, x, ẋ, out)
+
+
+@njit(cache=True, nogil=True)
+def force(frc, k, fn, t, x, v, Q, Qx, Qv, tmp):
+    """Q(t, x, v) of member k into Q and its exact derivatives ∂Q/∂x, ∂Q/∂v (the callable's
+    are not known: its part enters the residual exactly and the Newton matrix not at all)."""
+    kind = frc.kind[k]
+    for i in range(N):
+        Q[i] = 0.0
+        for j in range(N):
+            Qx[i, j] = 0.0
+            Qv[i, j] = 0.0
+    if kind & (HOLD | LINEAR):
+        T = frc.times[k]
+        U = frc.values[k]
+        m = T.shape[0]
+        if t <= T[0]:
+            for i in range(N):
+                Q[i] = U[0, i]
+        elif t >= T[m - 1]:
+            for i in range(N):
+                Q[i] = U[m - 1, i]
+        else:
+            lo = 0
+            hi = m - 1
+            while hi - lo > 1:          # T[lo] <= t < T[hi]
+                mid = (lo + hi) // 2
+                if T[mid] <= t:
+                    lo = mid
+                else:
+                    hi = mid
+            if kind & HOLD:
+                for i in range(N):
+                    Q[i] = U[lo, i]
+            else:
+                w = (t - T[lo]) / (T[hi] - T[lo])
+                for i in range(N):
+                    Q[i] = (1.0 - w) * U[lo, i] + w * U[hi, i]
+    if kind & FEEDBACK:
+        K = frc.gain[k]
+        D = frc.damping[k]
+        ref = frc.ref[k]
+        for i in range(N):
+            s = 0.0
+            for j in range(N):
+                s += K[i, j] * (x[j] - ref[j]) + D[i, j] * v[j]
+                Qx[i, j] = -K[i, j]
+                Qv[i, j] = -D[i, j]
+            Q[i] -= s
+    if kind & CALLABLE:
+        fn(t, x, v, tmp)
+        for i in range(N):
+            Q[i] += tmp[i]
+
+
+@njit(cache=True, nogil=True)
+def force_at(frc, k, fn, t, x, cv, v, o, ws):
+    """The force at the point x + cv·v and time t, the velocity v being V[o:o+N], into the
+    rows FQ of ws.fvec and QX, QVM of ws.mat; the unreduced point (angles as stored, not reduced modulo 2π), so
+    feedback sees what the trajectory shows. Returns Q·v. Without a force nothing is written:
+    the force rows of ws were created zero (workspace.workspace)."""
+    if frc.kind[k] == 0:
+        return 0.0
+    xf = ws.fvec[FX]
+    vf = ws.fvec[FV]
+    Q = ws.fvec[FQ]
+    for i in range(N):
+        xf[i] = x[i] + cv * v[o + i]
+        vf[i] = v[o + i]
+    force(frc, k, fn, t, xf, vf, Q, ws.mat[QX], ws.mat[QVM], ws.fvec[FT])
+    s = 0.0
+    for i in range(N):
+        s += Q[i] * v[o + i]
+    return s
+
+
+@njit(cache=True, nogil=True)
+def force_rows(frc, k, fn, T, X, XD, out):
+    """The force at saved rows (t, x, ẋ), for the run file."""
+    Qx = np.empty((N, N))
+    Qv = np.empty((N, N))
+    tmp = np.empty(N)
+    q = np.empty(N)
+    for r in range(X.shape[0]):
+        force(frc, k, fn, T[r], X[r], XD[r], q, Qx, Qv, tmp)
+        for i in range(N):
+            out[r, i] = q[i]

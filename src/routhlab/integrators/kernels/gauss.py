@@ -1,0 +1,194 @@
+"""s-stage Gauss–Legendre variational collocation of the Routhian (order 2s), with forces.
+
+Marsden & West 2001 §2.6.6; Hairer, Lubich & Wanner, GNI §VI.6.3. Unknowns: the stage
+velocities V_i (i = 1…s). With X_i = x₀ + Δt Σ_j a_ij V_j, t_i = t + c_i Δt and the forces
+Q_i = Q(t_i, X_i, V_i) (discrete Lagrange–d'Alembert with the collocation weights):
+
+    G_i = h(X_i)V_i + pA(X_i) − y₀ − Δt Σ_j a_ij (R_x(X_j, V_j) + Q_j) = 0
+    x₁ = x₀ + Δt Σ b_i V_i,   y₁ = y₀ + Δt Σ b_i (R_x,i + Q_i),   ν₁ = ν₀ + Δt Σ b_i ν̇_i
+
+Simplified Newton: one matrix per step, I⊗h + Δt A⊗(C − Cᵀ − ∂Q/∂v) − Δt² A²⊗(S + ∂Q/∂x) at
+the predicted mean stage point, block-diagonalised by the eigenvectors of A (Butcher 1976):
+⌈s/2⌉ complex N×N blocks h + Δtλ(…) − Δt²λ²(…), inverted once per step in real arithmetic.
+The start is the previous step's collocation polynomial extrapolated to the new nodes; x, y, ν
+are summed with Kahan compensation (their rounding carried in the work vector after the
+stages: ν grows without bound, 2π per orbit). Coefficients: ``co`` (base.Coefficients).
+"""
+
+from typing import TYPE_CHECKING
+
+from numba import njit
+
+if TYPE_CHECKING:
+    from ...mechanics.kernels.linalg import cholesky, complex_inverse
+    from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, schur_terms, skew_c
+    from ...mechanics.primitives import SCALAR, N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
+    from .forces import force_at
+    from .newton import scaled_max
+    from .workspace import (AJV, BS0, BS1, D2V, FQ, FRESH, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX, RS_, RX_, SC_,
+                           SJ, VM, VN_, XW, geometry)
+
+
+@njit(cache=True, nogil=True)
+def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+    """The simplified-Newton blocks at the predicted mean stage point; the metric test."""
+    s = co.b.shape[0]
+    M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
+    xw, m, vm = ws.vec[XW], ws.vec[MP], ws.vec[VM]
+    periodic_reduce(x, xw)
+    for a in range(N):
+        sv = 0.0
+        for i in range(s):
+            sv += co.b[i] * v[i * N + a]
+        vm[a] = sv
+        m[a] = xw[a] + 0.5 * dt * sv
+    midpoint_base_terms(m, P, M, dM, dV)
+    schur_terms(M, dM, dV, p, h, dh, A, dA, g)
+    if not cholesky(h, ws.mat[LUM], 1e-10):
+        return 2
+    S, Kc, Qx, Qv, B0, B1 = ws.mat[SJ], ws.mat[KC], ws.mat[QX], ws.mat[QVM], ws.mat[BS0], ws.mat[BS1]
+    metric_d2(m, P, ws.d2M)
+    potential_d2(m, P, ws.mat[D2V])
+    rx_jacobian(M, dM, ws.d2M, ws.mat[D2V], p, vm, S, ws.vec[AJV])
+    skew_c(p, vm, dh, dA, Kc)
+    force_at(frc, k, fn, t + 0.5 * dt, x, 0.5 * dt, vm, 0, ws)
+    for q in range(co.lam.shape[0]):     # the inverse of each block h + dt λK − dt²λ²S
+        lr = dt * co.lam[q, 0]
+        li = dt * co.lam[q, 1]
+        l2r = lr * lr - li * li
+        l2i = 2.0 * lr * li
+        for a in range(N):
+            for b in range(N):
+                kc = Kc[a, b] - Qv[a, b]
+                sb = S[a, b] + Qx[a, b]
+                B0[a, b] = h[a, b] + lr * kc - l2r * sb
+                B1[a, b] = li * kc - l2i * sb
+        if not complex_inverse(B0, B1, q, ws.blocks[0], ws.blocks[1]):
+            return 1
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+    s = co.b.shape[0]
+    M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
+    st, xw, m, Q = ws.vec[PT], ws.vec[XW], ws.vec[MP], ws.fvec[FQ]
+    G, sc, RX, RS = ws.big[G_], ws.big[SC_], ws.stage[RX_], ws.stage[RS_]
+    fresh = ws.scal[FRESH] != 0.0
+    for i in range(s):
+        for a in range(N):
+            acc = 0.0
+            for j in range(s):
+                acc += co.a[i, j] * v[j * N + a]
+            m[a] = xw[a] + dt * acc
+        if SCALAR:
+            ws.sv[NUDS, i] = point_terms_s(m, v, i, P, p, st)
+        else:
+            ws.sv[NUDS, i] = point_terms(m, v, i, P, p, st, M, dM, dV, h, dh, A, dA, g)
+        if frc.kind[k] != 0:
+            for a in range(N):      # the stage point with the angles as stored, for the force
+                m[a] -= xw[a] - x[a]
+            ws.sv[QVS, i] = force_at(frc, k, fn, t + co.c[i] * dt, m, 0.0, v, i * N, ws)
+        for a in range(N):
+            G[i * N + a] = st[a] - y[a]
+            RX[i, a] = st[N + a] + Q[a]
+        if fresh:
+            for a in range(N):
+                sc[i * N + a] = abs(y[a]) + st[2 * N + a]
+                RS[i, a] = st[3 * N + a] + abs(Q[a])
+    for i in range(s):
+        for a in range(N):
+            acc = 0.0
+            for j in range(s):
+                acc += co.a[i, j] * RX[j, a]
+            G[i * N + a] -= dt * acc
+    if fresh:     # the scale, from the terms at the start of the step
+        ws.scal[FRESH] = 0.0
+        for i in range(s):
+            for a in range(N):
+                sca = 0.0
+                for j in range(s):
+                    sca += abs(co.a[i, j]) * RS[j, a]
+                sc[i * N + a] += abs(dt) * sca
+    return scaled_max(G, sc, s * N)
+
+
+@njit(cache=True, nogil=True)
+def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+    """δ = Σ_blocks w Re(T[:, k] ⊗ B_k⁻¹ Σ_i T⁻¹[k, i] F_i)."""
+    s = co.b.shape[0]
+    F = ws.big[G_]
+    gz = ws.vec[GZ]
+    BR, BI, T = ws.blocks[0], ws.blocks[1], co.t
+    for q in range(co.lam.shape[0]):
+        w = co.lam[q, 2]
+        for a in range(N):          # g = Σ_i T⁻¹[k, i] F_i
+            gr = 0.0
+            gi = 0.0
+            for i in range(s):
+                gr += T[q, 2, i] * F[i * N + a]
+                gi += T[q, 3, i] * F[i * N + a]
+            gz[a] = gr
+            gz[N + a] = gi
+        for a in range(N):          # z = B_k⁻¹ g
+            zr = 0.0
+            zi = 0.0
+            for b in range(N):
+                zr += BR[q, a, b] * gz[b] - BI[q, a, b] * gz[N + b]
+                zi += BR[q, a, b] * gz[N + b] + BI[q, a, b] * gz[b]
+            gz[2 * N + a] = zr
+            gz[3 * N + a] = zi
+        for i in range(s):          # δ_i += w Re(T[i, k] z)
+            tr = T[q, 0, i] * w
+            ti = T[q, 1, i] * w
+            for a in range(N):
+                v[i * N + a] -= tr * gz[2 * N + a] - ti * gz[3 * N + a]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, fn, ws):
+    """The compensated update (Kahan; Hairer, McLachlan & Razakarivony 2008) and the next
+    start: the stage polynomial extrapolated to the next nodes."""
+    s = co.b.shape[0]
+    oc = s * N
+    RX, Vn = ws.stage[RX_], ws.big[VN_]
+    snu = 0.0
+    sw = 0.0
+    for i in range(s):
+        snu += co.b[i] * ws.sv[NUDS, i]
+        sw += co.b[i] * ws.sv[QVS, i]
+    acc[0] += dt * sw
+    d = dt * snu + v[oc + 2 * N]
+    t_ = nu[0] + d
+    v[oc + 2 * N] = (nu[0] - t_) + d
+    nu[0] = t_
+    for a in range(N):
+        sx = 0.0
+        sy = 0.0
+        for i in range(s):
+            sx += co.b[i] * v[i * N + a]
+            sy += co.b[i] * RX[i, a]
+        d = dt * sx + v[oc + a]
+        t_ = x[a] + d
+        v[oc + a] = (x[a] - t_) + d
+        x[a] = t_
+        d = dt * sy + v[oc + N + a]
+        t_ = y[a] + d
+        v[oc + N + a] = (y[a] - t_) + d
+        y[a] = t_
+    for j in range(s):
+        for a in range(N):
+            e = 0.0
+            for i in range(s):
+                e += co.e[j, i] * v[i * N + a]
+            Vn[j * N + a] = e
+    for q in range(s * N):
+        v[q] = Vn[q]
+    return 0
+
+
+@njit(cache=True, nogil=True, inline='always')
+def gauss_fast(x, y, nu, P, p, dt, tol, maxit, work):
+    """No straight-line version: the driver runs the page (−1 defers)."""
+    return -1, 0, 0.0

@@ -1,0 +1,32 @@
+"""One stopping rule and one residual measure for every scheme (compiled in each model's module).
+
+The Newton driver itself is in ``driver.py`` (one source, instantiated per scheme). A scheme's
+residual is measured per component against the sizes of its own terms (|y|, |h v|, |pA|, Δt|R_x|
+term by term, Δt|Q|), so it is dimensionless and meaningful where a component vanishes (a point
+mass at an apsis has y = m ṙ = 0; dividing by max|y| gave |residual| = 3.5e+282 there).
+"""
+
+from numba import njit
+
+#: the residual counts as converged at a quarter of the tolerance, or at its rounding floor:
+#: within FLOOR_WINDOW·tol and no longer falling by STALL (10 %). Stopping at tol or at a 2×
+#: stall instead leaves a correlated error: the energy of gauss12 drifted ~1 ulp per 10⁵ orbits
+#: (measured, bench/bench_million_orbits.py)
+FLOOR_WINDOW = 1e3
+STALL = 0.9
+
+
+@njit(cache=True, nogil=True, inline='always')
+def converged(res, prev, tol):
+    """The one stopping rule (see FLOOR_WINDOW)."""
+    return res <= 0.25 * tol or (res <= FLOOR_WINDOW * tol and res >= STALL * prev)
+
+
+@njit(cache=True, nogil=True, inline='always')
+def scaled_max(G, sc, n):
+    """max_i |G_i| / sc_i over the first n components (a component whose terms all vanish
+    has G_i = 0 and counts as 0)."""
+    r = 0.0
+    for i in range(n):
+        r = max(r, abs(G[i]) / max(sc[i], 1e-300))
+    return r

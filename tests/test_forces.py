@@ -1,0 +1,178 @@
+"""Generalised forces in every scheme (issue 12): the discrete Lagrange–d'Alembert principle.
+
+Internal torques on attitude and shape leave the momentum exactly conserved (the unreduced
+midpoint keeps π_ν to rounding; the DOP853 reference on the full Euler–Lagrange equations keeps
+it to its tolerance: the force is internal in the unreduced equations too); the energy balance
+E(t) − E(0) = ∫Q·ẋ dt holds for the accumulated discrete work to the scheme's order; the
+forced schemes reach their declared orders against the reference with the same force; a forced
+ensemble is its members run one by one, bitwise; a forced run resumes bitwise."""
+
+import math
+
+import numpy as np
+import pytest
+from numba import njit
+
+import routhlab as rl
+from routhlab.integrators import forces, get_method, simulate, simulate_ensemble
+
+HINGE = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+X0, XD0, ND0 = [1.0, 0.0, np.pi], [0.0, 0.3, -0.2], 1.0
+T = 4.0
+
+
+@njit
+def wobble(t, x, v, out):
+    """A smooth, state- and time-dependent torque pair on α and β (ml² = 2.5e-5: shape
+    accelerations of order 0.1)."""
+    out[0] = 0.0
+    out[1] = 2e-6 * math.sin(3.0 * t)
+    out[2] = -1e-6 * math.cos(2.0 * t) * (x[2] - math.pi) - 1e-7 * v[1]
+
+
+def smooth_force():
+    return forces.feedback(np.diag([0.0, 1e-6, 2e-6]), [0.0, 0.0, np.pi], damping=[0.0, 1e-7, 1e-7]) + \
+        forces.compiled(wobble, 3)
+
+
+_REF = {}
+
+
+def reference():
+    if "ref" not in _REF:
+        _REF["ref"] = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 400, method="reference",
+                               force=smooth_force())
+    return _REF["ref"]
+
+
+FORCED_ORDER_PLAN = [  # step sizes in the asymptotic range (as tests/test_integrators.ORDER_PLAN)
+    ("discrete_routh", [0.002, 0.001, 0.0005]),
+    ("midpoint", [0.04, 0.02, 0.01]),
+    ("trapezoid", [0.04, 0.02, 0.01]),
+    ("composition4", [0.008, 0.005, 0.004]),
+    ("gauss4", [0.05, 0.04, 0.025]),
+    ("gauss6", [0.05, 0.04, 0.025]),
+    ("unreduced_midpoint", [0.04, 0.02, 0.01]),
+]
+
+
+@pytest.mark.parametrize("method, dts", FORCED_ORDER_PLAN)
+def test_forced_schemes_reach_their_declared_order(method, dts):
+    ref = reference()
+    zr = np.concatenate([ref.x[-1], ref.xdot[-1]])
+    errs = []
+    for dt in dts:
+        tr = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, force=smooth_force())
+        assert tr.ok, tr.message
+        errs.append(np.max(np.abs(np.concatenate([tr.x[-1], tr.xdot[-1]]) - zr)))
+    slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    assert abs(slope - get_method(method).order) <= 0.15, (errs, slope)
+
+
+def test_the_force_does_work_and_changes_the_motion():
+    free = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="gauss8")
+    tr = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="gauss8", force=smooth_force())
+    assert np.abs(tr.x - free.x).max() > 1e-3          # a real torque, not a rounding effect
+    assert np.abs(tr.work).max() > 1e-7 and np.all(free.work == 0.0)
+    assert tr.force.shape == tr.x.shape and np.abs(tr.force[:, 1:]).max() > 1e-7 and np.all(tr.force[:, 0] == 0)
+
+
+@pytest.mark.parametrize("method, order, dts", [("midpoint", 2, [0.04, 0.02, 0.01]), ("trapezoid", 2, [0.04, 0.02, 0.01]),
+                                                ("gauss4", 4, [0.1, 0.05, 0.025]),
+                                                ("discrete_routh", 1, [0.004, 0.002, 0.001])])
+def test_energy_balance_holds_for_the_discrete_work(method, order, dts):
+    """max_t |E(t) − E(0) − W(t)| falls like Δt^order (W: the run's accumulated discrete work)."""
+    errs = []
+    for dt in dts:
+        tr = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, force=smooth_force())
+        assert tr.ok, tr.message
+        errs.append(np.abs(tr.energy - tr.energy[0] - tr.work).max())
+    slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    assert slope >= order - 0.15, (errs, slope)
+    # the balance is far better than the work itself (the work is not a rounding effect)
+    assert errs[-1] < 1e-3 * np.abs(tr.work).max(), (errs, np.abs(tr.work).max())
+
+
+def test_internal_torques_keep_the_momentum_exact():
+    f = smooth_force()
+    tu = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="unreduced_midpoint", force=f)
+    p = tu.momentum[0]
+    assert np.abs(tu.momentum - p).max() <= 4e-15 * abs(p)           # π_ν += Δt·0 exactly
+    ref = reference()      # the full Euler–Lagrange equations with the same torque: p = ∂L/∂ν̇ conserved
+    assert np.abs(ref.momentum - ref.momentum[0]).max() <= 1e-11 * abs(ref.momentum[0])
+    tr = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="midpoint", force=f)
+    assert np.abs(tr.momentum - tr.attrs["p"]).max() <= 4e-15 * abs(tr.attrs["p"])
+    # the reduced and unreduced forced midpoint rules agree (Routh reduction of the same forced scheme)
+    np.testing.assert_allclose(tu.x, tr.x, atol=1e-10)
+    np.testing.assert_allclose(tu.work, tr.work, atol=1e-12)
+
+
+def test_open_loop_samples_held_and_linear():
+    """A held torque pulse: only its window is felt (the run before it equals the free run
+    bitwise), and a linear ramp sampled on the step grid equals the same ramp as a callable."""
+    times = [0.0, 1.0, 1.5, 4.0]
+    pulse = forces.piecewise(times, [[0, 0, 0], [0, 1e-6, -1e-6], [0, 0, 0], [0, 0, 0]])
+    free = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="gauss6")
+    tr = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="gauss6", force=pulse)
+    before = tr.time <= 1.0
+    np.testing.assert_array_equal(tr.x[before], free.x[before])
+    assert np.abs(tr.x[-1] - free.x[-1]).max() > 1e-4
+    on = (tr.time > 1.02) & (tr.time < 1.48)
+    np.testing.assert_array_equal(tr.force[on, 1], 1e-6)
+
+    ramp = forces.piecewise([0.0, T], [[0, 0, 0], [0, 4e-6, 0]], hold="linear")
+
+    @njit
+    def ramp_fn(t, x, v, out):
+        out[0] = 0.0
+        out[1] = 1e-6 * t
+        out[2] = 0.0
+    a = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.02, method="midpoint", force=ramp)
+    b = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.02, method="midpoint", force=forces.compiled(ramp_fn, 3))
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-14)
+
+
+def test_forced_ensemble_is_its_members_bitwise():
+    rng = np.random.default_rng(12)
+    K = 5
+    x0 = np.tile(X0, (K, 1))
+    xd0 = np.column_stack([np.zeros(K), rng.normal(0, 0.05, K), rng.normal(0, 0.05, K)])
+    grid = [0.0, 0.5, 1.0, 2.0]
+    fs = [forces.feedback(np.diag([0.0, g, 2 * g]), [0.0, 0.0, np.pi]) +
+          forces.piecewise(grid, rng.normal(0, 1e-6, (4, 3)) * [0, 1, 1]) for g in rng.uniform(1e-7, 1e-6, K - 1)]
+    fs.append(None)
+    for method in ("midpoint", "gauss6"):
+        ens = simulate_ensemble(HINGE, x0, xd0, nu_dot0=ND0, t_end=2.0, dt=0.02, method=method, force=fs)
+        assert list(ens.status) == ["ok"] * K
+        for k in range(K):
+            tr = simulate(HINGE, x0[k], xd0[k], nu_dot0=ND0, t_end=2.0, dt=0.02, method=method, force=fs[k])
+            np.testing.assert_array_equal(ens.x[k], tr.x[-1])
+            assert ens.work[k] == tr.work[-1]
+    with pytest.raises(ValueError, match=r"expected 5 forces, one per member \(got 2\)"):
+        simulate_ensemble(HINGE, x0, xd0, nu_dot0=ND0, t_end=2.0, dt=0.02, force=fs[:2])
+
+
+def test_forced_run_resumes_bitwise_and_refuses_another_force(tmp_path):
+    f = smooth_force()
+    kw = dict(nu_dot0=ND0, dt=0.01, method="gauss8", force=f)
+    full = simulate(HINGE, X0, XD0, t_end=4.0, **kw)
+    out = tmp_path / "r.nc"
+    simulate(HINGE, X0, XD0, t_end=2.0, out=out, **kw)
+    resumed = simulate(HINGE, X0, XD0, t_end=4.0, out=out, resume=True, **kw)
+    for name in ("x", "xdot", "nu", "energy", "work", "force"):
+        np.testing.assert_array_equal(getattr(resumed, name), getattr(full, name))
+    with pytest.raises(ValueError, match=r"was run with force=.*resume with the same force"):
+        simulate(HINGE, X0, XD0, t_end=6.0, out=out, resume=True, **{**kw, "force": forces.damper(HINGE, {"beta": 1e-6})})
+
+
+def test_force_arguments_are_checked():
+    with pytest.raises(ValueError, match=r"simulate\(force=...\): the force acts on 2 coordinates, the model has 3"):
+        simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=1.0, dt=0.1, force=forces.feedback(np.eye(2)))
+    with pytest.raises(ValueError, match=r"simulate\(force=...\): expected a routhlab.integrators.forces.Force"):
+        simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=1.0, dt=0.1, force=lambda t, x, v, out: None)
+    with pytest.raises(ValueError, match=r"piecewise\(times=...\): times must be strictly increasing"):
+        forces.piecewise([0.0, 0.0], [[0, 0, 0], [0, 0, 0]])
+    with pytest.raises(ValueError, match=r"damper\(coefficients=\{'r': ...\}\): 'r' is not an attitude or shape"):
+        forces.damper(HINGE, {"r": 0.1})
+    with pytest.raises(ValueError, match=r"feedback\(damping=...\): expected an \(3, 3\) matrix or 3 diagonal"):
+        forces.feedback(np.eye(3), damping=[1.0, 2.0])
