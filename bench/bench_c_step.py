@@ -212,12 +212,16 @@ def main():
     tc, stc, xc = results["scalar"]
     tg, stg, xg = results["generic"]
     k = mech.kernels
-    X, Y, NU = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
+    X, Y, NU, W = np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(2)
+    m = rl.integrators.DiscreteRouth
+    run, co = m.entry(k), m.coefficients
+    none = rl.integrators.Force(3)
+    frc, fn = none.data(1), none.compiled_function()
 
     def nb_run(steps):
         x, y, nu, v = x0.copy(), y0.copy(), np.zeros(1), xd0.copy()
         t = time.perf_counter()
-        st, *_ = k.integrate_reduced(1, np.ones(1), x, y, nu, mech.P, p, dt, steps, steps, X, Y, NU, 1e-15, 30, v)
+        st, *_ = run(co, x, y, nu, np.zeros(1), mech.P, p, 0, dt, steps, steps, X, Y, NU, W, 1e-15, 30, v, frc, fn)
         return time.perf_counter() - t, st, x
 
     nb_run(1000)

@@ -165,8 +165,8 @@ def heyoka_cost(model, orbits, truth_x, truth_nu):
 def main():
     million = "--million" in sys.argv
     for name, model in MODELS.items():
-        for meth in ("composition4", "composition6", "composition8", "midpoint", "discrete_routh", "gauss8", "gauss12",
-                     "gauss16"):
+        for meth in ("composition4", "composition6", "composition8", "midpoint", "discrete_routh", "trapezoid", "gauss8",
+                     "gauss12", "gauss16"):
             simulate(model, X0, XD0, nu_dot0=ND0, t_end=0.1, dt=0.01, method=meth)  # compile / load
         best, rows, dop, dopl, floor = matched_accuracy(model)
         print(f"== {name}: cost per orbit at state error ≤ 1e-10 after 100 orbits (truth floor {floor:.1e})")
@@ -214,18 +214,34 @@ def main():
     # one compiled step
     mech = rl.mechanics(model)
     k = mech.kernels
-    for kind, name in ((1, "DiscreteRouth"), (0, "Midpoint")):
+    none = rl.integrators.Force(3)
+    frc, fn = none.data(1), none.compiled_function()
+    for m in (rl.integrators.DiscreteRouth, rl.integrators.Midpoint, rl.integrators.Trapezoid):
         x = np.array(X0)
         p = mech.momentum(np.insert(x, 1, 0), np.insert(np.array(XD0), 1, ND0))
         y = mech.reduce(p).canonical_momentum(x, np.array(XD0))
         nst = 200000
-        Xs, Ys, NU = np.empty((2, 3)), np.empty((2, 3)), np.empty(2)
+        Xs, Ys, NU, W = np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(2)
         w = np.array(XD0)
-        k.integrate_reduced(kind, np.ones(1), x.copy(), y.copy(), np.zeros(1), mech.P, p, 1e-3, 10, nst, Xs, Ys, NU,
-                            1e-15, 30, w.copy())
-        t, _ = timed(lambda: k.integrate_reduced(kind, np.ones(1), x.copy(), y.copy(), np.zeros(1), mech.P, p, 1e-3,
-                                                 nst, nst, Xs, Ys, NU, 1e-15, 30, w.copy()))
-        print(f"== compiled {name} step (dt = 1e-3): {t / nst * 1e9:.0f} ns")
+        run, co = m.entry(k), m.coefficients
+        run(co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, 10, nst, Xs, Ys, NU, W, 1e-15, 30,
+            w.copy(), frc, fn)
+        t, _ = timed(lambda: run(co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, nst, nst, Xs, Ys,
+                                 NU, W, 1e-15, 30, w.copy(), frc, fn))
+        print(f"== compiled {m.title} step (dt = 1e-3): {t / nst * 1e9:.0f} ns")
+    # the forced path: the generic scheme pages with a feedback torque (zero gain: the same motion)
+    zero = rl.integrators.forces.feedback(np.zeros((3, 3)))
+    for m in (rl.integrators.DiscreteRouth, rl.integrators.Midpoint):
+        x = np.array(X0)
+        p = mech.momentum(np.insert(x, 1, 0), np.insert(np.array(XD0), 1, ND0))
+        y = mech.reduce(p).canonical_momentum(x, np.array(XD0))
+        run, co = m.entry(k), m.coefficients
+        args = lambda n: (co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, n, n,  # noqa: E731
+                          np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(2), 1e-15, 30, np.array(XD0),
+                          zero.data(1), zero.compiled_function())
+        run(*args(10))
+        t, _ = timed(lambda: run(*args(200000)))
+        print(f"   {m.title} step through its generic page with a feedback force: {t / 200000 * 1e9:.0f} ns")
     # ensembles
     K = 10_000
     rng = np.random.default_rng(0)

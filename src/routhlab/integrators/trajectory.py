@@ -225,7 +225,7 @@ def _read_part(path) -> Trajectory:
     rows = {k[len("rows_"):]: v for k, v in a.items() if k.startswith("rows_")}
     ck = {k[len("checkpoint_"):]: v for k, v in a.items() if k.startswith("checkpoint_")}
     return Trajectory(a["time"], a["x"], a["xdot"], a["nu"], a["nu_dot"], a["energy"], a["momentum"], attrs["status"],
-                      attrs["message"], attrs.pop("method"), float(attrs["dt"]), tuple(attrs.pop("coordinates")), attrs,
+                      attrs["message"], attrs["method"], float(attrs["dt"]), tuple(attrs.pop("coordinates")), attrs,
                       ck, rows, a["work"], a["force"])
 
 

@@ -168,6 +168,13 @@ def statements(S):
     return out, n
 
 
+def _periodic_lines(n, ind):
+    """Angles in which the model is periodic enter the kernel reduced to [−2π, 2π] when they left
+    it (as mechanics/kernels/reduced.periodic_reduce; the stored x keeps its full value)."""
+    return [f"{ind}if PERIODIC[{i}] and abs(x_{i}) > 2.0 * math.pi:\n{ind * 2}x_{i} -= 2.0 * math.pi * np.round(x_{i} / (2.0 * math.pi))"
+            for i in range(1, n)]
+
+
 def _printers():
     from .printing import c_printer, python_printer
     return python_printer(), c_printer()
@@ -206,7 +213,7 @@ def _emit(S, slot_symbols, lang) -> str:
         L.append("@njit(cache=True, nogil=True, inline='always')")
         L.append("def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):")
         L.append(f'{ind}"""The paper\'s discrete Routh step as scalar code (routhlab.mechanics.scalarstep)."""')
-        L += [f"{ind}x_{i} = x[{i}]" for i in range(n)]
+        L += [f"{ind}x_{i} = x[{i}]" for i in range(n)] + _periodic_lines(n, ind)
         L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
         L += [f"{ind}v_{i} = work[{i}]" for i in range(n)]
         L += [f"{ind}y_{i} = y[{i}]" for i in range(n)]
@@ -337,7 +344,7 @@ def _emit(S, slot_symbols, lang) -> str:
                 L.append(f"{ind}nu[0] += dt * nurate")
                 for i in range(n):
                     L.append(f"{ind}y[{i}] = y_{i}")
-                    L.append(f"{ind}x[{i}] = x_{i} + dt * v_{i}")
+                    L.append(f"{ind}x[{i}] = x[{i}] + dt * v_{i}")
                     L.append(f"{ind}work[{i}] = v_{i}")
                 L.append(f"{ind}return 0, it, res")
             else:
@@ -374,7 +381,7 @@ def midpoint_python_source(S, slot_symbols) -> str:
     sub, L = _scalar_kernel_head(S, slot_symbols, "m", "step_midpoint_s", "x, y, nu, P, p, dt, tol, maxit, work",
                                  "The variational midpoint step as scalar code (routhlab.mechanics.scalarstep).")
     ind = "    "
-    L += [f"{ind}x_{i} = x[{i}]" for i in range(n)]
+    L += [f"{ind}x_{i} = x[{i}]" for i in range(n)] + _periodic_lines(n, ind)
     L += [f"{ind}y_{i} = y[{i}]" for i in range(n)]
     L += [f"{ind}v_{i} = work[{i}]" for i in range(n)]
     L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
@@ -478,7 +485,7 @@ def midpoint_python_source(S, slot_symbols) -> str:
     nur = (p - sum(Ms[(XQ[i], 1)] * v[i] for i in range(n))) * ig
     L.append(f"{ind}nu[0] += dt * ({py.doprint(sp.sympify(nur))})")
     for i in range(n):
-        L += [f"{ind}x[{i}] = x_{i} + dt * v_{i}", f"{ind}y[{i}] = y_{i} + dt * rx_{i}", f"{ind}work[{i}] = v_{i}"]
+        L += [f"{ind}x[{i}] = x[{i}] + dt * v_{i}", f"{ind}y[{i}] = y_{i} + dt * rx_{i}", f"{ind}work[{i}] = v_{i}"]
     L.append(f"{ind}return 0, it, res")
     return "\n".join(L) + "\n"
 
