@@ -216,12 +216,12 @@ def main():
     m = rl.integrators.DiscreteRouth
     run, co = m.entry(k), m.coefficients
     none = rl.integrators.Force(3)
-    frc, fn = none.data(1), none.compiled_function()
+    frc = none.data(1)
 
     def nb_run(steps):
         x, y, nu, v = x0.copy(), y0.copy(), np.zeros(1), xd0.copy()
         t = time.perf_counter()
-        st, *_ = run(co, x, y, nu, np.zeros(1), mech.P, p, 0, dt, steps, steps, X, Y, NU, W, 1e-15, 30, v, frc, fn)
+        st, *_ = run(co, x, y, nu, np.zeros(1), mech.P, p, 0, dt, steps, steps, X, Y, NU, W, 1e-15, 30, v, frc)
         return time.perf_counter() - t, st, x
 
     nb_run(1000)

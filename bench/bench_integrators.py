@@ -215,7 +215,7 @@ def main():
     mech = rl.mechanics(model)
     k = mech.kernels
     none = rl.integrators.Force(3)
-    frc, fn = none.data(1), none.compiled_function()
+    frc = none.data(1)
     for m in (rl.integrators.DiscreteRouth, rl.integrators.Midpoint, rl.integrators.Trapezoid):
         x = np.array(X0)
         p = mech.momentum(np.insert(x, 1, 0), np.insert(np.array(XD0), 1, ND0))
@@ -225,9 +225,9 @@ def main():
         w = np.array(XD0)
         run, co = m.entry(k), m.coefficients
         run(co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, 10, nst, Xs, Ys, NU, W, 1e-15, 30,
-            w.copy(), frc, fn)
+            w.copy(), frc)
         t, _ = timed(lambda: run(co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, nst, nst, Xs, Ys,
-                                 NU, W, 1e-15, 30, w.copy(), frc, fn))
+                                 NU, W, 1e-15, 30, w.copy(), frc))
         print(f"== compiled {m.title} step (dt = 1e-3): {t / nst * 1e9:.0f} ns")
     # the forced path: the generic scheme pages with a feedback torque (zero gain: the same motion)
     zero = rl.integrators.forces.feedback(np.zeros((3, 3)))
@@ -238,7 +238,7 @@ def main():
         run, co = m.entry(k), m.coefficients
         args = lambda n: (co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, n, n,  # noqa: E731
                           np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(2), 1e-15, 30, np.array(XD0),
-                          zero.data(1), zero.compiled_function())
+                          zero.data(1))
         run(*args(10))
         t, _ = timed(lambda: run(*args(200000)))
         print(f"   {m.title} step through its generic page with a feedback force: {t / 200000 * 1e9:.0f} ns")

@@ -102,7 +102,7 @@ def _generic_step(mech, method, state, p, dt):
     x, y, nu, work = state
     st, step, res, rows = m.entry(mech.kernels)(m.coefficients, x, y, nu, np.zeros(1), mech.P, p, 0, dt, 1, 1,
                                                 np.empty((2, n)), np.empty((2, n)), np.empty(2), np.empty(2), 1e-15, 30,
-                                                work, zero.data(1), zero.compiled_function())
+                                                work, zero.data(1))
     return st, step, res
 
 

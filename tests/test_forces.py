@@ -189,18 +189,18 @@ def test_each_scheme_page_supplies_the_exact_jacobian_of_its_residual(method):
     p = mech.momentum(np.insert(x, 1, 0), np.insert(xd, 1, 1.0))
     y = mech.reduce(p).canonical_momentum(x, xd)
     f = forces.feedback(np.diag([0.0, 1e-6, 2e-6]), [0.0, 0.0, np.pi], damping=[0.0, 1e-7, 1e-7])
-    frc, fn = f.data(1), f.compiled_function()
+    frc = f.data(1)
     prepare, residual, correct = (getattr(k, f"{method}_{part}") for part in ("prepare", "residual", "correct"))
     co, ws, dt, t = get_method(method).coefficients, k.workspace(1), 0.04, 0.3
     v = xd + 0.01
 
     def G(v):
         w = v.copy()
-        prepare(co, x, y, t, mech.P, p, dt, w, frc, 0, fn, ws)
-        residual(co, x, y, t, mech.P, p, dt, w, frc, 0, fn, ws)
+        prepare(co, x, y, t, mech.P, p, dt, w, frc, 0, ws)
+        residual(co, x, y, t, mech.P, p, dt, w, frc, 0, ws)
         return ws.big[0][:3].copy()
     eps = 1e-7
     fd = np.column_stack([(G(v + eps * e) - G(v - eps * e)) / (2 * eps) for e in np.eye(3)])
     G(v)
-    correct(co, x, y, t, mech.P, p, dt, v.copy(), frc, 0, fn, ws)
+    correct(co, x, y, t, mech.P, p, dt, v.copy(), frc, 0, ws)
     assert np.abs(ws.mat[0] - fd).max() <= 1e-9 * np.abs(fd).max()     # measured 3.3e-11 … 3.8e-11

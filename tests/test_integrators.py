@@ -75,8 +75,7 @@ def _one_step(mech, method, z, p, dt):
     red = mech.reduce(p)
     work = method.initial_work(red.velocity(x, y))
     st, *_ = method.entry(mech.kernels)(method.coefficients, x, y, np.zeros(1), np.zeros(1), mech.P, p, 0, dt, 1, 1, X,
-                                        Y, NU, np.empty(2), 1e-16, 50, work, Force(n).data(1),
-                                        Force(n).compiled_function())
+                                        Y, NU, np.empty(2), 1e-16, 50, work, Force(n).data(1))
     assert st == 0
     return np.concatenate([x, y])
 

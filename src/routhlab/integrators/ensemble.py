@@ -10,7 +10,7 @@ import numpy as np
 from ..mechanics.core import mechanics
 from ..model.core import Model
 from .base import STATUS
-from .forces import Force, stack
+from .forces import kernels_for, stack
 from .methods import get_method
 from .simulate import check_force
 
@@ -87,15 +87,15 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
         forces = [check_force(force, model, "simulate_ensemble")] * K
     frc = stack(forces, n)
     with_fn = [f for f in forces if f is not None and f.function is not None]
-    fn = with_fn[0].compiled_function() if with_fn else Force(n).compiled_function()
+    kern = kernels_for(base, with_fn[0]) if with_fn else k_
     nsteps = int(round(t_end / dt))
     X, Y, NU, ACC = X0.copy(), Y0.copy(), np.zeros((K, 1)), np.zeros((K, 1))
     PP.flags.writeable = False          # as a single run's mech.P: one compiled loop serves both
     W = np.ascontiguousarray(m.initial_work(XD0))
     status = np.zeros(K, dtype=np.int64)
     fail = np.zeros(K, dtype=np.int64)
-    m.entry(k_, "ensemble")(m.coefficients, X, Y, NU, ACC, PP, ps, float(dt), nsteps, tol, max_newton, W, frc, fn,
-                             status, fail)
+    m.entry(kern, "ensemble")(m.coefficients, X, Y, NU, ACC, PP, ps, float(dt), nsteps, tol, max_newton, W, frc,
+                              status, fail)
     # a failed member keeps its last good state (steps only commit on success): its energy is
     # that state's; only where h itself is singular there is none (NaN, and the status says why)
     E = np.full(K, np.nan)

@@ -6,7 +6,9 @@ A :class:`Force` is a sum of parts, each optional:
   interpolated linearly, and held at the end values outside the grid;
 * linear state feedback Q = −K (x − x_ref) − D ẋ; joint dampers are feedback with K = 0 and a
   diagonal D (:func:`damper`);
-* a compiled callable ``f(t, x, xdot, out)`` (a Numba ``@njit`` function) for anything else.
+* a compiled callable ``f(t, x, xdot, out)`` (a Numba ``@njit`` function) for anything else: the
+  integrator kernels are compiled again with it bound (once per process and callable, ~15 s;
+  samples and feedback need no compilation).
 
 Forces enter the discrete Euler–Lagrange equations by the discrete Lagrange–d'Alembert principle
 with the scheme's own quadrature (each scheme's page in ``kernels/`` says how). They act on the
@@ -24,7 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["Force", "piecewise", "feedback", "damper", "compiled", "ForceData", "FORCE_SIGNATURE"]
+__all__ = ["Force", "piecewise", "feedback", "damper", "compiled", "ForceData", "kernels_for"]
 
 # the bits of ForceData.kind (kernels/forces.py)
 _HOLD, _LINEAR, _FEEDBACK, _CALLABLE = 1, 2, 4, 8
@@ -41,29 +43,16 @@ class ForceData(NamedTuple):
     damping: np.ndarray     # (K, n, n)
 
 
-def _signature():
-    from numba import types
-    return types.void(types.float64, types.float64[::1], types.float64[::1], types.float64[::1])
+def kernels_for(mech, force):
+    """The compiled kernels that run ``force``: the model's cached module, or — for a force with a
+    compiled callable — the integrator kernels compiled again with the callable bound
+    (``mechanics.codegen.kernel_variant``; once per process and callable)."""
+    if force is None or force.function is None:
+        return mech.kernels
+    from ..mechanics.codegen import kernel_variant
 
-
-#: the signature of a compiled callable force: f(t, x, xdot, out) writes Q into out
-FORCE_SIGNATURE = "void(float64, float64[::1], float64[::1], float64[::1])"
-
-_NONE_FN = None
-
-
-def _no_function():
-    """The compiled placeholder passed when a force has no callable part (never called)."""
-    global _NONE_FN
-    if _NONE_FN is None:
-        from numba import cfunc
-
-        @cfunc(_signature(), cache=True)
-        def none(t, x, v, out):  # pragma: no cover - compiled
-            for i in range(out.shape[0]):
-                out[i] = 0.0
-        _NONE_FN = none
-    return _NONE_FN
+    f = force.function
+    return kernel_variant(mech.kernels, ("force_callable", id(f)), {"force_callable": f, "_keep": f})
 
 
 def _matrix(name, v, n, where):
@@ -152,28 +141,6 @@ class Force:
             d.update(function=f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__qualname__', repr(fn))}")
         return d
 
-    def compiled_function(self):
-        """The callable as a first-class compiled function (one loop serves every callable)."""
-        if self.function is None:
-            return _no_function()
-        return _as_cfunc(self.function)
-
-
-_CFUNCS: dict = {}
-
-
-def _as_cfunc(f):
-    from numba import cfunc
-    from numba.core.ccallback import CFunc
-
-    if isinstance(f, CFunc):
-        return f
-    key = id(f)
-    if key not in _CFUNCS:
-        py = getattr(f, "py_func", f)
-        _CFUNCS[key] = (f, cfunc(_signature())(py))
-    return _CFUNCS[key][1]
-
 
 def stack(forces, n: int) -> ForceData:
     """One ForceData for K members (one Force each; None: no force). Members with samples must
@@ -187,7 +154,7 @@ def stack(forces, n: int) -> ForceData:
     fns = {id(f.function) for f in forces if f is not None and f.function is not None}
     if len(fns) > 1:
         raise ValueError("simulate_ensemble(force=...): members use different compiled callables; "
-                         "one callable serves the ensemble (give it the member's data through its state)")
+                         "one callable serves the ensemble (vary its gains through feedback or samples)")
     kind = np.zeros(K, dtype=np.int64)
     times = np.zeros((K, m))
     values = np.zeros((K, m, n))
@@ -260,9 +227,11 @@ def damper(model, coefficients: dict) -> Force:
 
 
 def compiled(function, n: int) -> Force:
-    """A compiled callable force ``function(t, x, xdot, out)`` (Numba ``@njit`` or ``@cfunc``
-    with :data:`FORCE_SIGNATURE`) on n coordinates; it writes Q into ``out``."""
-    if not callable(function):
+    """A compiled callable force ``function(t, x, xdot, out)`` (a Numba ``@njit`` function of
+    float t and float64 arrays of length n) on n coordinates; it writes Q into ``out``."""
+    from numba.core.registry import CPUDispatcher
+
+    if not isinstance(function, CPUDispatcher):
         raise ValueError(f"compiled(function={function!r}): expected a Numba @njit function f(t, x, xdot, out)")
     return Force(int(n), function=function)
 

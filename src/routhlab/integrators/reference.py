@@ -25,7 +25,8 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
     out = np.empty(n + 1)
     xq = np.array([0] + list(range(2, n + 1)))
     if force is not None:
-        frc, fn = force.data(1), force.compiled_function()
+        from .forces import kernels_for
+        frc, kf = force.data(1), kernels_for(mech, force)
         Qrow, XDrow, Trow = np.empty((1, n)), np.empty((1, n)), np.empty(1)
 
     def rhs(t, z):
@@ -38,7 +39,7 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
         if force is not None:
             Trow[0] = t
             XDrow[0] = qd[xq]
-            k.force_rows(frc, 0, fn, Trow, x[None, :], XDrow, Qrow)
+            kf.force_rows(frc, 0, Trow, x[None, :], XDrow, Qrow)
             # M q̈ = … + Q on the reduced rows: q̈ += M⁻¹ Q
             Qq = np.zeros(n + 1)
             Qq[xq] = Qrow[0]

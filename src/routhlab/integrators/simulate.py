@@ -18,7 +18,7 @@ import numpy as np
 from ..mechanics.core import mechanics
 from ..model.core import Model, ModelError
 from .base import STATUS, Method
-from .forces import Force
+from .forces import Force, kernels_for
 from .methods import get_method
 from .trajectory import Trajectory, load_trajectory
 
@@ -145,7 +145,7 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
          raise_on_failure):
     """Advance from step ``done``; ``previous``: the derived pieces of the rows already saved
     (a resumed run), ``parts``: how many chunk files the run file already has."""
-    k = mech.kernels
+    k = kernels_for(mech, meta["force"])
     n = mech.model.n
     nsteps, save_every, dt = meta["nsteps"], meta["save_every"], meta["dt"]
     if chunk_steps is None:
@@ -156,7 +156,6 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
     co = m.coefficients
     force = meta["force"]
     frc = force.data(1) if force is not None else Force(n).data(1)
-    fn = force.compiled_function() if force is not None else Force(n).compiled_function()
     nx = n if m.kind == "reduced" else n + 1
     xk, yk = ("x", "y") if m.kind == "reduced" else ("q", "pi")
     nu = state.get("nu", np.zeros(1))
@@ -169,7 +168,7 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
         X, Y, NU, W = np.empty((nrow, nx)), np.empty((nrow, nx)), np.empty(nrow), np.empty(nrow)
         st, step, res, written = integrate(co, state[xk], state[yk], nu, state["acc"], mech.P, meta["p"], done,
                                              dt, steps, save_every, X, Y, NU, W, meta["tol"], meta["max_newton"],
-                                             state["work"], frc, fn)
+                                             state["work"], frc)
         chunk = {xk: X[:written], yk: Y[:written], "work": W[:written]}
         if m.kind == "reduced":
             chunk["nu"] = NU[:written]

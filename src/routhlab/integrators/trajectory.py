@@ -88,8 +88,9 @@ class Trajectory:
         F = np.zeros((nt, n))
         force = meta.get("force")
         if force is not None and nt:
-            k.force_rows(force.data(1), 0, force.compiled_function(), np.ascontiguousarray(cat["time"], dtype=float),
-                         X, XD, F)
+            from .forces import kernels_for
+            kernels_for(mech, force).force_rows(force.data(1), 0, np.ascontiguousarray(cat["time"], dtype=float), X,
+                                                XD, F)
         return {"time": np.asarray(cat["time"], float), "x": X, "xdot": XD, "nu": NU, "nu_dot": NUD, "energy": E,
                 "momentum": MOM, "work": W, "force": F, "rows": rows}
 

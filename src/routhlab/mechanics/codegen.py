@@ -40,7 +40,8 @@ from ..model.core import Model
 from . import scalarstep
 from .printing import python_printer
 
-__all__ = ["cache_dir", "kernel_module", "generate_source", "kernel_sources", "source_location", "CODEGEN_VERSION"]
+__all__ = ["cache_dir", "kernel_module", "kernel_variant", "generate_source", "kernel_sources", "source_location",
+           "CODEGEN_VERSION"]
 
 CODEGEN_VERSION = "29"
 
@@ -53,9 +54,9 @@ _GENERATOR_FILES = ("mechanics/codegen.py", "mechanics/scalarstep.py", "mechanic
 _MARKER = "# ==== routhlab kernel source: "
 
 
-def kernel_sources() -> list[Path]:
+def kernel_sources(dirs=KERNEL_DIRS) -> list[Path]:
     """The generic kernel files, in the order they are compiled."""
-    return [f for d in KERNEL_DIRS for f in sorted((_PACKAGE / d).glob("*.py")) if f.name != "__init__.py"]
+    return [f for d in dirs for f in sorted((_PACKAGE / d).glob("*.py")) if f.name != "__init__.py"]
 
 
 @lru_cache(maxsize=1)
@@ -137,8 +138,8 @@ def point_terms_s(X, V, i, P, p, out):
 TEMPLATE_LINE = "# routhlab: instantiated per scheme"
 
 
-def _kernel_text() -> str:
-    files = [(f, f.read_text()) for f in kernel_sources()]
+def _kernel_text(dirs=KERNEL_DIRS) -> str:
+    files = [(f, f.read_text()) for f in kernel_sources(dirs)]
     # a scheme page is a kernel file that defines <name>_prepare (integrators/kernels/driver.py)
     schemes = sorted({m for _, t in files for m in re.findall(r"^def (\w+)_prepare\(", t, re.M)})
     parts = []
@@ -249,6 +250,24 @@ def generate_source(model: Model, symbolic=None) -> str:
         "",
     ]
     return "\n".join(header) + "\n\n".join(parts) + "\n\n" + _kernel_text()
+
+
+def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/kernels",)) -> ModuleType:
+    """The kernel files of ``dirs`` compiled again beside ``module``'s primitives with some of
+    their globals rebound (``overrides``: e.g. ``force_callable`` = a user's ``@njit`` force), in
+    this process only (not cached: the binding is a Python object). Memoised per ``key``."""
+    variants = module.__dict__.setdefault("_routhlab_variants", {})
+    if key in variants:
+        return variants[key]
+    name = f"{module.__name__}_variant{len(variants)}"
+    mod = ModuleType(name)
+    mod.__dict__.update({k: v for k, v in module.__dict__.items() if k != "_routhlab_variants"})
+    mod.__name__ = name
+    src = _kernel_text(dirs).replace("cache=True", "cache=False")
+    exec(compile(src, f"<routhlab kernels: {name}>", "exec"), mod.__dict__)
+    mod.__dict__.update(overrides)      # after the files: their placeholders are replaced
+    variants[key] = mod
+    return mod
 
 
 def kernel_module(model: Model, symbolic=None) -> ModuleType:

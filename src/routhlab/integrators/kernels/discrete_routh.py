@@ -24,8 +24,8 @@ if TYPE_CHECKING:
     from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, NUD0, PT, QV0, QVM, RR, SC_, XW, geometry
 
 
-@njit(cache=True, nogil=True)
-def discrete_routh_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def discrete_routh_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     xw = ws.vec[XW]
     periodic_reduce(x, xw)
@@ -34,12 +34,13 @@ def discrete_routh_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return 0
 
 
-@njit(cache=True, nogil=True)
-def discrete_routh_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def discrete_routh_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     pt = ws.vec[PT]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     ws.scal[NUD0] = velocity_terms(v, 0, p, M, dM, dV, h, dh, A, dA, g, pt)
-    ws.scal[QV0] = force_at(frc, k, fn, t, x, 0.0, v, 0, ws)
+    if frc.kind[k] != 0:
+        ws.scal[QV0] = force_at(frc, k, t, x, 0.0, v, 0, ws)
     Q, G, sc = ws.fvec[FQ], ws.big[G_], ws.big[SC_]
     for i in range(N):
         G[i] = pt[i] - dt * (pt[N + i] + Q[i]) - y[i]
@@ -47,8 +48,8 @@ def discrete_routh_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return scaled_max(G, sc, N)
 
 
-@njit(cache=True, nogil=True)
-def discrete_routh_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def discrete_routh_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
     h, dh, dA = ws.pmat[0, H_], ws.dh[0], ws.pmat[0, DA_]
     J, Qv = ws.mat[JM], ws.mat[QVM]
     for a in range(N):
@@ -65,8 +66,8 @@ def discrete_routh_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return True
 
 
-@njit(cache=True, nogil=True)
-def discrete_routh_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def discrete_routh_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
     if not cholesky(ws.pmat[0, H_], ws.mat[LUM], 1e-10):
         return 2
     nu[0] += dt * ws.scal[NUD0]

@@ -34,63 +34,70 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
 
 
 @njit(cache=True, nogil=True)
-def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, fn, ws):
+def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, ws):
     """Solve the scheme's discrete Euler–Lagrange equations for its unknowns v (updated in
     place; on entry the start). Returns (status, iterations, residual): status 0 converged,
     1 no convergence in maxit iterations (or a singular Newton matrix), 2 singular metric,
     3 non-finite residual. On success ws holds the terms at the solution (for ``finish``)."""
     ws.scal[FRESH] = 1.0
-    st = SCHEME_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws)
+    st = SCHEME_prepare(co, x, y, t, P, p, dt, v, frc, k, ws)
     if st != 0:
         return st, 0, np.inf
     prev = np.inf
     res = np.inf
     for it in range(maxit):
-        res = SCHEME_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws)
+        res = SCHEME_residual(co, x, y, t, P, p, dt, v, frc, k, ws)
         if not np.isfinite(res):
             return 3, it, res
         if converged(res, prev, tol):
             return 0, it, res
         prev = res
-        if not SCHEME_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+        if not SCHEME_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
             return 1, it, res
     return 1, maxit, res
 
 
 @njit(cache=True, nogil=True)
-def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, fn, ws):
-    """One step from time t; updates x, y, nu, acc (the work of the force) and work (the
-    unknowns' start) in place only on success. Returns (status, iterations, residual)."""
-    if SCALAR and frc.kind[k] == 0:
-        st, it, res = SCHEME_fast(x, y, nu, P, p, dt, tol, maxit, work)
-        if st >= 0:     # −1: no fast kernel, or a small pivot in its unpivoted elimination
-            return st, it, res
-    st, it, res = newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, work, frc, k, fn, ws)
+def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws):
+    """One step from time t by the scheme page; updates x, y, nu, acc (the work of the force)
+    and work (the unknowns' start) in place only on success. Returns (status, iterations,
+    residual)."""
+    st, it, res = newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, work, frc, k, ws)
     if st == 0:
-        st = SCHEME_finish(co, x, y, nu, acc, t, P, p, dt, work, frc, k, fn, ws)
+        st = SCHEME_finish(co, x, y, nu, acc, t, P, p, dt, work, frc, k, ws)
     return st, it, res
 
 
 @njit(cache=True, nogil=True)
-def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, k, fn,
-                   ws):
+def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, k, ws):
     """nsteps steps from step number n0 (time n0·Δt), saving every save_every steps into X, Y,
     NU, W (row 0: the initial state). Returns (status, steps done, residual, rows written); on
-    failure the state and the rows before the failing step are kept."""
+    failure the state and the rows before the failing step are kept. Unforced with N ≤ 4, a step
+    is first tried by the straight-line kernel (``SCHEME_fast``; −1: none, or a small pivot in its
+    unpivoted elimination) — called here, in the loop: through step_SCHEME's entry (a dozen
+    work arrays handed on) the same kernel cost 560 ns instead of 156 (measured)."""
+    fast = SCALAR and frc.kind[k] == 0
     X[0, :] = x
     Y[0, :] = y
     NU[0] = nu[0]
     W[0] = acc[0]
     row = 1
+    left = save_every          # a countdown, not (n + 1) % save_every: an integer division per step
     for n in range(nsteps):
         t = (n0 + n) * dt
         for c in range(co.gammas.shape[0]):
             h = co.gammas[c] * dt
-            st, it, res = step_SCHEME(co, x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, fn, ws)
+            st = -1
+            if fast:
+                st, it, res = SCHEME_fast(x, y, nu, P, p, h, tol, maxit, work)
+            if st < 0:
+                st, it, res = step_SCHEME(co, x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, ws)
             if st != 0:
                 return st, n, res, row
             t += h
-        if (n + 1) % save_every == 0:
+        left -= 1
+        if left == 0:
+            left = save_every
             X[row, :] = x
             Y[row, :] = y
             NU[row] = nu[0]
@@ -100,15 +107,15 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
 
 
 @njit(cache=True, nogil=True)
-def integrate_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, fn):
+def integrate_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc):
     """A single run: :func:`advance_SCHEME` with its own workspace (member 0 of frc)."""
     ws = workspace(co.b.shape[0])
     return advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc,
-                          np.int64(0), fn, ws)
+                          np.int64(0), ws)
 
 
 @njit(cache=True, parallel=True)
-def ensemble_SCHEME(co, X, Y, NU, ACC, PP, ps, dt, nsteps, tol, maxit, WK, frc, fn, status, fail_step):
+def ensemble_SCHEME(co, X, Y, NU, ACC, PP, ps, dt, nsteps, tol, maxit, WK, frc, status, fail_step):
     """K independent runs in parallel (numba prange), each by :func:`advance_SCHEME` exactly as
     a single run: row k of X, Y, NU (K, 1), ACC (K, 1), WK holds member k's state (updated in
     place), PP[k] its parameters (read-only, as a single run's), ps[k] its momentum, member k of
@@ -124,6 +131,6 @@ def ensemble_SCHEME(co, X, Y, NU, ACC, PP, ps, dt, nsteps, tol, maxit, WK, frc, 
         NUs = np.empty(1)
         Ws = np.empty(1)
         st, n, res, row = advance_SCHEME(co, X[k], Y[k], NU[k], ACC[k], PP[k], ps[k], np.int64(0), dt, nsteps,
-                                         nsteps + 1, Xs, Ys, NUs, Ws, tol, maxit, WK[k], frc, k, fn, ws)
+                                         nsteps + 1, Xs, Ys, NUs, Ws, tol, maxit, WK[k], frc, k, ws)
         status[k] = st
         fail_step[k] = n

@@ -1,7 +1,13 @@
 """Generalised forces on the reduced coordinates, evaluated inside the schemes (compiled in
 each model's module). The data come from ``routhlab.integrators.forces.Force``: per ensemble
 member k, open-loop samples (held or linear), linear feedback −K(x − x_ref) − D ẋ, and a
-compiled callable, summed."""
+compiled callable, summed.
+
+The callable is the global ``force_callable``: here a placeholder (zero). A run with a user's
+callable compiles these kernel files again with ``force_callable`` bound to it (not cached:
+``mechanics.codegen.kernel_variant``), so it is a direct, inlinable call — a first-class
+function argument instead cost ~40 ns on entry of every function that handed it on (measured:
+gauss8 twice as slow per orbit)."""
 
 from typing import TYPE_CHECKING
 
@@ -15,11 +21,18 @@ if TYPE_CHECKING:
 HOLD = 1        # piecewise-constant samples
 LINEAR = 2      # piecewise-linear samples
 FEEDBACK = 4    # −K (x − x_ref) − D ẋ
-CALLABLE = 8    # fn(t, x, ẋ, out)
+CALLABLE = 8    # force_callable(t, x, ẋ, out)
 
 
 @njit(cache=True, nogil=True)
-def force(frc, k, fn, t, x, v, Q, Qx, Qv, tmp):
+def force_callable(t, x, v, out):
+    """The placeholder of a user's compiled force (never called: no CALLABLE bit without one)."""
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def force(frc, k, t, x, v, Q, Qx, Qv, tmp):
     """Q(t, x, v) of member k into Q and its exact derivatives ∂Q/∂x, ∂Q/∂v (the callable's
     are not known: its part enters the residual exactly and the Newton matrix not at all)."""
     kind = frc.kind[k]
@@ -66,13 +79,13 @@ def force(frc, k, fn, t, x, v, Q, Qx, Qv, tmp):
                 Qv[i, j] = -D[i, j]
             Q[i] -= s
     if kind & CALLABLE:
-        fn(t, x, v, tmp)
+        force_callable(t, x, v, tmp)
         for i in range(N):
             Q[i] += tmp[i]
 
 
 @njit(cache=True, nogil=True)
-def force_at(frc, k, fn, t, x, cv, v, o, ws):
+def force_at(frc, k, t, x, cv, v, o, ws):
     """The force at the point x + cv·v and time t, the velocity v being V[o:o+N], into the
     rows FQ of ws.fvec and QX, QVM of ws.mat; the unreduced point (angles as stored, not reduced modulo 2π), so
     feedback sees what the trajectory shows. Returns Q·v. Without a force nothing is written:
@@ -85,7 +98,7 @@ def force_at(frc, k, fn, t, x, cv, v, o, ws):
     for i in range(N):
         xf[i] = x[i] + cv * v[o + i]
         vf[i] = v[o + i]
-    force(frc, k, fn, t, xf, vf, Q, ws.mat[QX], ws.mat[QVM], ws.fvec[FT])
+    force(frc, k, t, xf, vf, Q, ws.mat[QX], ws.mat[QVM], ws.fvec[FT])
     s = 0.0
     for i in range(N):
         s += Q[i] * v[o + i]
@@ -93,13 +106,13 @@ def force_at(frc, k, fn, t, x, cv, v, o, ws):
 
 
 @njit(cache=True, nogil=True)
-def force_rows(frc, k, fn, T, X, XD, out):
+def force_rows(frc, k, T, X, XD, out):
     """The force at saved rows (t, x, ẋ), for the run file."""
     Qx = np.empty((N, N))
     Qv = np.empty((N, N))
     tmp = np.empty(N)
     q = np.empty(N)
     for r in range(X.shape[0]):
-        force(frc, k, fn, T[r], X[r], XD[r], q, Qx, Qv, tmp)
+        force(frc, k, T[r], X[r], XD[r], q, Qx, Qv, tmp)
         for i in range(N):
             out[r, i] = q[i]

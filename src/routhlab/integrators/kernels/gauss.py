@@ -29,8 +29,8 @@ if TYPE_CHECKING:
                            SJ, VM, VN_, XW, geometry)
 
 
-@njit(cache=True, nogil=True)
-def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     """The simplified-Newton blocks at the predicted mean stage point; the metric test."""
     s = co.b.shape[0]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
@@ -51,7 +51,8 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     potential_d2(m, P, ws.mat[D2V])
     rx_jacobian(M, dM, ws.d2M, ws.mat[D2V], p, vm, S, ws.vec[AJV])
     skew_c(p, vm, dh, dA, Kc)
-    force_at(frc, k, fn, t + 0.5 * dt, x, 0.5 * dt, vm, 0, ws)
+    if frc.kind[k] != 0:
+        force_at(frc, k, t + 0.5 * dt, x, 0.5 * dt, vm, 0, ws)
     for q in range(co.lam.shape[0]):     # the inverse of each block h + dt λK − dt²λ²S
         lr = dt * co.lam[q, 0]
         li = dt * co.lam[q, 1]
@@ -68,8 +69,8 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return 0
 
 
-@njit(cache=True, nogil=True)
-def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     s = co.b.shape[0]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
     st, xw, m, Q = ws.vec[PT], ws.vec[XW], ws.vec[MP], ws.fvec[FQ]
@@ -88,7 +89,7 @@ def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
         if frc.kind[k] != 0:
             for a in range(N):      # the stage point with the angles as stored, for the force
                 m[a] -= xw[a] - x[a]
-            ws.sv[QVS, i] = force_at(frc, k, fn, t + co.c[i] * dt, m, 0.0, v, i * N, ws)
+            ws.sv[QVS, i] = force_at(frc, k, t + co.c[i] * dt, m, 0.0, v, i * N, ws)
         for a in range(N):
             G[i * N + a] = st[a] - y[a]
             RX[i, a] = st[N + a] + Q[a]
@@ -113,8 +114,8 @@ def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return scaled_max(G, sc, s * N)
 
 
-@njit(cache=True, nogil=True)
-def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
     """δ = Σ_blocks w Re(T[:, k] ⊗ B_k⁻¹ Σ_i T⁻¹[k, i] F_i)."""
     s = co.b.shape[0]
     F = ws.big[G_]
@@ -146,8 +147,8 @@ def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return True
 
 
-@njit(cache=True, nogil=True)
-def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
     """The compensated update (Kahan; Hairer, McLachlan & Razakarivony 2008) and the next
     start: the stage polynomial extrapolated to the next nodes."""
     s = co.b.shape[0]

@@ -24,21 +24,22 @@ if TYPE_CHECKING:
                            geometry)
 
 
-@njit(cache=True, nogil=True)
-def midpoint_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def midpoint_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     periodic_reduce(x, ws.vec[XW])
     return 0
 
 
-@njit(cache=True, nogil=True)
-def midpoint_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def midpoint_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     c = 0.5 * dt
     xw, m, pt = ws.vec[XW], ws.vec[MP], ws.vec[PT]
     for i in range(N):
         m[i] = xw[i] + c * v[i]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
     ws.scal[NUD0] = point_terms(m, v, 0, P, p, pt, M, dM, dV, h, dh, A, dA, g)
-    ws.scal[QV0] = force_at(frc, k, fn, t + c, x, c, v, 0, ws)
+    if frc.kind[k] != 0:
+        ws.scal[QV0] = force_at(frc, k, t + c, x, c, v, 0, ws)
     Q, G, sc = ws.fvec[FQ], ws.big[G_], ws.big[SC_]
     for i in range(N):
         G[i] = pt[i] - c * (pt[N + i] + Q[i]) - y[i]
@@ -46,8 +47,8 @@ def midpoint_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return scaled_max(G, sc, N)
 
 
-@njit(cache=True, nogil=True)
-def midpoint_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def midpoint_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
     m = ws.vec[MP]
     S, Kc, J, Qx, Qv = ws.mat[SJ], ws.mat[KC], ws.mat[JM], ws.mat[QX], ws.mat[QVM]
@@ -67,8 +68,8 @@ def midpoint_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return True
 
 
-@njit(cache=True, nogil=True)
-def midpoint_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def midpoint_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
     if not cholesky(ws.pmat[1, H_], ws.mat[LUM], 1e-10):     # h at the last midpoint
         return 2
     nu[0] += dt * ws.scal[NUD0]

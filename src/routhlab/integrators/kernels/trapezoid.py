@@ -25,8 +25,8 @@ if TYPE_CHECKING:
     from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, MP, NUD0, NUD1, PT, PT0, QV0, QVM, RR, SC_, XW, geometry
 
 
-@njit(cache=True, nogil=True)
-def trapezoid_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def trapezoid_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     xw = ws.vec[XW]
     periodic_reduce(x, xw)
@@ -35,12 +35,13 @@ def trapezoid_prepare(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return 0 if cholesky(h, ws.mat[LUM], 1e-10) else 2
 
 
-@njit(cache=True, nogil=True)
-def trapezoid_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def trapezoid_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     a, b, xw, m = ws.vec[PT0], ws.vec[PT], ws.vec[XW], ws.vec[MP]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     ws.scal[NUD0] = velocity_terms(v, 0, p, M, dM, dV, h, dh, A, dA, g, a)
-    ws.scal[QV0] = force_at(frc, k, fn, t, x, 0.0, v, 0, ws)
+    if frc.kind[k] != 0:
+        ws.scal[QV0] = force_at(frc, k, t, x, 0.0, v, 0, ws)
     for i in range(N):
         m[i] = xw[i] + dt * v[i]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
@@ -52,8 +53,8 @@ def trapezoid_residual(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return scaled_max(G, sc, N)
 
 
-@njit(cache=True, nogil=True)
-def trapezoid_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def trapezoid_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
     h0, dh0, dA0 = ws.pmat[0, H_], ws.dh[0], ws.pmat[0, DA_]
     h1, dh1, dA1 = ws.pmat[1, H_], ws.dh[1], ws.pmat[1, DA_]
     J, Qv = ws.mat[JM], ws.mat[QVM]
@@ -73,11 +74,13 @@ def trapezoid_correct(co, x, y, t, P, p, dt, v, frc, k, fn, ws):
     return True
 
 
-@njit(cache=True, nogil=True)
-def trapezoid_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def trapezoid_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
     if not cholesky(ws.pmat[1, H_], ws.mat[LUM], 1e-10):      # h at x₁
         return 2
-    q1v = force_at(frc, k, fn, t + dt, x, dt, v, 0, ws)        # Q₁ replaces Q₀ in the force row
+    q1v = 0.0
+    if frc.kind[k] != 0:
+        q1v = force_at(frc, k, t + dt, x, dt, v, 0, ws)    # Q₁ replaces Q₀ in the force row
     nu[0] += 0.5 * dt * (ws.scal[NUD0] + ws.scal[NUD1])
     acc[0] += 0.5 * dt * (ws.scal[QV0] + q1v)
     a, b, Q = ws.vec[PT0], ws.vec[PT], ws.fvec[FQ]

@@ -22,8 +22,8 @@ if TYPE_CHECKING:
     from .workspace import D2V, DV_, DVP, FQ, G_, LQ, LQS, MP, QV0, QVM, QX, RR, SC_, SJ, WX, XR, XW
 
 
-@njit(cache=True, nogil=True)
-def unreduced_prepare(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def unreduced_prepare(co, q, pi, t, P, p, dt, w, frc, k, ws):
     xq = ws.vec[XR]
     for i in range(N):
         xq[i] = q[XQ[i]]          # the reduced part of q as stored (for the force)
@@ -31,8 +31,8 @@ def unreduced_prepare(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
     return 0
 
 
-@njit(cache=True, nogil=True)
-def unreduced_residual(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def unreduced_residual(co, q, pi, t, P, p, dt, w, frc, k, ws):
     M, dM, dV = ws.M[1], ws.dM[1], ws.pvec[1, DVP]
     xw, m, wx, lq, lqs = ws.vec[XW], ws.vec[MP], ws.vec[WX], ws.vec[LQ], ws.vec[LQS]
     c = 0.5 * dt
@@ -42,7 +42,8 @@ def unreduced_residual(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
     metric(m, P, M)
     metric_d1(m, P, dM)
     potential_d1(m, P, dV)
-    ws.scal[QV0] = force_at(frc, k, fn, t + c, ws.vec[XR], c, wx, 0, ws)
+    if frc.kind[k] != 0:
+        ws.scal[QV0] = force_at(frc, k, t + c, ws.vec[XR], c, wx, 0, ws)
     Q, G, sc = ws.fvec[FQ], ws.big[G_], ws.big[SC_]
     for i in range(NQ):
         lq[i] = 0.0
@@ -65,8 +66,8 @@ def unreduced_residual(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
     return scaled_max(G, sc, NQ)
 
 
-@njit(cache=True, nogil=True)
-def unreduced_correct(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def unreduced_correct(co, q, pi, t, P, p, dt, w, frc, k, ws):
     M, dM = ws.M[1], ws.dM[1]
     m, H, S, Qx, Qv = ws.vec[MP], ws.mat[D2V], ws.mat[SJ], ws.mat[QX], ws.mat[QVM]
     potential_d2(m, P, H)
@@ -102,8 +103,8 @@ def unreduced_correct(co, q, pi, t, P, p, dt, w, frc, k, fn, ws):
     return True
 
 
-@njit(cache=True, nogil=True)
-def unreduced_finish(co, q, pi, nu, acc, t, P, p, dt, w, frc, k, fn, ws):
+@njit(cache=True, nogil=True, inline='always')
+def unreduced_finish(co, q, pi, nu, acc, t, P, p, dt, w, frc, k, ws):
     acc[0] += dt * ws.scal[QV0]
     lq = ws.vec[LQ]
     for i in range(NQ):

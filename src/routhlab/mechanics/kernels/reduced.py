@@ -166,7 +166,7 @@ def momentum_system(x, P, p, F, J):
 # 2 singular metric, 3 non-finite state.
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline='always')
 def schur_terms(M, dM, dV, p, h, dh, A, dA, g):
     """From M, its first derivatives and grad V at one point: h, dh[k] = ∂h/∂x_k, A,
     dA[i, k] = ∂A_i/∂x_k and grad V_p (the Schur complement of M in g_νν and its derivatives)."""
@@ -343,7 +343,7 @@ def point_workspace():
             np.empty(N), np.empty((N, N)), np.empty(N))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline='always')
 def point_terms(X, V, i, P, p, out, M, dM, dV, h, dh, A, dA, g):
     """The terms of the reduced Lagrangian at one point X with velocity v = V[i·N:(i+1)·N]
     (see :func:`velocity_terms`); fills M, ∂M, ∇V, h, ∂h, A, ∂A, ∇V_p at X. Returns the
@@ -353,7 +353,7 @@ def point_terms(X, V, i, P, p, out, M, dM, dV, h, dh, A, dA, g):
     return velocity_terms(V, i * N, p, M, dM, dV, h, dh, A, dA, g, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline='always')
 def velocity_terms(V, o, p, M, dM, dV, h, dh, A, dA, g, out):
     """From the geometry at one point and the velocity v = V[o:o+N], what every reduced scheme
     builds its residual from: out[:N] = h v + pA (the momentum), out[N:2N] = R_x = ½ v·∂h·v +
