@@ -59,6 +59,8 @@ def main():
     simulate(MODEL, X0, XD0, nu_dot0=ND0, t_end=10 * dt, dt=dt, method="gauss12")        # compile / load
     simulate(MODEL, X0, XD0, nu_dot0=ND0, t_end=10 * dt, dt=dt, method="midpoint")
     with tempfile.TemporaryDirectory() as d:
+        # a first file written in the process imports xarray (~1.2 s, once): not a cost of the run
+        simulate(MODEL, X0, XD0, nu_dot0=ND0, t_end=10 * dt, dt=dt, method="gauss12", out=Path(d) / "warm.nc")
         kw = dict(nu_dot0=ND0, t_end=orbits * spo * dt, dt=dt, method="gauss12", save_every=spo)
         tm, mem = timed(lambda: simulate(MODEL, X0, XD0, **kw))
         tf, fil = timed(lambda: simulate(MODEL, X0, XD0, out=Path(d) / "long.nc", **kw))

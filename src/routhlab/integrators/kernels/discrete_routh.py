@@ -16,11 +16,11 @@ from typing import TYPE_CHECKING
 from numba import njit
 
 if TYPE_CHECKING:
-    from ...mechanics.kernels.linalg import cholesky, lu_solve
+    from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, schur_terms, velocity_terms
     from ...mechanics.primitives import step_discrete_routh_s, N, midpoint_base_terms
     from .forces import force_at
-    from .newton import scaled_max
+    from .newton import newton_correction, scaled_max
     from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, NUD0, PT, QV0, QVM, RR, SC_, XW, geometry
 
 
@@ -58,12 +58,7 @@ def discrete_routh_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
             for l in range(N):
                 c += dh[a, j, l] * v[l]
             J[a, j] = h[a, j] - dt * (c + Qv[a, j])
-    dv = ws.big[DV_]
-    if not lu_solve(J, ws.big[G_], dv, ws.mat[LUM], ws.vec[RR]):
-        return False
-    for i in range(N):
-        v[i] -= dv[i]
-    return True
+    return newton_correction(J, ws.big[G_], ws.big[DV_], ws.mat[LUM], ws.vec[RR], v, N)
 
 
 @njit(cache=True, nogil=True, inline='always')

@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING
 from numba import njit
 
 if TYPE_CHECKING:
-    from ...mechanics.kernels.linalg import cholesky, lu_solve
+    from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, skew_c
     from ...mechanics.primitives import step_midpoint_s, N, metric_d2, potential_d2
     from .forces import force_at
-    from .newton import scaled_max
+    from .newton import newton_correction, scaled_max
     from .workspace import (AJV, D2V, DV_, FQ, G_, H_, JM, KC, LUM, MP, NUD0, PT, QV0, QVM, QX, RR, SC_, SJ, XW,
                            geometry)
 
@@ -60,12 +60,7 @@ def midpoint_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
     for i in range(N):
         for j in range(N):
             J[i, j] = h[i, j] + c * (Kc[i, j] - Qv[i, j]) - c * c * (S[i, j] + Qx[i, j])
-    dv = ws.big[DV_]
-    if not lu_solve(J, ws.big[G_], dv, ws.mat[LUM], ws.vec[RR]):
-        return False
-    for i in range(N):
-        v[i] -= dv[i]
-    return True
+    return newton_correction(J, ws.big[G_], ws.big[DV_], ws.mat[LUM], ws.vec[RR], v, N)
 
 
 @njit(cache=True, nogil=True, inline='always')

@@ -6,7 +6,12 @@ term by term, Δt|Q|), so it is dimensionless and meaningful where a component v
 mass at an apsis has y = m ṙ = 0; dividing by max|y| gave |residual| = 3.5e+282 there).
 """
 
+from typing import TYPE_CHECKING
+
 from numba import njit
+
+if TYPE_CHECKING:
+    from ...mechanics.kernels.linalg import lu_solve
 
 #: the residual counts as converged at a quarter of the tolerance, or at its rounding floor:
 #: within FLOOR_WINDOW·tol and no longer falling by STALL (10 %). Stopping at tol or at a 2×
@@ -30,3 +35,14 @@ def scaled_max(G, sc, n):
     for i in range(n):
         r = max(r, abs(G[i]) / max(sc[i], 1e-300))
     return r
+
+
+@njit(cache=True, nogil=True, inline='always')
+def newton_correction(J, G, dv, LU, rr, v, n):
+    """v −= J⁻¹G over the first n unknowns (the full-Newton pages' correction); False if J is
+    singular."""
+    if not lu_solve(J, G, dv, LU, rr):
+        return False
+    for i in range(n):
+        v[i] -= dv[i]
+    return True

@@ -17,11 +17,11 @@ from typing import TYPE_CHECKING
 from numba import njit
 
 if TYPE_CHECKING:
-    from ...mechanics.kernels.linalg import cholesky, lu_solve
+    from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, schur_terms, velocity_terms
     from ...mechanics.primitives import N, midpoint_base_terms
     from .forces import force_at
-    from .newton import scaled_max
+    from .newton import newton_correction, scaled_max
     from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, MP, NUD0, NUD1, PT, PT0, QV0, QVM, RR, SC_, XW, geometry
 
 
@@ -66,12 +66,7 @@ def trapezoid_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
                 c1 += dh1[kk, a, j] * v[j]
                 c0 += dh0[a, kk, j] * v[j]
             J[a, kk] = 0.5 * (h0[a, kk] + h1[a, kk] + dt * c1) - 0.5 * dt * (c0 + Qv[a, kk])
-    dv = ws.big[DV_]
-    if not lu_solve(J, ws.big[G_], dv, ws.mat[LUM], ws.vec[RR]):
-        return False
-    for i in range(N):
-        v[i] -= dv[i]
-    return True
+    return newton_correction(J, ws.big[G_], ws.big[DV_], ws.mat[LUM], ws.vec[RR], v, N)
 
 
 @njit(cache=True, nogil=True, inline='always')

@@ -14,11 +14,10 @@ from typing import TYPE_CHECKING
 from numba import njit
 
 if TYPE_CHECKING:
-    from ...mechanics.kernels.linalg import lu_solve
     from ...mechanics.kernels.reduced import periodic_reduce
     from ...mechanics.primitives import NQ, XQ, N, metric, metric_d1, metric_d2, potential_d1, potential_d2
     from .forces import force_at
-    from .newton import scaled_max
+    from .newton import newton_correction, scaled_max
     from .workspace import D2V, DV_, DVP, FQ, G_, LQ, LQS, MP, QV0, QVM, QX, RR, SC_, SJ, WX, XR, XW
 
 
@@ -95,12 +94,7 @@ def unreduced_correct(co, q, pi, t, P, p, dt, w, frc, k, ws):
     for a in range(N):
         for b in range(N):
             J[XQ[a], XQ[b]] -= c * (Qv[a, b] + c * (S[a, b] + Qx[a, b]))
-    dv = ws.big[DV_]
-    if not lu_solve(J, ws.big[G_], dv, ws.matq[1], ws.vec[RR]):
-        return False
-    for i in range(NQ):
-        w[i] -= dv[i]
-    return True
+    return newton_correction(J, ws.big[G_], ws.big[DV_], ws.matq[1], ws.vec[RR], w, NQ)
 
 
 @njit(cache=True, nogil=True, inline='always')
