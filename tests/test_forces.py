@@ -177,6 +177,19 @@ def test_force_arguments_are_checked():
         forces.damper(HINGE, {"r": 0.1})
     with pytest.raises(ValueError, match=r"feedback\(damping=...\): expected an \(3, 3\) matrix or 3 diagonal"):
         forces.feedback(np.eye(3), damping=[1.0, 2.0])
+    with pytest.raises(ValueError, match=r"compiled\(function=.*\): expected a Numba @njit function"):
+        forces.compiled(lambda t, x, v, out: None, 3)
+    held = forces.piecewise([0.0, 1.0], np.zeros((2, 3)))
+    with pytest.raises(ValueError, match=r"Force \+ Force: both have open-loop samples"):
+        held + held
+    # gains on disjoint coordinates combine (a singular summed gain), an inconsistent pair is refused
+    both = forces.feedback(np.diag([0.0, 1.0, 0.0]), [0, 1, 0]) + forces.feedback(np.diag([0.0, 0.0, 2.0]), [0, 0, 3])
+    np.testing.assert_allclose(both.gain @ both.reference, [0.0, 1.0, 6.0])
+    with pytest.raises(ValueError, match=r"feedback references do not combine into one"):
+        forces.feedback(np.diag([0.0, 1.0, 0.0]), [0, 1, 0]) + forces.feedback(np.diag([0.0, -1.0, 0.0]), [0, 0, 0])
+    with pytest.raises(ValueError, match=r"members' sample grids differ in length \[2, 3\]"):
+        simulate_ensemble(HINGE, np.tile(X0, (2, 1)), np.tile(XD0, (2, 1)), nu_dot0=ND0, t_end=0.1, dt=0.1,
+                          force=[held, forces.piecewise([0.0, 1.0, 2.0], np.zeros((3, 3)))])
 
 
 @pytest.mark.parametrize("method", ["midpoint", "trapezoid", "discrete_routh"])

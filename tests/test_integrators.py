@@ -288,6 +288,8 @@ def test_resume_and_method_errors(tmp_path):
         simulate(HINGE, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", out=f, resume=True)
     with pytest.raises(ValueError, match=r"resume=True\): needs an existing out= file"):
         simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, out=tmp_path / "none.nc", resume=True)
+    with pytest.raises(FileNotFoundError, match=r"load_trajectory\('.*none.nc'\): no such run file"):
+        load_trajectory(tmp_path / "none.nc")
     with pytest.raises(ValueError, match=r"Composition\(order=5\): order must be 4, 6 or 8"):
         Composition(5)
     with pytest.raises(ValueError, match=r"ensembles run the reduced methods"):

@@ -99,14 +99,16 @@ class Force:
         gain = sum(f.gain for f in fb) if fb else None
         ref = None
         if fb:
-            # Σ K_i (x − r_i) = K (x − r) with r = K⁻¹ Σ K_i r_i when K is invertible
+            # Σ K_i (x − r_i) = K (x − r) for any r with K r = Σ K_i r_i (gains on disjoint coordinates
+            # give a singular K and still combine)
             total = sum(f.gain @ f.reference for f in fb)
             if len(fb) == 1:
                 ref = fb[0].reference
-            elif np.allclose(total, 0.0):
-                ref = np.zeros(self.n)
             else:
-                ref = np.linalg.solve(gain, total)
+                ref = np.linalg.lstsq(gain, total, rcond=None)[0]
+                if not np.allclose(gain @ ref, total, rtol=1e-12, atol=1e-14 * np.abs(total).max()):
+                    raise ValueError("Force + Force: the feedback references do not combine into one "
+                                     "(Σ K_i x_ref_i is not in the range of Σ K_i); give one feedback(K, x_ref)")
         dm = [f.damping for f in (self, other) if f.damping is not None]
         return Force(self.n, (self if s else other).times, (self if s else other).values,
                      (self if s else other).hold, gain, ref, sum(dm) if dm else None,
@@ -236,24 +238,6 @@ def compiled(function, n: int) -> Force:
     return Force(int(n), function=function)
 
 
-def from_description(d: dict, function=None) -> Force | None:
-    """The :class:`Force` of :meth:`Force.describe` (a callable must be given again)."""
-    if not d:
-        return None
-    n = int(d["n"])
-    f = Force(n)
-    if "times" in d:
-        f = f + piecewise(d["times"], d["values"], d["hold"])
-    if "gain" in d:
-        f = f + feedback(d["gain"], d["reference"])
-    if "damping" in d:
-        f = f + Force(n, damping=np.asarray(d["damping"], dtype=float))
-    if "function" in d:
-        if function is None:
-            raise ValueError(f"the stored run used the compiled force {d['function']}; pass it again as force=")
-        f = f + compiled(function, n)
-    return f
-
-
 def describe(force) -> str:
+    """The run file's ``force`` attribute (what resume compares)."""
     return json.dumps(force.describe() if force is not None else {})

@@ -301,26 +301,14 @@ def ensemble_initial(X0, XD0, PP, nud, mom, use_nud, Y0, ps, E0, rad_min):
 
 @njit(cache=True, parallel=True)
 def ensemble_energy(X, Y, PP, ps, E):
-    """E[k] = ½ zᵀh⁻¹z + V_p, z = y − pA, for every member (NaN where h is singular)."""
+    """E[k] = ½ zᵀh⁻¹z + V_p, z = y − pA, for every member (NaN where h is singular): the
+    arithmetic of :func:`derived_rows`, one member per prange iteration."""
     K = X.shape[0]
     for k in prange(K):
-        h = np.empty((N, N))
-        A = np.empty(N)
-        g = np.empty(N)
-        z = np.empty(N)
-        w = np.empty(N)
-        LU = np.empty((N, N))
-        rr = np.empty(N)
-        Vp = reduced_basic(X[k], PP[k], ps[k], h, A, g)
-        for i in range(N):
-            z[i] = Y[k, i] - ps[k] * A[i]
-        if lu_solve(h, z, w, LU, rr):
-            s = 0.0
-            for i in range(N):
-                s += z[i] * w[i]
-            E[k] = 0.5 * s + Vp
-        else:
-            E[k] = np.nan
+        XD = np.empty((1, N))
+        NUD = np.empty(1)
+        MOM = np.empty(1)
+        derived_rows(X[k:k + 1], Y[k:k + 1], PP[k], ps[k], XD, NUD, E[k:k + 1], MOM)
 
 
 @njit(cache=True, nogil=True, inline='always')
