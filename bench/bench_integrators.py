@@ -235,7 +235,7 @@ def main():
         x = np.array(X0)
         p = mech.momentum(np.insert(x, 1, 0), np.insert(np.array(XD0), 1, ND0))
         y = mech.reduce(p).canonical_momentum(x, np.array(XD0))
-        run, co = m.entry(k), m.coefficients
+        run, co = m.entry(k, forced=True), m.coefficients
         args = lambda n: (co, x.copy(), y.copy(), np.zeros(1), np.zeros(1), mech.P, p, 0, 1e-3, n, n,  # noqa: E731
                           np.empty((2, 3)), np.empty((2, 3)), np.empty(2), np.empty(2), 1e-15, 30, np.array(XD0),
                           zero.data(1))

@@ -9,7 +9,8 @@ import pytest
 import routhlab as rl
 from routhlab.equilibria import EquilibriumError, relative_equilibria
 from routhlab.equilibria.continuation import continue_equilibria, write_csv
-from routhlab.equilibria.hinged_pair import family_closed_forms, paper_comparison
+from routhlab.paper import family_closed_forms
+from routhlab.report.propositions import paper_comparison
 
 EPS = 0.005
 
@@ -286,3 +287,13 @@ def test_fold_at_the_minimum_momentum_of_x2():
     assert min(b.values) >= pmin - 1e-9  # never below the minimum momentum
     for pt in b.points:
         assert pt.momentum**2 == pytest.approx(p2(pt.x[0]), rel=1e-9)
+
+
+def test_paper_labels_follow_the_chart_not_the_model_name():
+    """x1…x5 name the equilibria of any model in the paper's chart (r, α, β) — a hinged pair under
+    another name keeps them — and never a model that only carries the name."""
+    import dataclasses
+    renamed = dataclasses.replace(rl.models.hinged_pair(length=EPS, hinge_mass=0.1), name="my_pair")
+    assert {e.family for e in relative_equilibria(renamed, radius=1.0)} >= {"x1", "x2", "x3"}
+    impostor = dataclasses.replace(rl.models.dumbbell(length=EPS), name="hinged_pair")
+    assert all(e.family[0] in "EF" for e in relative_equilibria(impostor, radius=1.0))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import routhlab as rl
-from routhlab.equilibria.hinged_pair import SECTION7_CASES
+from routhlab.paper import SECTION7_CASES
 from routhlab.integrators import (METHODS, Composition, DiscreteRouth, Force, GaussLegendre, Midpoint, Trapezoid,
                                   get_method, load_trajectory, simulate)
 

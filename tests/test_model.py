@@ -138,3 +138,23 @@ def test_expression_positions_escape_hatch(rng):
         np.testing.assert_allclose(mech.inertia(q), ref.inertia(q), rtol=1e-13, atol=1e-16)
         assert mech.potential(q) == pytest.approx(ref.potential(q), rel=1e-14)
         np.testing.assert_allclose(mech.accelerations(q, qd), ref.accelerations(q, qd), rtol=1e-10)
+
+
+def test_builder_of_recognises_only_models_its_builder_rebuilds(tmp_path):
+    """Continuation and sweeps vary builder keywords; a model that merely borrows a builder's name
+    (written by hand, or edited) must not be rebuilt by that builder — it would silently become
+    another model."""
+    import dataclasses
+
+    from routhlab.model.builders import builder_of, rebuild
+    m = rl.models.hinged_pair(length=0.01, hinge_mass=0.1)
+    assert builder_of(m) is rl.models.hinged_pair
+    m2 = rebuild(m, "hinge_mass", 0.2)
+    assert m2.parameters["hinge_mass"] == 0.2 and m2.key != m.key
+    assert list(rebuild(m, "mass[1]", 2.0).parameters["mass"]) == [1.0, 2.0]
+    impostor = dataclasses.replace(rl.models.dumbbell(length=0.01), name="hinged_pair")
+    assert builder_of(impostor) is None
+    with pytest.raises(ModelError, match=r"'hinged_pair' was not made by a builder.*cannot be varied"):
+        rebuild(impostor, "length", 0.02)
+    with pytest.raises(rl.analysis.SweepError, match="not made by a builder"):
+        rl.analysis.sweep(impostor, [rl.analysis.Param("length", (0.01, 0.02))], out=tmp_path / "a.nc")

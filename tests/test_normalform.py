@@ -227,7 +227,7 @@ def test_taylor_expansion_against_compiled_kernels():
 
 # ----------------------------------------------------------------------------- the paper's cases
 def test_props_7_8_derived():
-    from routhlab.normalform.paper import props_7_8
+    from routhlab.report.propositions import props_7_8
     rows = props_7_8()
     for r in rows:
         assert r["kinds"] == ["elliptic", "nilpotent", "nilpotent"]
@@ -259,7 +259,7 @@ def test_centre_potential_against_direct_minimisation():
 
 
 def test_hinge_mass_limit_is_stable_with_vanishing_frequency():
-    from routhlab.normalform.paper import hinge_mass_limit
+    from routhlab.report.propositions import hinge_mass_limit
     rows = hinge_mass_limit(masses=(1e-2, 1e-3))
     assert all(r["verdict"] == "nonlinearly stable" and r["proved"] for r in rows)
     x1 = [r["shape_frequency"] for r in rows if r["label"] == "x1"]

@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.table import Table
 
 from .model import BUILDERS, Model, ModelError, load_model
+from .paper import DEFAULT_EQUILIBRIUM
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="routhlab: planar multibody spacecraft in central gravity.")
@@ -422,7 +423,7 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
           chunk_size: int = typer.Option(None, "--chunk-size", help="grid points per chunk"),
           resume: bool = typer.Option(False, "--resume", help="skip the chunks already written"),
           mode: str = typer.Option("continuation", "--mode", help="equilibria: continuation | full"),
-          equilibrium: str = typer.Option("x2", "--equilibrium", help="ensemble: the equilibrium perturbed"),
+          equilibrium: str = typer.Option(DEFAULT_EQUILIBRIUM, "--equilibrium", help="ensemble: the equilibrium perturbed"),
           members: int = typer.Option(64, "--members", help="ensemble: perturbations per grid point"),
           orbits: float = typer.Option(100, "--orbits", help="ensemble: orbits integrated"),
           amplitude: float = typer.Option(1e-3, "--amplitude", help="ensemble: perturbation size (scaled)"),

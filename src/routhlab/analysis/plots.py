@@ -7,8 +7,9 @@ import json
 
 import numpy as np
 
+from ..paper import LABELS, PAPER_POINT
+from ..stability.linear import VERDICTS
 from .sweep import grid_of
-from .tasks import LABELS, VERDICTS
 
 COLOURS = {-1: "#ffffff", 0: "#999999", 1: "#d62728", 2: "#2ca02c", 3: "#98df8a", 4: "#1f77b4", 5: "#ff7f0e"}
 
@@ -95,11 +96,6 @@ def plot_ensemble(ds, path=None):
     if path:
         fig.savefig(path, dpi=100)
     return fig
-
-
-#: the paper's parameter point (ε = l/R = 0.005, equal masses, no hinge mass, spring or link mass)
-PAPER_POINT = {"length": 0.005, "hinge_mass": 0.0, "hinge_stiffness": 0.0, "link_mass": 0.0, "mass[1]": 1.0,
-               "length[1]": 0.005, "radius": 1.0, "mu": 1.0}
 
 
 def plot_any(ds, path, label="x1"):

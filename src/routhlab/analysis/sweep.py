@@ -27,8 +27,10 @@ from pathlib import Path
 import numpy as np
 
 from ..model import Model
-from ..model.builders import BUILDERS
-from .tasks import LABELS, TASKS, VERDICTS
+from ..model.builders import BUILDERS, builder_of
+from ..paper import LABELS
+from ..stability.linear import VERDICTS
+from .tasks import TASKS
 
 
 class SweepError(ValueError):
@@ -74,7 +76,7 @@ class Param:
 
 
 def _spec(model: Model) -> dict:
-    if model.name not in BUILDERS:
+    if builder_of(model) is None:
         raise SweepError(f"sweep(model=...): sweeps vary builder keywords, and {model.name!r} was not made by a builder "
                          f"({sorted(BUILDERS)}); write the model file in builder form")
     def plain(v):

@@ -13,18 +13,15 @@ import math
 import numpy as np
 
 from ..equilibria import EquilibriumError, relative_equilibria
-from ..equilibria.continuation import _with
 from ..equilibria.core import analyse_equilibrium
 from ..equilibria.solve import RadiusSystem, MomentumSystem, newton, wrap
 from ..mechanics import mechanics
 from ..model import ModelError
-from ..model.builders import BUILDERS
+from ..model.builders import BUILDERS, with_keyword
+from ..paper import DEFAULT_EQUILIBRIUM, LABELS
+from ..stability.linear import VERDICTS  # verdict codes stored in atlases (−1: no equilibrium in that slot)
 
-#: verdict codes stored in atlases (−1: no equilibrium in that slot)
-VERDICTS = ("singular chart", "unstable", "nonlinearly stable", "stable modulo family", "spectrally stable",
-            "degenerate")
 MAX_EQ = 16
-LABELS = ("x1", "x2", "x3", "x4", "x5")
 
 
 def build_model(spec: dict, point: dict):
@@ -33,7 +30,7 @@ def build_model(spec: dict, point: dict):
     for k, v in point.items():
         if k in ("radius", "momentum"):
             continue
-        kwargs = _with(kwargs, k, float(v))
+        kwargs = with_keyword(kwargs, k, float(v))
     sig = inspect.signature(BUILDERS[spec["builder"]]).parameters
     return BUILDERS[spec["builder"]](**{k: v for k, v in kwargs.items() if k in sig})
 
@@ -162,7 +159,7 @@ def ensemble_chunk(spec: dict, points: list[dict], opts: dict) -> dict:
     segments = int(opts.get("segments", 10))
     per_orbit = int(opts.get("steps_per_orbit", 32))
     amp = float(opts.get("amplitude", 1e-3))
-    label = opts.get("equilibrium", "x2")
+    label = opts.get("equilibrium", DEFAULT_EQUILIBRIUM)
     method = opts.get("method", "midpoint")
     d0 = float(opts.get("shadow_offset", 1e-8))
     K = len(points)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..mechanics.core import ConfigurationError, Mechanics, mechanics
-from ..model.builders import BUILDERS
+from ..model.builders import builder_of, rebuild
 from ..model.core import Model, ModelError
 from .core import RelativeEquilibrium, analyse_equilibrium, relative_equilibria
 from .solve import MomentumSystem, RadiusSystem
@@ -62,8 +62,9 @@ def continuation_parameters(model: Model) -> list[str]:
     numeric builder keywords, and ``name[i]`` for one entry of a pair or list (``mass[1]``: the
     mass ratio of the hinged pair at fixed ``mass[0]``)."""
     names = ["radius", "momentum"]
-    if model.name in BUILDERS:
-        for k in inspect.signature(BUILDERS[model.name]).parameters:
+    fn = builder_of(model)
+    if fn is not None:
+        for k in inspect.signature(fn).parameters:
             if k == "metric":
                 continue
             names.append(k)
@@ -71,21 +72,6 @@ def continuation_parameters(model: Model) -> list[str]:
             if isinstance(v, (list, tuple)):
                 names += [f"{k}[{i}]" for i in range(len(v))]
     return names
-
-
-def _with(params: dict, name: str, value: float) -> dict:
-    """Builder keywords with ``name`` (``key`` or ``key[i]``) set to ``value``."""
-    if name.endswith("]") and "[" in name:
-        key, idx = name[:-1].split("[")
-        seq = params.get(key)
-        if not isinstance(seq, (list, tuple)):
-            seq = [seq, seq]
-        seq = list(seq)
-        seq[int(idx)] = value
-        params[key] = seq
-    else:
-        params[name] = value
-    return params
 
 
 class _Family:
@@ -105,10 +91,7 @@ class _Family:
 
     def _mech(self, lam: float) -> Mechanics:
         if lam not in self._cache:
-            kwargs = _with(dict(self.model.parameters), self.parameter, lam)
-            kwargs = {k: v for k, v in kwargs.items()
-                      if k in inspect.signature(BUILDERS[self.model.name]).parameters}
-            m = BUILDERS[self.model.name](**kwargs)
+            m = rebuild(self.model, self.parameter, lam)
             if m.structure_key != self.model.structure_key:
                 raise ModelError(f"{self.parameter}={lam:g} changes the model's structure (a part appears or "
                                  f"disappears, e.g. a mass or spring that is zero); continue within one structure")
@@ -193,9 +176,7 @@ def continue_equilibria(model: Model, parameter: str, start: float, stop: float,
     a0 = start
     base_model = model
     if parameter not in ("radius", "momentum"):
-        kwargs = _with(dict(model.parameters), parameter, a0)
-        kwargs = {k: v for k, v in kwargs.items() if k in inspect.signature(BUILDERS[model.name]).parameters}
-        base_model = BUILDERS[model.name](**kwargs)
+        base_model = rebuild(model, parameter, a0)
     eqs = relative_equilibria(base_model, **{problem: value})
     fam = _Family(base_model, parameter, problem, value)
     out = []

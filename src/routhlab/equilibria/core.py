@@ -12,6 +12,7 @@ import numpy as np
 
 from ..mechanics.core import Mechanics, mechanics
 from ..model.core import Model, ModelError
+from ..paper import paper_label, uses_paper_labels
 from ..stability.linear import HESSIAN_ZERO_TOL, Stability, linear_stability
 from . import families as fam
 from .solve import MomentumSystem, RadiusSystem, newton, symmetries, wrap
@@ -472,9 +473,7 @@ def _apply(system, S, u):
 
 
 def _default_labeler(model: Model):
-    if model.name.startswith("hinged_pair") and model.coordinates == ("r", "alpha", "beta"):
-        from .hinged_pair import paper_label
-
+    if uses_paper_labels(model.coordinates):
         return paper_label
 
     def generic(model, x, tangent, k):

@@ -61,7 +61,7 @@ class RadiusSystem(_System):
         return np.concatenate([[self.radius], u[:-1]])
 
     def residual(self, u):
-        x = self.mech._config("relative_equilibria", np.ascontiguousarray(self.x(u)))
+        x = self.mech.check_configuration("relative_equilibria", np.ascontiguousarray(self.x(u)))
         F, J = np.empty(self.n), np.empty((self.n, self.n))
         self.mech.kernels.radius_system(x, self.mech.P, float(u[-1]), F, J)
         return F, J
@@ -102,7 +102,7 @@ class MomentumSystem(_System):
         return np.asarray(u, float)
 
     def residual(self, u):
-        x = self.mech._config("relative_equilibria", np.ascontiguousarray(u, dtype=float))
+        x = self.mech.check_configuration("relative_equilibria", np.ascontiguousarray(u, dtype=float))
         F, J = np.empty(self.n), np.empty((self.n, self.n))
         self.mech.kernels.momentum_system(x, self.mech.P, self.p, F, J)
         return F, J

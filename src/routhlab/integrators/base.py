@@ -84,10 +84,11 @@ class Method:
         """Sub-steps (compositions) or collocation stages (Gauss–Legendre)."""
         return int(self.coefficients.b.shape[0]) if self.scheme == "gauss" else len(self.gammas)
 
-    def entry(self, kernels, what: str = "integrate"):
+    def entry(self, kernels, what: str = "integrate", forced: bool = False):
         """The compiled entry point of this method's scheme in a model's kernel module:
-        ``integrate_<scheme>`` (a run) or ``ensemble_<scheme>`` (kernels/driver.py)."""
-        return getattr(kernels, f"{what}_{self.scheme}")
+        ``integrate_<scheme>`` (a run) or ``ensemble_<scheme>`` (kernels/driver.py); with
+        ``forced``, the kernels compiled with the force hooks (``…_<scheme>_forced``)."""
+        return getattr(kernels, f"{what}_{self.scheme}{'_forced' if forced else ''}")
 
     def initial_work(self, xdot) -> np.ndarray:
         """The Newton start the loops carry (part of the resumable state): the velocity, or one

@@ -71,14 +71,14 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     Y0, ps, E0, rmin = np.empty((K, n)), np.empty(K), np.empty(K), np.empty(K)
     bad = np.nonzero(~(X0[:, 0] > 0))[0]
     if bad.size:
-        base._config(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
+        base.check_configuration(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
     use_nud = nud is not None
     k_.ensemble_initial(X0, np.ascontiguousarray(XD0), PP, np.ascontiguousarray(nud if use_nud else np.zeros(K)),
                         np.ascontiguousarray(mom if not use_nud else np.zeros(K)), use_nud, Y0, ps, E0, rmin)
     scale = X0[:, 0] ** 2 + model.extent ** 2
     bad = np.nonzero(~(rmin > 1e-20 * scale))[0]
     if bad.size:                              # the same message as a single run
-        base._config(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
+        base.check_configuration(f"simulate_ensemble(x0[{int(bad[0])}])", X0[int(bad[0])])
     if isinstance(force, (list, tuple)):
         if len(force) != K:
             raise ValueError(f"simulate_ensemble(force=[...]): expected {K} forces, one per member (got {len(force)})")
@@ -94,7 +94,7 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     W = np.ascontiguousarray(m.initial_work(XD0))
     status = np.zeros(K, dtype=np.int64)
     fail = np.zeros(K, dtype=np.int64)
-    m.entry(kern, "ensemble")(m.coefficients, X, Y, NU, ACC, PP, ps, float(dt), nsteps, tol, max_newton, W, frc,
+    m.entry(kern, "ensemble", forced=any(f is not None for f in forces))(m.coefficients, X, Y, NU, ACC, PP, ps, float(dt), nsteps, tol, max_newton, W, frc,
                               status, fail)
     # a failed member keeps its last good state (steps only commit on success): its energy is
     # that state's; only where h itself is singular there is none (NaN, and the status says why)

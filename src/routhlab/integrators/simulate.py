@@ -110,7 +110,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     xd0 = _vec("xdot0", xdot0, n, model.coordinates)
     if (nu_dot0 is None) == (momentum is None):
         raise ValueError("simulate: give exactly one of nu_dot0= or momentum=")
-    mech._config("simulate(x0=...)", x0)
+    mech.check_configuration("simulate(x0=...)", x0)
     y0 = np.empty(n)
     if nu_dot0 is not None:   # p by eq. (47), in the kernel simulate_ensemble uses (bitwise the same runs)
         p, _ = mech.kernels.reduced_initial(x0, xd0, mech.P, float(nu_dot0), 0.0, True, y0)
@@ -152,7 +152,7 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
         chunk_steps = nsteps if out is None else max(save_every, (200_000 // save_every) * save_every)
     chunk_steps = max(save_every, (int(chunk_steps) // save_every) * save_every)
     pieces = [] if previous is None else [previous]
-    integrate = m.entry(k)
+    integrate = m.entry(k, forced=meta["force"] is not None)
     co = m.coefficients
     force = meta["force"]
     frc = force.data(1) if force is not None else Force(n).data(1)

@@ -136,17 +136,42 @@ def point_terms_s(X, V, i, P, p, out):
 #: a kernel file with this line is a template, compiled once per scheme page: every ``SCHEME`` in
 #: it becomes the page's name (integrators/kernels/driver.py)
 TEMPLATE_LINE = "# routhlab: instantiated per scheme"
+#: the flag of the forced kernels (integrators/kernels/forces.py): each scheme page, and the template
+#: for it, is compiled once with FORCED False (``<name>_…``) and once with FORCED True (``<name>_forced_…``)
+FORCED_FLAG = re.compile(r"^(?!\s*from .* import ).*?\bFORCED\b", re.M)
+
+
+def _set_forced(text: str, flag: str) -> str:
+    """``FORCED`` → ``flag`` everywhere but in import lines (the pages import the name for linters)."""
+    while FORCED_FLAG.search(text):
+        text = FORCED_FLAG.sub(lambda m: re.sub(r"\bFORCED\b", flag, m.group(0), count=1), text)
+    return text
+
+
+def _forced_page(name: str, text: str) -> str:
+    """The page's text with FORCED True and each function it defines renamed, ``<name>_x`` to
+    ``<name>_forced_x`` (any other ``f`` to ``f_forced``)."""
+    for fn in re.findall(r"^def (\w+)\(", text, re.M):
+        new = f"{name}_forced_{fn[len(name) + 1:]}" if fn.startswith(name + "_") else f"{fn}_forced"
+        text = re.sub(rf"\b{fn}\b", new, text)
+    return _set_forced(text, "True")
 
 
 def _kernel_text(dirs=KERNEL_DIRS) -> str:
     files = [(f, f.read_text()) for f in kernel_sources(dirs)]
     # a scheme page is a kernel file that defines <name>_prepare (integrators/kernels/driver.py)
-    schemes = sorted({m for _, t in files for m in re.findall(r"^def (\w+)_prepare\(", t, re.M)})
+    pages = {f: m.group(1) for f, t in files if (m := re.search(r"^def (\w+)_prepare\(", t, re.M))}
+    schemes = sorted(pages.values())
     parts = []
     for f, text in files:
         rel = f.relative_to(_PACKAGE.parent).as_posix()
         if TEMPLATE_LINE in text:
-            parts += [f"{_MARKER}{rel} [SCHEME = {sch}]\n{text.replace('SCHEME', sch)}" for sch in schemes]
+            for sch in schemes:
+                for tag, flag in ((sch, "False"), (f"{sch}_forced", "True")):
+                    parts.append(f"{_MARKER}{rel} [SCHEME = {tag}]\n{_set_forced(text.replace('SCHEME', tag), flag)}")
+        elif f in pages:
+            parts.append(f"{_MARKER}{rel}\n{_set_forced(text, 'False')}")
+            parts.append(f"{_MARKER}{rel} [FORCED]\n{_forced_page(pages[f], text)}")
         else:
             parts.append(f"{_MARKER}{rel}\n{text}")
     return "\n".join(parts)

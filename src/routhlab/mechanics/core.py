@@ -115,8 +115,9 @@ class Mechanics:
             raise ValueError(f"{fn}({name}={a.tolist()}): {name} must be finite")
         return a
 
-    def _config(self, fn: str, x: np.ndarray) -> np.ndarray:
-        """Check that x is in the model's domain (r > 0, no mass at the centre)."""
+    def check_configuration(self, fn: str, x: np.ndarray) -> np.ndarray:
+        """x, checked to lie in the model's domain (r > 0, no mass at the centre); ``fn`` names the caller
+        in the ConfigurationError raised otherwise."""
         if not x[0] > 0:
             raise ConfigurationError(f"{fn}: the orbit radius r must be > 0 (got r={float(x[0])!r})")
         rad2 = np.empty(self.kernels.NMASS)
@@ -153,12 +154,12 @@ class Mechanics:
 
     def potential(self, q) -> float:
         """V(q) = −μ Σ mᵢ/|yᵢ| + V_s."""
-        x = self._config("Mechanics.potential", self._xq(self._q("Mechanics.potential", "q", q)))
+        x = self.check_configuration("Mechanics.potential", self._xq(self._q("Mechanics.potential", "q", q)))
         return float(self.kernels.potential(x, self.P))
 
     def potential_gradient(self, q) -> np.ndarray:
         """∂V/∂q (paper eq. 50), length n+1 with a zero ν entry."""
-        x = self._config("Mechanics.potential_gradient", self._xq(self._q("Mechanics.potential_gradient", "q", q)))
+        x = self.check_configuration("Mechanics.potential_gradient", self._xq(self._q("Mechanics.potential_gradient", "q", q)))
         g = np.empty(self.model.n)
         self.kernels.potential_d1(x, self.P, g)
         return np.insert(g, 1, 0.0)
@@ -220,7 +221,7 @@ class Mechanics:
         fn = "Mechanics.accelerations"
         q = self._q(fn, "q", q)
         qd = self._q(fn, "qdot", qdot)
-        x = self._config(fn, self._xq(q))
+        x = self.check_configuration(fn, self._xq(q))
         out = np.empty(self.model.n + 1)
         if not self.kernels.full_accel(x, self.P, qd, out, self.singular_tol):
             self._regular_inertia(fn, q)
@@ -263,7 +264,7 @@ class Reduced:
         return self.mechanics.model
 
     def _xin(self, fn, x):
-        return self.mechanics._config(f"Reduced.{fn}", self.mechanics._x(f"Reduced.{fn}", "x", x))
+        return self.mechanics.check_configuration(f"Reduced.{fn}", self.mechanics._x(f"Reduced.{fn}", "x", x))
 
     def _basic(self, fn, x):
         x = self._xin(fn, x)

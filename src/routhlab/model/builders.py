@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import inspect
 import math
 from typing import Sequence
 
 from .core import Angle, Model, ModelError, PointMass, RigidBody, Segment, TorsionSpring
 
-__all__ = ["hinged_pair", "dumbbell", "chain", "point_mass", "BUILDERS"]
+__all__ = ["hinged_pair", "dumbbell", "chain", "point_mass", "BUILDERS", "with_keyword", "builder_of", "rebuild"]
 
 METRICS = ("lagrangian", "paper")
 
@@ -179,3 +180,44 @@ def point_mass(mass: float = 1.0, mu: float = 1.0) -> Model:
 
 
 BUILDERS = {"hinged_pair": hinged_pair, "dumbbell": dumbbell, "chain": chain, "point_mass": point_mass}
+
+
+def with_keyword(params: dict, name: str, value: float) -> dict:
+    """Builder keywords with ``name`` (``key`` or ``key[i]``) set to ``value``."""
+    if name.endswith("]") and "[" in name:
+        key, idx = name[:-1].split("[")
+        seq = params.get(key)
+        if not isinstance(seq, (list, tuple)):
+            seq = [seq, seq]
+        seq = list(seq)
+        seq[int(idx)] = value
+        params[key] = seq
+    else:
+        params[name] = value
+    return params
+
+
+def builder_of(model: Model):
+    """The builder that made ``model`` — the one named ``model.name`` that rebuilds exactly this model from
+    ``model.parameters`` — or None (a model written by hand or in a file, even one that borrows a builder's
+    name, is not taken for a builder's)."""
+    fn = BUILDERS.get(model.name)
+    if fn is None:
+        return None
+    sig = inspect.signature(fn).parameters
+    try:
+        again = fn(**{k: v for k, v in dict(model.parameters).items() if k in sig})
+    except (ModelError, TypeError, ValueError):
+        return None
+    return fn if again.key == model.key else None
+
+
+def rebuild(model: Model, name: str, value: float) -> Model:
+    """``model`` made again by its builder with keyword ``name`` (``key`` or ``key[i]``) set to ``value``."""
+    fn = builder_of(model)
+    if fn is None:
+        raise ModelError(f"{model.name!r} was not made by a builder ({sorted(BUILDERS)}), so its parameter {name!r} "
+                         f"cannot be varied; build the model with a builder (or a model file in builder form)")
+    sig = inspect.signature(fn).parameters
+    kwargs = with_keyword(dict(model.parameters), name, value)
+    return fn(**{k: v for k, v in kwargs.items() if k in sig})

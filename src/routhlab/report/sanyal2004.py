@@ -21,17 +21,15 @@ from pathlib import Path
 import numpy as np
 
 from ..equilibria import relative_equilibria
-from ..equilibria.hinged_pair import SECTION7_CASES, family_closed_forms, paper_comparison
 from ..integrators import simulate
 from ..mechanics.core import mechanics
 from ..model.builders import hinged_pair
-from ..normalform.paper import POSITIONS as POSITIONS_NF
+from ..paper import EPS, PAPER_RATES, SECTION7_CASES, family_closed_forms
+from ..paper import NORMAL_FORM_POSITIONS as POSITIONS_NF
+from .propositions import hinge_mass_limit, paper_comparison, props_7_8
 
 __all__ = ["reproduce", "errata", "Erratum", "PAPER_RATES"]
 
-EPS = 0.005
-#: §7's scaled equilibrium rates as printed (ν' at ρ = 1, ε = 0.005).
-PAPER_RATES = {"x2": 1.0000375, "x4": 0.9935352, "x1": 0.9925466, "x3": 1.00754715}
 
 
 @dataclass(frozen=True)
@@ -107,7 +105,6 @@ def normal_form_errata(length: float = EPS, hinge_masses=(1e-2, 1e-3, 1e-4), row
     """Props. 7–8 and Corollary 1, decided by the normal-form layer (``rows``: props_7_8's, if computed)."""
     from ..normalform import normal_form
     from ..normalform.expansion import hessian_from_series
-    from ..normalform.paper import hinge_mass_limit, props_7_8
     from ..normalform.poly import Poly, ring
     from ..normalform.stability import corollary1
     out = []
@@ -234,7 +231,6 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
                       "difference": e.orbital_rate - printed})
     result["tables"]["rates"] = rates
     say("normal forms")
-    from ..normalform.paper import props_7_8
     nf_rows = props_7_8(length=EPS)
     result["tables"]["normal_forms"] = [{k: v for k, v in r_.items() if k != "result"} for r_ in nf_rows]
     say("errata")

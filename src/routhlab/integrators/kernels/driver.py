@@ -7,6 +7,8 @@ page's name (``midpoint``, ``gauss``…; a page is a kernel file that defines ``
 ``<name>_residual``, ``<name>_correct``, ``<name>_finish`` and ``<name>_fast``). So each scheme
 gets its own ``integrate_<name>`` and ``ensemble_<name>`` with its functions called directly:
 no run-time dispatch, and a model compiles only the schemes it runs (a cached module holds all).
+Each is instantiated twice: unforced, and with the force hooks of the pages (``FORCED`` True:
+``integrate_<name>_forced``; kernels/forces.py says why the flag is fixed at compile time).
 
 A scheme page supplies ``prepare`` (what is fixed during the step: a geometry, a factored
 simplified-Newton matrix; returns a status), ``residual`` (fills ws.big[G_] and ws.big[SC_],
@@ -29,6 +31,7 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
     from .midpoint import midpoint_finish as SCHEME_finish
     from .midpoint import midpoint_prepare as SCHEME_prepare
     from .midpoint import midpoint_residual as SCHEME_residual
+    from .forces import FORCED
     from .newton import converged
     from .workspace import FRESH, workspace
 
@@ -76,7 +79,8 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
     is first tried by the straight-line kernel (``SCHEME_fast``; −1: none, or a small pivot in its
     unpivoted elimination) — called here, in the loop: through step_SCHEME's entry (a dozen
     work arrays handed on) the same kernel cost 560 ns instead of 156 (measured)."""
-    fast = SCALAR and frc.kind[k] == 0
+    fast = SCALAR and (not FORCED or frc.kind[k] == 0)     # a member without force: as an unforced run
+    gammas = co.gammas
     X[0, :] = x
     Y[0, :] = y
     NU[0] = nu[0]
@@ -85,8 +89,8 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
     left = save_every          # a countdown, not (n + 1) % save_every: an integer division per step
     for n in range(nsteps):
         t = (n0 + n) * dt
-        for c in range(co.gammas.shape[0]):
-            h = co.gammas[c] * dt
+        for c in range(gammas.shape[0]):
+            h = gammas[c] * dt
             st = -1
             if fast:
                 st, it, res = SCHEME_fast(x, y, nu, P, p, h, tol, maxit, work)

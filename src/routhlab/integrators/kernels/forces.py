@@ -18,6 +18,14 @@ if TYPE_CHECKING:
     from ...mechanics.primitives import N
     from .workspace import FQ, FT, FV, FX, QVM, QX
 
+#: Each scheme page and the driver are compiled twice (mechanics/codegen.py): with FORCED False
+#: (the unforced kernels: every ``if FORCED:`` block is gone from the bytecode) and with FORCED True
+#: (``<scheme>_forced_…``, used by runs with a force). A run-time test instead cost every unforced
+#: step: a call that takes the workspace or the force data, written anywhere in a hot function, made
+#: it slower even when never taken (gauss8 residual 430 → 750 ns, measured). The name is only a
+#: placeholder here.
+FORCED = False
+
 HOLD = 1        # piecewise-constant samples
 LINEAR = 2      # piecewise-linear samples
 FEEDBACK = 4    # −K (x − x_ref) − D ẋ

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky, complex_inverse
     from ...mechanics.kernels.reduced import periodic_reduce, rx_jacobian, schur_terms, skew_c
     from ...mechanics.primitives import N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
-    from .forces import force_at
+    from .forces import FORCED, force_at
     from .newton import scaled_max
     from .workspace import (AJV, BS0, BS1, D2V, FQ, FRESH, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX, RS_, RX_, SC_,
                            SJ, VM, VN_, XW, geometry)
@@ -32,14 +32,15 @@ if TYPE_CHECKING:
 @njit(cache=True, nogil=True, inline='always')
 def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     """The simplified-Newton blocks at the predicted mean stage point; the metric test."""
-    s = co.b.shape[0]
+    bw, lam = co.b, co.lam
+    s = bw.shape[0]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
     xw, m, vm = ws.vec[XW], ws.vec[MP], ws.vec[VM]
     periodic_reduce(x, xw)
     for a in range(N):
         sv = 0.0
         for i in range(s):
-            sv += co.b[i] * v[i * N + a]
+            sv += bw[i] * v[i * N + a]
         vm[a] = sv
         m[a] = xw[a] + 0.5 * dt * sv
     midpoint_base_terms(m, P, M, dM, dV)
@@ -51,11 +52,12 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     potential_d2(m, P, ws.mat[D2V])
     rx_jacobian(M, dM, ws.d2M, ws.mat[D2V], p, vm, S, ws.vec[AJV])
     skew_c(p, vm, dh, dA, Kc)
-    if frc.kind[k] != 0:
+    if FORCED:
         force_at(frc, k, t + 0.5 * dt, x, 0.5 * dt, vm, 0, ws)
-    for q in range(co.lam.shape[0]):     # the inverse of each block h + dt λK − dt²λ²S
-        lr = dt * co.lam[q, 0]
-        li = dt * co.lam[q, 1]
+    BR, BI = ws.blocks[0], ws.blocks[1]
+    for q in range(lam.shape[0]):     # the inverse of each block h + dt λK − dt²λ²S
+        lr = dt * lam[q, 0]
+        li = dt * lam[q, 1]
         l2r = lr * lr - li * li
         l2i = 2.0 * lr * li
         for a in range(N):
@@ -64,50 +66,70 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
                 sb = S[a, b] + Qx[a, b]
                 B0[a, b] = h[a, b] + lr * kc - l2r * sb
                 B1[a, b] = li * kc - l2i * sb
-        if not complex_inverse(B0, B1, q, ws.blocks[0], ws.blocks[1]):
+        if not complex_inverse(B0, B1, q, BR, BI):
             return 1
     return 0
 
 
+@njit(cache=True, nogil=True)
+def gauss_forces(co, x, t, dt, v, frc, k, fresh, ws):
+    """The stage forces Q_i = Q(t_i, X_i, V_i), added to the stage terms R_x,i (and their sizes
+    when ``fresh``), with Q_i·V_i in ws.sv[QVS]."""
+    a_, c_ = co.a, co.c
+    s = a_.shape[0]
+    xs, Q, RX, RS, qv = ws.vec[MP], ws.fvec[FQ], ws.stage[RX_], ws.stage[RS_], ws.sv[QVS]
+    for i in range(s):
+        for a in range(N):      # the stage point with the angles as stored (not reduced), for the force
+            acc = 0.0
+            for j in range(s):
+                acc += a_[i, j] * v[j * N + a]
+            xs[a] = x[a] + dt * acc
+        qv[i] = force_at(frc, k, t + c_[i] * dt, xs, 0.0, v, i * N, ws)
+        for a in range(N):
+            RX[i, a] += Q[a]
+            if fresh:
+                RS[i, a] += abs(Q[a])
+
+
 @njit(cache=True, nogil=True, inline='always')
 def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
-    s = co.b.shape[0]
-    st, xw, m, Q = ws.vec[PT], ws.vec[XW], ws.vec[MP], ws.fvec[FQ]
+    a_ = co.a
+    s = a_.shape[0]
+    st, xw, m = ws.vec[PT], ws.vec[XW], ws.vec[MP]
     G, sc, RX, RS = ws.big[G_], ws.big[SC_], ws.stage[RX_], ws.stage[RS_]
-    fresh = ws.scal[FRESH] != 0.0
+    nud, scal = ws.sv[NUDS], ws.scal
+    fresh = scal[FRESH] != 0.0
     for i in range(s):
         for a in range(N):
             acc = 0.0
             for j in range(s):
-                acc += co.a[i, j] * v[j * N + a]
+                acc += a_[i, j] * v[j * N + a]
             m[a] = xw[a] + dt * acc
         # the straight-line stage for N ≤ 4 (the generic point_terms otherwise: codegen binds it); a
         # dead `if SCALAR` branch with the generic one inlined cost 170 ns per residual (measured)
-        ws.sv[NUDS, i] = point_terms_s(m, v, i, P, p, st)
-        if frc.kind[k] != 0:
-            for a in range(N):      # the stage point with the angles as stored, for the force
-                m[a] -= xw[a] - x[a]
-            ws.sv[QVS, i] = force_at(frc, k, t + co.c[i] * dt, m, 0.0, v, i * N, ws)
+        nud[i] = point_terms_s(m, v, i, P, p, st)
         for a in range(N):
             G[i * N + a] = st[a] - y[a]
-            RX[i, a] = st[N + a] + Q[a]
+            RX[i, a] = st[N + a]
         if fresh:
             for a in range(N):
                 sc[i * N + a] = abs(y[a]) + st[2 * N + a]
-                RS[i, a] = st[3 * N + a] + abs(Q[a])
+                RS[i, a] = st[3 * N + a]
+    if FORCED:
+        gauss_forces(co, x, t, dt, v, frc, k, fresh, ws)
     for i in range(s):
         for a in range(N):
             acc = 0.0
             for j in range(s):
-                acc += co.a[i, j] * RX[j, a]
+                acc += a_[i, j] * RX[j, a]
             G[i * N + a] -= dt * acc
     if fresh:     # the scale, from the terms at the start of the step
-        ws.scal[FRESH] = 0.0
+        scal[FRESH] = 0.0
         for i in range(s):
             for a in range(N):
                 sca = 0.0
                 for j in range(s):
-                    sca += abs(co.a[i, j]) * RS[j, a]
+                    sca += abs(a_[i, j]) * RS[j, a]
                 sc[i * N + a] += abs(dt) * sca
     return scaled_max(G, sc, s * N)
 
@@ -115,12 +137,13 @@ def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
 @njit(cache=True, nogil=True, inline='always')
 def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
     """δ = Σ_blocks w Re(T[:, k] ⊗ B_k⁻¹ Σ_i T⁻¹[k, i] F_i)."""
-    s = co.b.shape[0]
+    T, lam = co.t, co.lam
+    s = T.shape[2]
     F = ws.big[G_]
     gz = ws.vec[GZ]
-    BR, BI, T = ws.blocks[0], ws.blocks[1], co.t
-    for q in range(co.lam.shape[0]):
-        w = co.lam[q, 2]
+    BR, BI = ws.blocks[0], ws.blocks[1]
+    for q in range(lam.shape[0]):
+        w = lam[q, 2]
         for a in range(N):          # g = Σ_i T⁻¹[k, i] F_i
             gr = 0.0
             gi = 0.0
@@ -149,14 +172,16 @@ def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
 def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
     """The compensated update (Kahan; Hairer, McLachlan & Razakarivony 2008) and the next
     start: the stage polynomial extrapolated to the next nodes."""
-    s = co.b.shape[0]
+    bw, e_ = co.b, co.e
+    s = bw.shape[0]
     oc = s * N
     RX, Vn = ws.stage[RX_], ws.big[VN_]
+    nud, qv = ws.sv[NUDS], ws.sv[QVS]
     snu = 0.0
     sw = 0.0
     for i in range(s):
-        snu += co.b[i] * ws.sv[NUDS, i]
-        sw += co.b[i] * ws.sv[QVS, i]
+        snu += bw[i] * nud[i]
+        sw += bw[i] * qv[i]
     acc[0] += dt * sw
     d = dt * snu + v[oc + 2 * N]
     t_ = nu[0] + d
@@ -166,8 +191,8 @@ def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
         sx = 0.0
         sy = 0.0
         for i in range(s):
-            sx += co.b[i] * v[i * N + a]
-            sy += co.b[i] * RX[i, a]
+            sx += bw[i] * v[i * N + a]
+            sy += bw[i] * RX[i, a]
         d = dt * sx + v[oc + a]
         t_ = x[a] + d
         v[oc + a] = (x[a] - t_) + d
@@ -180,7 +205,7 @@ def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
         for a in range(N):
             e = 0.0
             for i in range(s):
-                e += co.e[j, i] * v[i * N + a]
+                e += e_[j, i] * v[i * N + a]
             Vn[j * N + a] = e
     for q in range(s * N):
         v[q] = Vn[q]

@@ -1,5 +1,8 @@
-"""The paper's example (§5–6): labels x1…x5, closed forms of the five families, and the
-comparison of Propositions 2–6 with routhlab's verdicts."""
+"""The paper's propositions checked by the library: Props. 2–6 (the verdicts of x1…x5 for the
+printed metric, the physical metric and a hinge-mass regularisation) and Props. 7–8 (the normal
+forms at the degenerate x1, x3) — derived here, with only the paper's claims typed in
+(:mod:`routhlab.paper`).
+"""
 
 from __future__ import annotations
 
@@ -7,71 +10,13 @@ import math
 
 import numpy as np
 
-from .solve import wrap
+from ..equilibria import relative_equilibria
+from ..mechanics import mechanics
+from ..model.builders import hinged_pair
+from ..normalform.stability import nonlinear_stability
+from ..paper import EPS, EQUILIBRIUM_CLAIMS, NORMAL_FORM_CLAIMS, NORMAL_FORM_POSITIONS
 
-__all__ = ["paper_label", "family_closed_forms", "PAPER_CLAIMS"]
-
-
-def paper_label(model, x, tangent, k) -> str:
-    """x1 (α=β=0), x2 (α=0, β=π; x2b for α=π, β=0 when the links differ), x3 (α=β=π),
-    x4 (family α=β, or an isolated point on that line), x5 (β = −α); E…/F… for anything else."""
-    if tangent is None:
-        a, b = float(wrap(x[1])), float(wrap(x[2]))
-        z = lambda v: abs(v) < 1e-6  # noqa: E731
-        pi = lambda v: abs(abs(v) - math.pi) < 1e-6  # noqa: E731
-        if z(a) and z(b):
-            return "x1"
-        if z(a) and pi(b):
-            return "x2"
-        if pi(a) and z(b):
-            return "x2b"
-        if pi(a) and pi(b):
-            return "x3"
-        if abs(float(wrap(a - b))) < 1e-6:      # isolated members of the α = β / α = −β lines (e.g. with
-            return "x4"                          # a hinge mass, which breaks the families into points)
-        if abs(float(wrap(a + b))) < 1e-6:
-            return "x5"
-        return f"E{k + 1}"
-    t = np.asarray(tangent, float)[1:3]
-    t = t / np.linalg.norm(t)
-    if abs(t[0] - t[1]) < 1e-3:
-        return "x4"
-    if abs(t[0] + t[1]) < 1e-3:
-        return "x5"
-    return f"F{k + 1}"
-
-
-def family_closed_forms(label: str, r: float, l: float, m: float = 1.0, mu: float = 1.0, alpha: float = 0.0):
-    """(ω², p²) of the paper's families at hinge radius r (eqs. 59–63 and 77–81), equal tip
-    masses m, massless links of length l, no hinge mass or spring."""
-    if label == "x1":
-        w2 = mu / (r + l) ** 3
-        g = 2 * m * (r + l) ** 2
-    elif label in ("x2", "x2b"):
-        w2 = mu / (2 * r) * (1 / (r + l) ** 2 + 1 / (r - l) ** 2)
-        g = 2 * m * (r**2 + l**2)
-    elif label == "x3":
-        w2 = mu / (r - l) ** 3
-        g = 2 * m * (r - l) ** 2
-    elif label in ("x4", "x5"):
-        d2 = r**2 + l**2 + 2 * r * l * math.cos(alpha)
-        w2 = mu / d2**1.5
-        g = 2 * m * d2
-    else:
-        raise ValueError(f"family_closed_forms: unknown label {label!r}")
-    return w2, w2 * g**2
-
-
-#: What Propositions 2–6 (and 7–8) of the paper claim, with the reason the paper gives.
-PAPER_CLAIMS = {
-    "x1": ("Prop. 2 / Prop. 7", "degenerate (no unstable manifold); nonlinearly (weakly) unstable by the normal form",
-           "K positive semi-definite, Prop. 1 inconclusive"),
-    "x2": ("Prop. 3", "stable", "K positive definite (Prop. 1)"),
-    "x3": ("Prop. 4 / Prop. 8", "degenerate (no unstable manifold); nonlinearly (weakly) unstable by the normal form",
-           "K positive semi-definite, Prop. 1 inconclusive"),
-    "x4": ("Prop. 5", "unstable", "K has a negative eigenvalue (Prop. 1)"),
-    "x5": ("Prop. 6", "unstable", "K has a negative eigenvalue (Prop. 1)"),
-}
+__all__ = ["paper_comparison", "props_7_8", "hinge_mass_limit"]
 
 
 def _category(verdict: str) -> str:
@@ -79,7 +24,7 @@ def _category(verdict: str) -> str:
             "unstable": "unstable", "degenerate": "degenerate", "singular chart": "undefined"}[verdict]
 
 
-def paper_comparison(radius: float = 1.0, length: float = 0.005, hinge_mass: float = 0.1, alpha: float = math.pi / 6):
+def paper_comparison(radius: float = 1.0, length: float = EPS, hinge_mass: float = 0.1, alpha: float = math.pi / 6):
     """Propositions 2–6 against routhlab's verdicts for the paper's metric, the physical metric
     (with the locked rigid model where the chart is singular) and a hinge-mass regularisation.
 
@@ -88,9 +33,6 @@ def paper_comparison(radius: float = 1.0, length: float = 0.005, hinge_mass: flo
     ``agree``, ``agree (other reason)``, ``disagree`` or ``undefined``, with ``why``.
     Every entry is computed here; nothing is typed in except the paper's claims.
     """
-    from ..model.builders import hinged_pair
-    from .core import relative_equilibria
-
     models = {
         "paper": hinged_pair(length=length, metric="paper"),
         "lagrangian": hinged_pair(length=length),
@@ -105,7 +47,7 @@ def paper_comparison(radius: float = 1.0, length: float = 0.005, hinge_mass: flo
         for f in eqs.families:
             found[key][f.label] = f.at(alpha=alpha)
     rows = []
-    for label, (prop, claim, claim_reason) in PAPER_CLAIMS.items():
+    for label, (prop, claim, claim_reason) in EQUILIBRIUM_CLAIMS.items():
         row = {"equilibrium": label, "proposition": prop, "paper_claim": claim, "paper_reason": claim_reason}
         for key in models:
             e = found[key].get(label)
@@ -143,10 +85,55 @@ def paper_comparison(radius: float = 1.0, length: float = 0.005, hinge_mass: flo
     return rows
 
 
-#: The four simulations of the paper's §7 (nondimensional, ε = 0.005): x₀, x'₀, ν'₀.
-SECTION7_CASES = {
-    "x2": ([1.0, 0.0, math.pi], [0.0, 0.01, -0.01], 1.0000375),
-    "x4": ([1.0, math.pi / 6, math.pi / 6], [0.0, 0.01, -0.01], 0.9935352),
-    "x1": ([1.0, 0.01, -0.005], [0.0, 0.0, 0.0], 0.9925466),
-    "x3": ([1.0, math.pi + 0.01, math.pi - 0.005], [0.0, 0.0, 0.0], 1.00754715),
-}
+def _momentum(model, x):
+    """p = ω g_νν at the equilibrium x, ω² = 2 ∂V/∂r / ∂g_νν/∂r (the radial eq. 8)."""
+    mech = mechanics(model)
+    q = np.array([x[0], 0.0, *x[1:]])
+    dV = mech.potential_gradient(q)
+    dM = mech.inertia_derivatives(q)
+    gr = np.array([dV[0]] + list(dV[2:]))
+    gg = dM[:, 1, 1]
+    w2 = 2 * float(gr @ gg) / float(gg @ gg)
+    return math.sqrt(w2) * mech.inertia(q)[1, 1]
+
+
+def props_7_8(radius: float = 1.0, length: float = EPS, order: int = 4) -> list[dict]:
+    """Rows for x₁ and x₃ (paper metric): claim, derived verdict, what is proved, evidence."""
+    model = hinged_pair(length=length, metric="paper")
+    rows = []
+    for label in ("x1", "x3"):
+        x = np.array([radius, *NORMAL_FORM_POSITIONS[label]])
+        p = _momentum(model, x)
+        ns = nonlinear_stability(model, x, p, order)
+        nf = ns.normal_form
+        agree = ns.verdict.startswith("unstable")
+        rows.append({
+            "label": label, "x": x.tolist(), "momentum": p, "claim": NORMAL_FORM_CLAIMS[label],
+            "verdict": ns.verdict, "proved": ns.proved, "reason": ns.reason,
+            "kinds": list(nf.kinds), "frequencies": nf.frequencies.tolist(),
+            "degree_of_resonance": nf.degree_of_resonance(),
+            "centre_leading_form": ns.centre.format() if ns.centre else "",
+            "centre_kind": ns.centre.kind if ns.centre else "",
+            "corollary1": [c.statement for c in ns.corollary1],
+            "corollary1_holds": any(c.hypothesis_holds for c in ns.corollary1),
+            "agreement": ("agree (conclusion), disagree (proof)" if agree else "disagree"),
+            "result": ns,
+        })
+    return rows
+
+
+def hinge_mass_limit(masses=(0.1, 0.01, 1e-3, 1e-4), radius: float = 1.0, length: float = EPS,
+                     order: int = 4) -> list[dict]:
+    """x₁, x₃ of the physical hinged pair with a hinge mass m_h → 0: verdicts and frequencies."""
+    rows = []
+    for mh in masses:
+        model = hinged_pair(length=length, hinge_mass=mh)
+        eqs = relative_equilibria(model, radius=radius)
+        for label in ("x1", "x3"):
+            e = [q for q in eqs if q.family == label][0]
+            ns = nonlinear_stability(model, e.x, e.momentum, order)
+            rows.append({"hinge_mass": mh, "label": label, "verdict": ns.verdict, "proved": ns.proved,
+                         "frequencies": ns.normal_form.frequencies.tolist(),
+                         "shape_frequency": float(np.min(ns.normal_form.frequencies)),
+                         "linear_verdict": e.verdict})
+    return rows
