@@ -25,6 +25,7 @@ chains, and the reduced metric is never differentiated symbolically as a whole.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import json
@@ -157,6 +158,24 @@ def _forced_page(name: str, text: str) -> str:
     return _set_forced(text, "True")
 
 
+#: the option that compiles a function without reference counting (the stepping functions: they
+#: allocate nothing; numba's refcount pruning left an incref/decref pair on every array they
+#: handle, which cost the Trapezoid step 3.3 µs instead of 0.73 and gauss8 7.3 µs instead of 5.0,
+#: measured). A private numba option: where numba does not take it, it is dropped (slower, not wrong).
+NO_NRT = ", _nrt=False"
+
+
+@functools.lru_cache(maxsize=None)
+def _no_nrt_supported() -> bool:
+    import numba
+    import numpy as np
+    try:
+        numba.njit(_nrt=False)(lambda a: a[0])(np.zeros(1))
+        return True
+    except Exception:       # an unknown option (a numba without it)
+        return False
+
+
 def _kernel_text(dirs=KERNEL_DIRS) -> str:
     files = [(f, f.read_text()) for f in kernel_sources(dirs)]
     # a scheme page is a kernel file that defines <name>_prepare (integrators/kernels/driver.py)
@@ -174,7 +193,8 @@ def _kernel_text(dirs=KERNEL_DIRS) -> str:
             parts.append(f"{_MARKER}{rel} [FORCED]\n{_forced_page(pages[f], text)}")
         else:
             parts.append(f"{_MARKER}{rel}\n{text}")
-    return "\n".join(parts)
+    text = "\n".join(parts)
+    return text if _no_nrt_supported() else text.replace(NO_NRT, "")
 
 
 def generate_source(model: Model, symbolic=None) -> str:

@@ -271,8 +271,8 @@ def _emit(S, slot_symbols, lang) -> str:
                 L.append(f"{ind * 2}res = 0.0;")
                 L += [f"{ind * 2}res = fmax(res, fabs(G_{i}) / fmax(sc_{i}, 1e-300));" for i in range(n)]
                 L.append(f"{ind * 2}if (!isfinite(res)) return 3;")
-                L.append(f"{ind * 2}if (res <= 0.25 * tol || (res <= 1e3 * tol && res >= 0.9 * prev)) "
-                         "{ converged = 1; break; }")
+                L.append(f"{ind * 2}if (res <= 0.25 * tol || (res <= 1e3 * tol && res >= 0.9 * prev) "
+                         "|| (res <= tol && res <= 1e-4 * prev)) { converged = 1; break; }")
                 L.append(f"{ind * 2}prev = res;")
         elif kind == "jacobian":
             for _, name, e in st[1]:

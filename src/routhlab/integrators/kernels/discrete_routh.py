@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, schur_terms, velocity_terms
     from ...mechanics.primitives import step_discrete_routh_s, N, midpoint_base_terms
-    from .forces import FORCED, force_at
+    from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, NUD0, PT, QV0, QVM, RR, SC_, XW, geometry
 
@@ -40,7 +40,7 @@ def discrete_routh_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     ws.scal[NUD0] = velocity_terms(v, 0, p, M, dM, dV, h, dh, A, dA, g, pt)
     if FORCED:
-        ws.scal[QV0] = force_at(frc, k, t, x, 0.0, v, 0, ws)
+        ws.scal[QV0] = force_at(t, x, 0.0, v, 0, *member(frc, k, ws))
     Q, G, sc = ws.fvec[FQ], ws.big[G_], ws.big[SC_]
     for i in range(N):
         G[i] = pt[i] - dt * (pt[N + i] + Q[i]) - y[i]

@@ -36,7 +36,7 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
     from .workspace import FRESH, workspace
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, ws):
     """Solve the scheme's discrete Euler–Lagrange equations for its unknowns v (updated in
     place; on entry the start). Returns (status, iterations, residual): status 0 converged,
@@ -60,7 +60,7 @@ def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, ws):
     return 1, maxit, res
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws):
     """One step from time t by the scheme page; updates x, y, nu, acc (the work of the force)
     and work (the unknowns' start) in place only on success. Returns (status, iterations,
@@ -71,7 +71,7 @@ def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws):
     return st, it, res
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, k, ws):
     """nsteps steps from step number n0 (time n0·Δt), saving every save_every steps into X, Y,
     NU, W (row 0: the initial state). Returns (status, steps done, residual, rows written); on
@@ -81,8 +81,9 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
     work arrays handed on) the same kernel cost 560 ns instead of 156 (measured)."""
     fast = SCALAR and (not FORCED or frc.kind[k] == 0)     # a member without force: as an unforced run
     gammas = co.gammas
-    X[0, :] = x
-    Y[0, :] = y
+    for a in range(x.shape[0]):
+        X[0, a] = x[a]
+        Y[0, a] = y[a]
     NU[0] = nu[0]
     W[0] = acc[0]
     row = 1
@@ -102,8 +103,9 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
         left -= 1
         if left == 0:
             left = save_every
-            X[row, :] = x
-            Y[row, :] = y
+            for a in range(x.shape[0]):
+                X[row, a] = x[a]
+                Y[row, a] = y[a]
             NU[row] = nu[0]
             W[row] = acc[0]
             row += 1

@@ -39,19 +39,17 @@ def force_callable(t, x, v, out):
         out[i] = 0.0
 
 
-@njit(cache=True, nogil=True)
-def force(frc, k, t, x, v, Q, Qx, Qv, tmp):
-    """Q(t, x, v) of member k into Q and its exact derivatives ∂Q/∂x, ∂Q/∂v (the callable's
-    are not known: its part enters the residual exactly and the Newton matrix not at all)."""
-    kind = frc.kind[k]
+@njit(cache=True, nogil=True, _nrt=False)
+def force(kind, T, U, K, D, ref, t, x, v, Q, Qx, Qv, tmp):
+    """Q(t, x, v) of one member (its arrays: :func:`member`) into Q and its exact derivatives
+    ∂Q/∂x, ∂Q/∂v (the callable's are not known: its part enters the residual exactly and the
+    Newton matrix not at all)."""
     for i in range(N):
         Q[i] = 0.0
         for j in range(N):
             Qx[i, j] = 0.0
             Qv[i, j] = 0.0
     if kind & (HOLD | LINEAR):
-        T = frc.times[k]
-        U = frc.values[k]
         m = T.shape[0]
         if t <= T[0]:
             for i in range(N):
@@ -76,9 +74,6 @@ def force(frc, k, t, x, v, Q, Qx, Qv, tmp):
                 for i in range(N):
                     Q[i] = (1.0 - w) * U[lo, i] + w * U[hi, i]
     if kind & FEEDBACK:
-        K = frc.gain[k]
-        D = frc.damping[k]
-        ref = frc.ref[k]
         for i in range(N):
             s = 0.0
             for j in range(N):
@@ -92,21 +87,28 @@ def force(frc, k, t, x, v, Q, Qx, Qv, tmp):
             Q[i] += tmp[i]
 
 
-@njit(cache=True, nogil=True)
-def force_at(frc, k, t, x, cv, v, o, ws):
-    """The force at the point x + cv·v and time t, the velocity v being V[o:o+N], into the
-    rows FQ of ws.fvec and QX, QVM of ws.mat; the unreduced point (angles as stored, not reduced modulo 2π), so
-    feedback sees what the trajectory shows. Returns Q·v. Without a force nothing is written:
-    the force rows of ws were created zero (workspace.workspace)."""
-    if frc.kind[k] == 0:
+@njit(cache=True, nogil=True, inline='always')
+def member(frc, k, ws):
+    """Member k's force data and the workspace rows :func:`force_at` writes, as plain arrays
+    (passed on unpacked: a call that takes the force data or the workspace as a tuple cost
+    ~150–250 ns per call site in the hot functions; measured)."""
+    return (frc.kind[k], frc.times[k], frc.values[k], frc.gain[k], frc.damping[k], frc.ref[k], ws.fvec[FX],
+            ws.fvec[FV], ws.fvec[FQ], ws.mat[QX], ws.mat[QVM], ws.fvec[FT])
+
+
+@njit(cache=True, nogil=True, _nrt=False)
+def force_at(t, x, cv, v, o, kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv, tmp):
+    """The force at the point x + cv·v and time t, the velocity v being V[o:o+N], into Q (the row
+    FQ of ws.fvec) and Qx, Qv (rows QX, QVM of ws.mat); the unreduced point (angles as stored, not
+    reduced modulo 2π), so feedback sees what the trajectory shows. Returns Q·v. The member's
+    arrays come from :func:`member`: ``force_at(t, x, cv, v, o, *member(frc, k, ws))``. Without a
+    force nothing is written: the force rows of ws were created zero (workspace.workspace)."""
+    if kind == 0:
         return 0.0
-    xf = ws.fvec[FX]
-    vf = ws.fvec[FV]
-    Q = ws.fvec[FQ]
     for i in range(N):
         xf[i] = x[i] + cv * v[o + i]
         vf[i] = v[o + i]
-    force(frc, k, t, xf, vf, Q, ws.mat[QX], ws.mat[QVM], ws.fvec[FT])
+    force(kind, T, U, K, D, ref, t, xf, vf, Q, Qx, Qv, tmp)
     s = 0.0
     for i in range(N):
         s += Q[i] * v[o + i]
@@ -120,7 +122,9 @@ def force_rows(frc, k, T, X, XD, out):
     Qv = np.empty((N, N))
     tmp = np.empty(N)
     q = np.empty(N)
+    kind, times, values = frc.kind[k], frc.times[k], frc.values[k]
+    gain, damping, ref = frc.gain[k], frc.damping[k], frc.ref[k]
     for r in range(X.shape[0]):
-        force(frc, k, T[r], X[r], XD[r], q, Qx, Qv, tmp)
+        force(kind, times, values, gain, damping, ref, T[r], X[r], XD[r], q, Qx, Qv, tmp)
         for i in range(N):
             out[r, i] = q[i]

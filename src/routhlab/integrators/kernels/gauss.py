@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky, complex_inverse
     from ...mechanics.kernels.reduced import periodic_reduce, rx_jacobian, schur_terms, skew_c
     from ...mechanics.primitives import N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
-    from .forces import FORCED, force_at
+    from .forces import FORCED, force_at, member
     from .newton import scaled_max
     from .workspace import (AJV, BS0, BS1, D2V, FQ, FRESH, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX, RS_, RX_, SC_,
                            SJ, VM, VN_, XW, geometry)
@@ -53,7 +53,7 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     rx_jacobian(M, dM, ws.d2M, ws.mat[D2V], p, vm, S, ws.vec[AJV])
     skew_c(p, vm, dh, dA, Kc)
     if FORCED:
-        force_at(frc, k, t + 0.5 * dt, x, 0.5 * dt, vm, 0, ws)
+        force_at(t + 0.5 * dt, x, 0.5 * dt, vm, 0, *member(frc, k, ws))
     BR, BI = ws.blocks[0], ws.blocks[1]
     for q in range(lam.shape[0]):     # the inverse of each block h + dt λK − dt²λ²S
         lr = dt * lam[q, 0]
@@ -78,13 +78,14 @@ def gauss_forces(co, x, t, dt, v, frc, k, fresh, ws):
     a_, c_ = co.a, co.c
     s = a_.shape[0]
     xs, Q, RX, RS, qv = ws.vec[MP], ws.fvec[FQ], ws.stage[RX_], ws.stage[RS_], ws.sv[QVS]
+    fm = member(frc, k, ws)
     for i in range(s):
         for a in range(N):      # the stage point with the angles as stored (not reduced), for the force
             acc = 0.0
             for j in range(s):
                 acc += a_[i, j] * v[j * N + a]
             xs[a] = x[a] + dt * acc
-        qv[i] = force_at(frc, k, t + c_[i] * dt, xs, 0.0, v, i * N, ws)
+        qv[i] = force_at(t + c_[i] * dt, xs, 0.0, v, i * N, *fm)
         for a in range(N):
             RX[i, a] += Q[a]
             if fresh:

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, skew_c
     from ...mechanics.primitives import step_midpoint_s, N, metric_d2, potential_d2
-    from .forces import FORCED, force_at
+    from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import (AJV, D2V, DV_, FQ, G_, H_, JM, KC, LUM, MP, NUD0, PT, QV0, QVM, QX, RR, SC_, SJ, XW,
                            geometry)
@@ -39,7 +39,7 @@ def midpoint_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
     ws.scal[NUD0] = point_terms(m, v, 0, P, p, pt, M, dM, dV, h, dh, A, dA, g)
     if FORCED:
-        ws.scal[QV0] = force_at(frc, k, t + c, x, c, v, 0, ws)
+        ws.scal[QV0] = force_at(t + c, x, c, v, 0, *member(frc, k, ws))
     Q, G, sc = ws.fvec[FQ], ws.big[G_], ws.big[SC_]
     for i in range(N):
         G[i] = pt[i] - c * (pt[N + i] + Q[i]) - y[i]

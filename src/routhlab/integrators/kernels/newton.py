@@ -14,17 +14,22 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import lu_solve
 
 #: the residual counts as converged at a quarter of the tolerance, or at its rounding floor:
-#: within FLOOR_WINDOW·tol and no longer falling by STALL (10 %). Stopping at tol or at a 2×
-#: stall instead leaves a correlated error: the energy of gauss12 drifted ~1 ulp per 10⁵ orbits
-#: (measured, bench/bench_million_orbits.py)
+#: within FLOOR_WINDOW·tol and no longer falling by STALL (10 %), or within tol after a pass that
+#: cut it by JUMP (a quadratic step from far above: the iterate is at the floor, and one more pass
+#: would only measure it — a full-Newton midpoint step took 2.9 residuals instead of 2.35).
+#: Stopping at tol or at a 2× stall instead leaves a correlated error in the simplified Newton of
+#: the Gauss methods (linear convergence, ~1e-2 per pass, never a JUMP): the energy of gauss12
+#: drifted ~1 ulp per 10⁵ orbits (measured, bench/bench_million_orbits.py)
 FLOOR_WINDOW = 1e3
 STALL = 0.9
+JUMP = 1e-4
 
 
 @njit(cache=True, nogil=True, inline='always')
 def converged(res, prev, tol):
     """The one stopping rule (see FLOOR_WINDOW)."""
-    return res <= 0.25 * tol or (res <= FLOOR_WINDOW * tol and res >= STALL * prev)
+    return res <= 0.25 * tol or (res <= FLOOR_WINDOW * tol and res >= STALL * prev) or (res <= tol and
+                                                                                        res <= JUMP * prev)
 
 
 @njit(cache=True, nogil=True, inline='always')

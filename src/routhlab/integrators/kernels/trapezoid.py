@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, schur_terms, velocity_terms
     from ...mechanics.primitives import N, midpoint_base_terms
-    from .forces import FORCED, force_at
+    from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, MP, NUD0, NUD1, PT, PT0, QV0, QVM, RR, SC_, XW, geometry
 
@@ -41,7 +41,7 @@ def trapezoid_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     ws.scal[NUD0] = velocity_terms(v, 0, p, M, dM, dV, h, dh, A, dA, g, a)
     if FORCED:
-        ws.scal[QV0] = force_at(frc, k, t, x, 0.0, v, 0, ws)
+        ws.scal[QV0] = force_at(t, x, 0.0, v, 0, *member(frc, k, ws))
     for i in range(N):
         m[i] = xw[i] + dt * v[i]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
@@ -75,7 +75,7 @@ def trapezoid_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
         return 2
     q1v = 0.0
     if FORCED:
-        q1v = force_at(frc, k, t + dt, x, dt, v, 0, ws)    # Q₁ replaces Q₀ in the force row
+        q1v = force_at(t + dt, x, dt, v, 0, *member(frc, k, ws))    # Q₁ replaces Q₀ in the force row
     nu[0] += 0.5 * dt * (ws.scal[NUD0] + ws.scal[NUD1])
     acc[0] += 0.5 * dt * (ws.scal[QV0] + q1v)
     a, b, Q = ws.vec[PT0], ws.vec[PT], ws.fvec[FQ]

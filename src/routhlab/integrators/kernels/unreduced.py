@@ -16,7 +16,7 @@ from numba import njit
 if TYPE_CHECKING:
     from ...mechanics.kernels.reduced import periodic_reduce
     from ...mechanics.primitives import NQ, XQ, N, metric, metric_d1, metric_d2, potential_d1, potential_d2
-    from .forces import FORCED, force_at
+    from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import D2V, DV_, DVP, FQ, G_, LQ, LQS, MP, QV0, QVM, QX, RR, SC_, SJ, WX, XR, XW
 
@@ -42,7 +42,7 @@ def unreduced_residual(co, q, pi, t, P, p, dt, w, frc, k, ws):
     metric_d1(m, P, dM)
     potential_d1(m, P, dV)
     if FORCED:
-        ws.scal[QV0] = force_at(frc, k, t + c, ws.vec[XR], c, wx, 0, ws)
+        ws.scal[QV0] = force_at(t + c, ws.vec[XR], c, wx, 0, *member(frc, k, ws))
     Q, G, sc = ws.fvec[FQ], ws.big[G_], ws.big[SC_]
     for i in range(NQ):
         lq[i] = 0.0
