@@ -141,7 +141,8 @@ def test_scalar_discrete_routh_step_is_the_generic_step(which):
     # the terms at one point (Gauss–Legendre stages): scalar kernel = generic (momentum, R_x,
     # the sizes of their terms, ν rate)
     rng = np.random.default_rng(5)
-    pw = k.point_workspace()
+    pw = (np.empty((n + 1, n + 1)), np.empty((n, n + 1, n + 1)), np.empty(n), np.empty((n, n)), np.empty((n, n, n)),
+          np.empty(n), np.empty((n, n)), np.empty(n))     # M, ∂M, ∇V, h, ∂h, A, ∂A, ∇V_p
     for _ in range(20):
         X = x0 + rng.normal(0, 0.05, n) * np.r_[0.1, np.ones(n - 1)]
         V = rng.normal(0, 0.3, 3 * n)

@@ -129,8 +129,7 @@ def step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work):
 
 @njit(cache=True, nogil=True)
 def point_terms_s(X, V, i, P, p, out):
-    M, dM, dV, h, dh, A, dA, g = point_workspace()
-    return point_terms(X, V, i, P, p, out, M, dM, dV, h, dh, A, dA, g)
+    return np.nan           # not generated for N > 4: the pages call the generic point_terms
 """
 
 

@@ -21,8 +21,8 @@ from numba import njit
 
 if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky, complex_inverse
-    from ...mechanics.kernels.reduced import periodic_reduce, rx_jacobian, schur_terms, skew_c
-    from ...mechanics.primitives import N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
+    from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, schur_terms, skew_c
+    from ...mechanics.primitives import SCALAR, N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
     from .forces import FORCED, force_at, member
     from .newton import scaled_max
     from .workspace import (AJV, BS0, BS1, D2V, FQ, FRESH, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX, RS_, RX_, SC_,
@@ -99,6 +99,7 @@ def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     st, xw, m = ws.vec[PT], ws.vec[XW], ws.vec[MP]
     G, sc, RX, RS = ws.big[G_], ws.big[SC_], ws.stage[RX_], ws.stage[RS_]
     nud, scal = ws.sv[NUDS], ws.scal
+    gM, gdM, gdV, gh, gdh, gA, gdA, gg = geometry(ws, 0)     # the generic stage's work arrays (N > 4)
     fresh = scal[FRESH] != 0.0
     for i in range(s):
         for a in range(N):
@@ -106,9 +107,10 @@ def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
             for j in range(s):
                 acc += a_[i, j] * v[j * N + a]
             m[a] = xw[a] + dt * acc
-        # the straight-line stage for N ≤ 4 (the generic point_terms otherwise: codegen binds it); a
-        # dead `if SCALAR` branch with the generic one inlined cost 170 ns per residual (measured)
-        nud[i] = point_terms_s(m, v, i, P, p, st)
+        if SCALAR:      # the straight-line stage for N ≤ 4 (a constant: the other branch is compiled away)
+            nud[i] = point_terms_s(m, v, i, P, p, st)
+        else:
+            nud[i] = point_terms(m, v, i, P, p, st, gM, gdM, gdV, gh, gdh, gA, gdA, gg)
         for a in range(N):
             G[i * N + a] = st[a] - y[a]
             RX[i, a] = st[N + a]

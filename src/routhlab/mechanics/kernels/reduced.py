@@ -324,13 +324,6 @@ def periodic_reduce(x, out):
         out[i] = xi
 
 
-@njit(cache=True, nogil=True)
-def point_workspace():
-    """Work arrays of :func:`point_terms`: M, ∂M, ∇V, h, ∂h, A, ∂A, ∇V_p."""
-    return (np.empty((NQ, NQ)), np.empty((N, NQ, NQ)), np.empty(N), np.empty((N, N)), np.empty((N, N, N)),
-            np.empty(N), np.empty((N, N)), np.empty(N))
-
-
 @njit(cache=True, nogil=True, inline='always')
 def point_terms(X, V, i, P, p, out, M, dM, dV, h, dh, A, dA, g):
     """The terms of the reduced Lagrangian at one point X with velocity v = V[i·N:(i+1)·N]
