@@ -22,6 +22,7 @@ from .equilibria import EquilibriumError, EquilibriumFamily, EquilibriumSet, Rel
 # integrators
 from . import integrators
 from .integrators import Trajectory, load_trajectory, simulate, simulate_ensemble
+from . import control
 
 __all__ = [
     "__version__",
@@ -35,5 +36,5 @@ __all__ = [
     "relative_equilibria", "RelativeEquilibrium", "EquilibriumFamily", "EquilibriumSet", "EquilibriumError",
     "stability",
     # integrators
-    "integrators", "simulate", "simulate_ensemble", "Trajectory", "load_trajectory",
+    "integrators", "control", "simulate", "simulate_ensemble", "Trajectory", "load_trajectory",
 ]

@@ -46,6 +46,8 @@ def check_force(force, model: Model, where: str = "simulate") -> Force | None:
     """``force`` as a :class:`Force` on the model's coordinates (None: no force)."""
     if force is None:
         return None
+    if hasattr(force, "as_force"):      # a controller (routhlab.control): its closed loop as a force
+        force = force.as_force()
     if not isinstance(force, Force):
         raise ValueError(f"{where}(force=...): expected a routhlab.integrators.forces.Force (piecewise, feedback, "
                          f"damper, compiled) (got {type(force).__name__})")

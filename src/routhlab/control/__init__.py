@@ -1,0 +1,11 @@
+"""Control of multibody systems in orbit by their internal actuators (hinge torques).
+
+Built so far: linear control at relative equilibria — the input matrix of actuated hinges,
+controllability mode by mode (PBH, with the inputs that reach each mode) and the Kalman rank,
+LQR with energy-norm default weights, the closed loop as a force for the variational integrators
+(``rl.simulate(..., force=ctl)``). See docs/control.md for what is not built yet.
+"""
+
+from .linear import ControlError, LinearControl, Mode, controllability, input_matrix, lqr
+
+__all__ = ["ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr"]

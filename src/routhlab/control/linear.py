@@ -1,0 +1,287 @@
+"""Linear control at a relative equilibrium: inputs, controllability (Kalman and PBH, mode by
+mode and input by input), LQR, the closed loop as a force for the variational integrators.
+
+The linearisation at x_e with inputs is the gyroscopic system
+
+    h δẍ + pB δẋ + K δx = G u        (h, B, K = ∇²V_p at x_e; DESIGN §3)
+
+and its first-order form ż = A z + B_u u with z = (δx, δẋ),
+A = [[0, I], [−h⁻¹K, −h⁻¹pB]], B_u = [[0], [h⁻¹G]]. A column of G is the generalised force of one
+unit input. An input is a hinge of the model (``model.hinges``): a torque τ between the two
+bodies it joins does virtual work τ δθ on the hinge angle θ = Σ c_k x_k, so its column is c.
+Such a torque is internal: it has no component on ν, the total angular momentum p stays exactly
+conserved, and the energy changes by the actuator's work (``Trajectory.work``).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["ControlError", "Mode", "LinearControl", "input_matrix", "first_order", "modes", "kalman_rank",
+           "controllability", "lqr", "PBH_TOL"]
+
+
+class ControlError(ValueError):
+    """A control request that cannot be met (unknown input, an unstable mode no input reaches,
+    a singular chart), with what to do instead."""
+
+
+def input_matrix(model, inputs) -> tuple[np.ndarray, tuple[str, ...]]:
+    """G (n × m): one column per named input, the generalised force of a unit input on the
+    reduced coordinates. ``inputs``: hinge names of the model (``model.hinges``), or "hinges"
+    for all of them."""
+    hinges = dict(model.hinges)
+    if isinstance(inputs, str):
+        inputs = list(hinges) if inputs == "hinges" else [inputs]
+    inputs = tuple(inputs)
+    if not hinges:
+        raise ControlError(f"inputs={list(inputs)!r}: the model {model.name!r} has no hinge to actuate (an attitude "
+                           f"input needs a momentum wheel, which routhlab does not model yet)")
+    if not inputs:
+        raise ControlError(f"inputs=[]: name at least one actuated hinge of the model ({sorted(hinges)})")
+    G = np.zeros((model.n, len(inputs)))
+    for j, name in enumerate(inputs):
+        if name not in hinges:
+            raise ControlError(f"inputs={list(inputs)!r}: {name!r} is not a hinge of the model {model.name!r}; the "
+                               f"actuated joints can be {sorted(hinges)} (an attitude torque needs a momentum "
+                               f"wheel, not modelled yet)")
+        for coord, c in hinges[name].coefficients.items():
+            G[model.coordinates.index(coord), j] = c
+    if len(set(inputs)) != len(inputs):
+        raise ControlError(f"inputs={list(inputs)!r}: an input is named twice")
+    return G, inputs
+
+
+def first_order(h, pB, K, G) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B_u) of the first-order form of h δẍ + pB δẋ + K δx = G u."""
+    n = h.shape[0]
+    hi = np.linalg.inv(h)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-hi @ K, -hi @ pB]])
+    Bu = np.vstack([np.zeros((n, G.shape[1])), hi @ G])
+    return A, Bu
+
+
+#: a mode counts as uncontrollable when the PBH index (below) is under this: the rounding level of
+#: the eigenproblem, far below a weak but real coupling (the orbital mode of the paper's hinged
+#: pair is reached by the hinge torque with index 3.5e-6 = O(ε²), through the mass quadrupole)
+PBH_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One eigenvalue s of the open loop (a cluster of equal ones, with its multiplicity) and how
+    the inputs reach it. ``index``: the PBH controllability index σ_min[A − sI, B̂]/|A| (B̂: each
+    input column scaled to |A|; for a simple eigenvalue ≈ the cosine between its left eigenvector
+    and the inputs: 0 exactly when no input reaches it); ``uncontrollable``: how many of its modes
+    no input reaches (2n − numerical rank of [A − sI, B̂]); ``reach``: the index of each input alone."""
+
+    eigenvalue: complex
+    multiplicity: int
+    uncontrollable: int
+    index: float
+    reach: dict
+
+    @property
+    def controllable(self) -> bool:
+        return self.uncontrollable == 0
+
+    @property
+    def reached_by(self) -> tuple[str, ...]:
+        return tuple(k for k, v in self.reach.items() if v > PBH_TOL)
+
+    def to_data(self) -> dict:
+        return {"eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag], "multiplicity": self.multiplicity,
+                "uncontrollable": self.uncontrollable, "index": self.index, "reach": dict(self.reach)}
+
+
+def _balanced(A, B):
+    a = max(np.linalg.norm(A, 2), 1e-300)
+    cols = np.linalg.norm(B, axis=0)
+    if np.any(cols == 0):
+        raise ControlError("an input column is zero: that input has no generalised force on the coordinates")
+    return a, B * (a / cols)
+
+
+def _pbh(A, Bh, s, a):
+    sv = np.linalg.svd(np.hstack([A - s * np.eye(A.shape[0]), Bh]), compute_uv=False)
+    return int(np.sum(sv <= PBH_TOL * a)), float(sv[-1] / a)
+
+
+def modes(A, B, names, cluster_tol=1e-7) -> list[Mode]:
+    """The PBH test at every distinct eigenvalue of A (clusters within cluster_tol·|A|), for all
+    inputs together and for each input alone."""
+    a, Bh = _balanced(A, B)
+    ev = np.linalg.eigvals(A)
+    out, used = [], np.zeros(len(ev), bool)
+    for i in np.lexsort((ev.imag, -ev.real)):
+        if used[i]:
+            continue
+        near = np.abs(ev - ev[i]) <= cluster_tol * a
+        used |= near
+        s = complex(np.mean(ev[near]))
+        unc, idx = _pbh(A, Bh, s, a)
+        reach = {nm: _pbh(A, Bh[:, [j]], s, a)[1] for j, nm in enumerate(names)}
+        out.append(Mode(s, int(near.sum()), unc, idx, reach))
+    return out
+
+
+def controllable_subspace(A, B) -> np.ndarray:
+    """An orthonormal basis (2n × r) of the range of [B̂, ÂB̂, …, Â²ⁿ⁻¹B̂] (Â = A/|A|, B̂ the columns
+    scaled to 1): the controllable subspace, A-invariant; r = 2n when the pair is controllable."""
+    a, Bh = _balanced(A, B)
+    Bh = Bh / a
+    blocks, Ak = [], Bh
+    for _ in range(A.shape[0]):
+        blocks.append(Ak)
+        Ak = A @ Ak / a
+    U, sv, _ = np.linalg.svd(np.hstack(blocks), full_matrices=False)
+    return U[:, :int(np.sum(sv > PBH_TOL * sv[0]))]
+
+
+def kalman_rank(A, B) -> int:
+    """The dimension of the controllable subspace (the Kalman rank; a second route to the PBH test)."""
+    return controllable_subspace(A, B).shape[1]
+
+
+@dataclass(frozen=True)
+class LinearControl:
+    """The linear control problem at one relative equilibrium and, after :func:`lqr`, its gain.
+
+    ``gain`` (m × 2n) acts on z = (x − x_e, ẋ): u = −gain·z. ``as_force()`` (also what
+    ``simulate(..., force=ctl)`` uses) is the closed loop as a generalised force,
+    Q = G u = −G K_x (x − x_e) − G K_v ẋ.
+    """
+
+    model: object
+    x: np.ndarray
+    momentum: float
+    orbital_rate: float
+    label: str
+    inputs: tuple[str, ...]
+    G: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    open_loop_spectrum: np.ndarray
+    modes: tuple[Mode, ...]
+    kalman_rank: int
+    gain: np.ndarray | None = None
+    Q: np.ndarray | None = None
+    R: np.ndarray | None = None
+    closed_loop_spectrum: np.ndarray | None = None
+    details: dict = field(default_factory=dict)
+
+    @property
+    def controllable(self) -> bool:
+        return all(m.controllable for m in self.modes)
+
+    @property
+    def uncontrollable_modes(self) -> list[Mode]:
+        return [m for m in self.modes if not m.controllable]
+
+    @property
+    def stabilisable(self) -> bool:
+        """Every mode no input reaches is strictly stable (Re s < 0) — what LQR needs."""
+        return all(m.eigenvalue.real < -1e-9 * max(self.orbital_rate, 1e-300) for m in self.uncontrollable_modes)
+
+    def as_force(self):
+        """The closed loop u = −gain·(x − x_e, ẋ) as a feedback Force on the model's coordinates."""
+        from ..integrators.forces import feedback
+        if self.gain is None:
+            raise ControlError("as_force(): no gain yet; use routhlab.control.lqr(...) for a stabilising feedback")
+        n = self.model.n
+        return feedback(self.G @ self.gain[:, :n], reference=self.x, damping=self.G @ self.gain[:, n:])
+
+    def to_data(self) -> dict:
+        pair = lambda s: [[float(np.real(v)), float(np.imag(v))] for v in s]  # noqa: E731
+        d = {"model": self.model.name, "equilibrium": self.label, "x": self.x.tolist(), "momentum": self.momentum,
+             "orbital_rate": self.orbital_rate, "inputs": list(self.inputs), "controllable": self.controllable,
+             "kalman_rank": self.kalman_rank, "state_dimension": int(self.A.shape[0]),
+             "open_loop_spectrum": pair(self.open_loop_spectrum),
+             "uncontrollable_modes": [m.to_data() for m in self.uncontrollable_modes],
+             "modes": [m.to_data() for m in self.modes]}
+        if self.gain is not None:
+            d.update(gain=self.gain.tolist(), closed_loop_spectrum=pair(self.closed_loop_spectrum))
+        return d
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_data(), indent=1)
+
+
+def _linearisation(model, equilibrium):
+    from ..mechanics import mechanics
+    x = np.asarray(equilibrium.x, dtype=float)
+    p = float(equilibrium.momentum)
+    red = mechanics(model).reduce(p)
+    h = red.metric(x)
+    if np.linalg.matrix_rank(h, tol=1e-10 * np.abs(h).max()) < h.shape[0]:
+        raise ControlError(f"equilibrium {equilibrium.family} at x={np.round(x, 12).tolist()}: the reduced metric h is "
+                           f"singular there (a singular chart: {equilibrium.stability.reason}); the linearisation "
+                           f"is not defined — use a regular model (a hinge mass, massive links) or the locked one")
+    return x, p, h, p * red.curvature(x), red.amended_potential_hessian(x)
+
+
+def controllability(model, equilibrium, inputs="hinges") -> LinearControl:
+    """The controllability of the linearisation at ``equilibrium`` (a RelativeEquilibrium of
+    ``model``) from ``inputs``: mode by mode (PBH), with which inputs reach each one, and the
+    Kalman rank as a check."""
+    G, names = input_matrix(model, inputs)
+    x, p, h, pB, K = _linearisation(model, equilibrium)
+    A, B = first_order(h, pB, K, G)
+    ms = modes(A, B, names)
+    return LinearControl(model, x, p, float(equilibrium.orbital_rate), equilibrium.family, names, G, A, B,
+                         np.linalg.eigvals(A), tuple(ms), kalman_rank(A, B), details={"h": h, "pB": pB, "K": K})
+
+
+def lqr(model, equilibrium, inputs="hinges", Q=None, R=None) -> LinearControl:
+    """The LQR feedback u = −gain·z minimising ∫ zᵀQz + uᵀRu dt for the linearisation at
+    ``equilibrium`` (SciPy ``solve_continuous_are``).
+
+    Default weights: the energy norm of the linear oscillator at the orbital rate ω,
+    Q = diag(ω²h, h), and R = Gᵀh⁻¹G/ω² (a unit-less trade: an input that moves δx by its own
+    size in a time 1/ω costs as much as that deviation). Raises ControlError when a mode that is
+    not strictly stable is reached by no input (naming the mode), or when the Riccati solution
+    does not stabilise."""
+    base = controllability(model, equilibrium, inputs)
+    n = model.n
+    w = base.orbital_rate
+    h = base.details["h"]
+    bad = [m for m in base.uncontrollable_modes if m.eigenvalue.real > 1e-9 * w]
+    if bad:
+        desc = "; ".join(f"s = {m.eigenvalue.real:.4g}{m.eigenvalue.imag:+.4g}i ({m.uncontrollable} of "
+                         f"{m.multiplicity} not reached)" for m in bad)
+        raise ControlError(f"lqr(inputs={list(base.inputs)!r}) at {base.label}: unstable modes that no input reaches "
+                           f"({desc}); no feedback from these inputs can stabilise them — add an input that reaches "
+                           f"them (controllability(...).modes says which input reaches which mode; an attitude "
+                           f"torque needs a momentum wheel, not modelled yet)")
+    Qw = np.block([[w * w * h, np.zeros((n, n))], [np.zeros((n, n)), h]]) if Q is None else np.asarray(Q, float)
+    Rw = base.G.T @ np.linalg.solve(h, base.G) / (w * w) if R is None else np.atleast_2d(np.asarray(R, float))
+    m = base.G.shape[1]
+    if Qw.shape != (2 * n, 2 * n) or not np.allclose(Qw, Qw.T) or np.min(np.linalg.eigvalsh(Qw)) < 0:
+        raise ControlError(f"lqr(Q=...): Q must be a symmetric positive semi-definite ({2 * n}, {2 * n}) matrix on "
+                           f"z = (δx, δẋ) (got shape {Qw.shape})")
+    if Rw.shape != (m, m) or not np.allclose(Rw, Rw.T) or np.min(np.linalg.eigvalsh(Rw)) <= 0:
+        raise ControlError(f"lqr(R=...): R must be a symmetric positive definite ({m}, {m}) matrix on the inputs "
+                           f"{list(base.inputs)} (got shape {Rw.shape})")
+    # the Riccati equation on the controllable subspace (A-invariant: the modes outside it keep their
+    # eigenvalues, here on the imaginary axis — neutral, as they are without control)
+    U = controllable_subspace(base.A, base.B)
+    Ac, Bc, Qc = U.T @ base.A @ U, U.T @ base.B, U.T @ Qw @ U
+    try:
+        X = scipy.linalg.solve_continuous_are(Ac, Bc, Qc, Rw)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ControlError(f"lqr at {base.label}: the Riccati equation has no stabilising solution ({exc}); the "
+                           f"modes with Re s = 0 that Q does not weigh need a weight") from None
+    gain = np.linalg.solve(Rw, Bc.T @ X) @ U.T
+    cl = np.linalg.eigvals(base.A - base.B @ gain)
+    ccl = np.linalg.eigvals(Ac - Bc @ gain @ U)
+    if not np.all(ccl.real < 0):
+        raise ControlError(f"lqr at {base.label}: the closed loop is not stable on the controllable modes (max Re s = "
+                           f"{ccl.real.max():.3g}); choose Q positive definite")
+    details = {**base.details, "controllable_dimension": U.shape[1],
+               "asymptotically_stable": bool(np.all(cl.real < 0))}
+    return LinearControl(**{**base.__dict__, "gain": gain, "Q": Qw, "R": Rw, "closed_loop_spectrum": cl,
+                            "details": details})

@@ -1,0 +1,130 @@
+"""Linear control at relative equilibria (routhlab.control): controllability against systems with
+known answers, LQR's closed loop, and the closed loop run by the forced variational integrator."""
+
+import math
+
+import numpy as np
+import pytest
+
+import routhlab as rl
+from routhlab import control
+from routhlab.control.linear import PBH_TOL, first_order, kalman_rank, modes
+
+EPS = 0.005
+
+
+def _family_point(model, label, alpha=math.pi / 6):
+    eqs = rl.relative_equilibria(model, radius=1.0)
+    return [f for f in eqs.families if f.label == label][0].at(alpha=alpha)
+
+
+@pytest.fixture(scope="module")
+def paper_pair():
+    return rl.models.hinged_pair(length=EPS, metric="paper")
+
+
+def test_textbook_gyroscopic_system():
+    """ẍ + gJẋ + diag(k₁, k₂)x = e₁u: with g = 0 the second oscillator is out of reach (PBH
+    deficiency 1 at ±i√k₂, Kalman rank 2); any g ≠ 0 couples it in (rank 4). Closed forms."""
+    h, K, G = np.eye(2), np.diag([1.0, 2.25]), np.array([[1.0], [0.0]])
+    for g, rank in ((0.0, 2), (0.3, 4)):
+        A, B = first_order(h, g * np.array([[0.0, 1.0], [-1.0, 0.0]]), K, G)
+        ms = modes(A, B, ("u",))
+        assert kalman_rank(A, B) == rank
+        unreached = sorted(abs(m.eigenvalue.imag) for m in ms if not m.controllable)
+        if g == 0:
+            assert unreached == pytest.approx([1.5, 1.5], abs=1e-12)     # ±i√k₂
+            assert all(m.index < 1e-14 for m in ms if not m.controllable)
+            assert all(m.index > 0.1 for m in ms if m.controllable)
+        else:
+            assert unreached == [] and min(m.index for m in ms) > 1e-3
+
+
+def test_hinge_reaches_every_mode_of_x4_the_orbit_only_through_the_quadrupole(paper_pair):
+    """Printed-metric x₄ (unstable, real pair ±0.502): the hinge torque reaches every mode; the
+    orbital (epicyclic) mode near ±iω only weakly, through the mass quadrupole: its PBH index scales
+    as ε² = (l/R)² (measured ratio between ε = 0.005 and 0.05 ≈ 100)."""
+    c = control.controllability(paper_pair, _family_point(paper_pair, "x4"), "hinge")
+    assert c.controllable and c.kalman_rank == 6
+    orbital = [m for m in c.modes if abs(abs(m.eigenvalue.imag) - c.orbital_rate) < 1e-3]
+    assert len(orbital) == 2
+    far = rl.models.hinged_pair(length=10 * EPS, metric="paper")
+    c10 = control.controllability(far, _family_point(far, "x4"), "hinge")
+    orbital10 = [m for m in c10.modes if abs(abs(m.eigenvalue.imag) - c10.orbital_rate) < 1e-3]
+    ratio = orbital10[0].index / orbital[0].index
+    assert 70 < ratio < 130, ratio
+    assert PBH_TOL < orbital[0].index < 1e-4
+
+
+def test_x5_hinge_misses_the_neutral_modes_and_lqr_stabilises_the_rest(paper_pair):
+    """Printed-metric x₅ (β = −α, the links folded onto one line): the hinge torque reaches the
+    unstable pair ±0.606 but, exactly (index at rounding), neither the family direction (zero
+    pair) nor the orbital mode ±iω; LQR on the controllable subspace moves the unstable pair into
+    the left half plane and leaves the neutral modes where they are."""
+    e = _family_point(paper_pair, "x5")
+    c = control.controllability(paper_pair, e, "hinge")
+    unstable = [m for m in c.modes if m.eigenvalue.real > 0.1]
+    assert len(unstable) == 1 and unstable[0].controllable
+    missed = c.uncontrollable_modes
+    assert len(missed) == 4 and all(abs(m.eigenvalue.real) < 1e-9 and m.index < 1e-12 for m in missed)
+    ctl = control.lqr(paper_pair, e, "hinge")
+    assert ctl.details["controllable_dimension"] == 2 and not ctl.details["asymptotically_stable"]
+    cl = ctl.closed_loop_spectrum
+    assert cl.real.max() < 1e-9
+    assert sorted(np.round(np.abs(cl[np.abs(cl.real) < 1e-9].imag), 6)) == \
+        sorted(np.round(np.abs([m.eigenvalue.imag for m in missed]), 6))
+
+
+def test_closed_loop_spectrum_is_that_of_a_minus_bk(paper_pair):
+    ctl = control.lqr(paper_pair, _family_point(paper_pair, "x4"), "hinge")
+    direct = np.linalg.eigvals(ctl.A - ctl.B @ ctl.gain)
+    np.testing.assert_allclose(np.sort_complex(ctl.closed_loop_spectrum), np.sort_complex(direct), atol=1e-12)
+    assert ctl.closed_loop_spectrum.real.max() < 0 and ctl.details["asymptotically_stable"]
+    data = ctl.to_data()
+    assert data["controllable"] is True and len(data["closed_loop_spectrum"]) == 6
+
+
+@pytest.mark.parametrize("label", ["x4", "x5"])
+def test_lqr_stabilises_the_nonlinear_motion(paper_pair, label):
+    """From a 1e-3 perturbation of the unstable equilibrium the free motion leaves (Newton fails
+    within 20 orbits); with the LQR hinge torque it stays within the perturbation (x₅: its
+    neutral modes remain) and, at x₄, decays below 1e-4 in 5 orbits. The torque is internal: p is
+    exact and the energy changes by the work of the torque."""
+    e = _family_point(paper_pair, label)
+    ctl = control.lqr(paper_pair, e, "hinge")
+    T = 2 * math.pi / e.orbital_rate
+    x0 = e.x + np.array([0.0, 1e-3, -0.5e-3])
+    run = dict(momentum=e.momentum, t_end=20 * T, dt=T / 64, method="midpoint")
+    free = rl.simulate(paper_pair, x0, np.zeros(3), **run)
+    assert not free.ok or np.abs(free.x[-1] - e.x).max() > 0.1
+    tr = rl.simulate(paper_pair, x0, np.zeros(3), force=ctl, **run)
+    assert tr.ok
+    dev = np.abs(tr.x - e.x).max(axis=1)
+    assert dev.max() <= 2e-3
+    if label == "x4":
+        assert dev[5 * 64:].max() < 1e-4
+    assert tr.attrs["p"] == e.momentum
+    drift = (tr.energy - tr.energy[0]) - tr.work
+    assert np.abs(drift).max() < 1e-12 * abs(tr.energy[0])
+
+
+def test_control_errors_name_what_to_do(paper_pair):
+    e = _family_point(paper_pair, "x4")
+    with pytest.raises(control.ControlError, match=r"'wheel' is not a hinge of the model 'hinged_pair'.*\['hinge'\]"):
+        control.controllability(paper_pair, e, ["wheel"])
+    with pytest.raises(control.ControlError, match="name at least one actuated hinge"):
+        control.controllability(paper_pair, e, [])
+    db = rl.models.dumbbell(length=EPS)
+    eq = rl.relative_equilibria(db, radius=1.0).isolated[0]
+    with pytest.raises(control.ControlError, match="has no hinge to actuate.*momentum wheel"):
+        control.controllability(db, eq, "hinges")
+    phys = rl.models.hinged_pair(length=EPS)
+    x2 = [q for q in rl.relative_equilibria(phys, radius=1.0).isolated if q.family == "x2"][0]
+    with pytest.raises(control.ControlError, match="reduced metric h is singular there"):
+        control.lqr(phys, x2, "hinge")
+    with pytest.raises(control.ControlError, match=r"lqr\(Q=...\): Q must be a symmetric positive semi-definite \(6, 6\)"):
+        control.lqr(paper_pair, e, "hinge", Q=np.eye(3))
+    with pytest.raises(control.ControlError, match=r"lqr\(R=...\): R must be a symmetric positive definite \(1, 1\)"):
+        control.lqr(paper_pair, e, "hinge", R=[[-1.0]])
+    with pytest.raises(control.ControlError, match="no gain yet"):
+        control.controllability(paper_pair, e, "hinge").as_force()
