@@ -128,3 +128,30 @@ def test_control_errors_name_what_to_do(paper_pair):
         control.lqr(paper_pair, e, "hinge", R=[[-1.0]])
     with pytest.raises(control.ControlError, match="no gain yet"):
         control.controllability(paper_pair, e, "hinge").as_force()
+
+
+def test_cli_control_lqr(paper_pair):
+    """`routhlab control lqr`: the JSON names controllability, the gain and both spectra, equal to
+    the API's; an impossible request exits non-zero with the reason."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    runner = CliRunner()
+    args = ["control", "lqr", "hinged-pair", "--metric", "paper", "--radius", "1", "--equilibrium", "x4",
+            "--at", "alpha=pi/6", "--inputs", "hinge"]
+    res = runner.invoke(app, args + ["--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.stdout)
+    ctl = control.lqr(paper_pair, _family_point(paper_pair, "x4"), "hinge")
+    assert doc["controllable"] is True and doc["inputs"] == ["hinge"]
+    np.testing.assert_allclose(doc["gain"], ctl.gain, rtol=1e-8, atol=1e-12)
+    assert len(doc["closed_loop_spectrum"]) == len(doc["open_loop_spectrum"]) == 6
+    assert max(s[0] for s in doc["closed_loop_spectrum"]) < 0
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0 and "controllable (Kalman rank 6 of 6)" in " ".join(res.output.split())
+    res = runner.invoke(app, ["control", "lqr", "hinged-pair", "--radius", "1", "--equilibrium", "x2"])
+    assert res.exit_code == 2 and "reduced metric h is singular" in " ".join(res.output.split())
+    res = runner.invoke(app, args[:-1] + ["wheel"])
+    assert res.exit_code == 2 and "'wheel' is not a hinge" in " ".join(res.output.split())

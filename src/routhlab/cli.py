@@ -36,12 +36,29 @@ def _parse_value(text: str, default):
             return [float(v) for v in text.split(",") if v.strip()]
         except ValueError:
             raise UsageError(f"expected comma-separated numbers (got {text!r})") from None
-    if text.lower() in {"pi", "π"}:
-        return math.pi
     try:
-        return float(text)
-    except ValueError:
-        raise UsageError(f"expected a number (got {text!r})") from None
+        return _number(text)
+    except (ValueError, SyntaxError, TypeError, KeyError, ZeroDivisionError):
+        raise UsageError(f"expected a number (got {text!r}): e.g. 0.5, 1e-3, pi, pi/6") from None
+
+
+def _number(text: str) -> float:
+    """A number written as a float or a little arithmetic of floats and pi (``pi/6``, ``2*pi/3``)."""
+    import ast
+    import operator as op
+    ops = {ast.Add: op.add, ast.Sub: op.sub, ast.Mult: op.mul, ast.Div: op.truediv, ast.USub: op.neg, ast.UAdd: op.pos}
+
+    def ev(node):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+            return float(node.value)
+        if isinstance(node, ast.Name) and node.id.lower() in ("pi", "π"):
+            return math.pi
+        if isinstance(node, ast.BinOp):
+            return ops[type(node.op)](ev(node.left), ev(node.right))
+        if isinstance(node, ast.UnaryOp):
+            return ops[type(node.op)](ev(node.operand))
+        raise ValueError(text)
+    return ev(ast.parse(text.strip().replace("π", "pi"), mode="eval").body)
 
 
 def parse_model(spec: str, options: list[str]) -> Model:
@@ -502,6 +519,78 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
         _fail(str(exc))
     Console().print(f"wrote {out}/report.md and {out}/analysis.json: {len(doc['equilibria'])} equilibria, "
                     f"{len(doc['simulations'])} simulations", highlight=False)
+
+
+control_app = typer.Typer(no_args_is_help=True, help="control by the model's actuated hinges: controllability, LQR")
+app.add_typer(control_app, name="control")
+
+
+@control_app.command("lqr", context_settings=_EXTRA)
+def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+                radius: float = typer.Option(None, "--radius", help="orbit radius of the base point"),
+                momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
+                equilibrium: str = typer.Option(..., "--equilibrium", help="family label (x1…x5 for the hinged pair)"),
+                at: str = typer.Option(None, "--at", help="a member of a family: COORDINATE=VALUE (e.g. alpha=0.5236)"),
+                index: int = typer.Option(0, "--index", help="which member when the label has several"),
+                inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges, comma-separated (default: all)"),
+                as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+    """Controllability (mode by mode) and the LQR feedback at one relative equilibrium."""
+    from .control import ControlError, controllability, lqr
+    from .equilibria import EquilibriumError, relative_equilibria
+
+    m = _model(ctx, model)
+    if (radius is None) == (momentum is None):
+        _fail("give exactly one of --radius R or --momentum P")
+    try:
+        eqs = relative_equilibria(m, radius=radius, momentum=momentum)
+    except (EquilibriumError, ModelError, ValueError) as exc:
+        _fail(str(exc))
+    names = [i.strip() for i in inputs.split(",") if i.strip()]
+    names = "hinges" if names == ["hinges"] else names
+    if at is not None:
+        fam = [f for f in eqs.families if f.label == equilibrium]
+        if not fam:
+            _fail(f"--at: {equilibrium!r} is not a family here; families: {sorted(f.label for f in eqs.families)}")
+        key, _, val = at.partition("=")
+        try:
+            e = fam[0].at(**{key.strip(): float(_parse_value(val, None))})
+        except (ValueError, UsageError) as exc:
+            _fail(f"--at {at!r}: {exc}")
+    else:
+        match = [e for e in eqs if e.family == equilibrium]
+        if not match:
+            _fail(f"--equilibrium {equilibrium!r}: no such equilibrium; found {sorted({e.family for e in eqs})}")
+        if not 0 <= index < len(match):
+            _fail(f"--index {index}: {equilibrium} has {len(match)} member(s)")
+        e = match[index]
+    try:
+        ctl = lqr(m, e, names)
+    except ControlError as exc:
+        try:
+            ctl = controllability(m, e, names)
+        except ControlError:
+            _fail(str(exc))
+        if as_json:
+            sys.stdout.write(json.dumps({**ctl.to_data(), "gain": None, "error": str(exc)}, indent=1) + "\n")
+        else:
+            Console().print(f"[bold red]no stabilising feedback[/]: {exc}", highlight=False)
+        raise typer.Exit(1)
+    if as_json:
+        sys.stdout.write(ctl.to_json() + "\n")
+        return
+    con = Console()
+    con.print(f"[bold]{m.name}[/] {equilibrium} at x = ({', '.join(f'{v:.8g}' for v in e.x)}), p = {e.momentum:.10g}; "
+              f"inputs {', '.join(ctl.inputs)}: {'controllable' if ctl.controllable else 'not controllable'} "
+              f"(Kalman rank {ctl.kalman_rank} of {ctl.A.shape[0]})", highlight=False)
+    t = Table("open-loop s", "multiplicity", "PBH index", "not reached", *[f"index ({n})" for n in ctl.inputs])
+    for md in ctl.modes:
+        t.add_row(_spec(md.eigenvalue), str(md.multiplicity), f"{md.index:.2e}", str(md.uncontrollable),
+                  *[f"{md.reach[n]:.2e}" for n in ctl.inputs])
+    con.print(t)
+    con.print("closed loop: " + ", ".join(_spec(s) for s in sorted(ctl.closed_loop_spectrum, key=lambda s: s.real)),
+              highlight=False)
+    con.print("gain (u = −K·(x − x_e, ẋ)): " + "; ".join(", ".join(f"{v:.4g}" for v in row) for row in ctl.gain),
+              highlight=False)
 
 
 def main() -> None:
