@@ -217,3 +217,20 @@ def test_each_scheme_page_supplies_the_exact_jacobian_of_its_residual(method):
     G(v)
     correct(co, x, y, t, mech.P, p, dt, v.copy(), frc, 0, ws)
     assert np.abs(ws.mat[0] - fd).max() <= 1e-9 * np.abs(fd).max()     # measured 3.3e-11 … 3.8e-11
+
+
+@pytest.mark.parametrize("method", ["gauss8", "trapezoid"])
+def test_forced_kernels_differ_from_the_unforced_only_by_the_force(method):
+    """Each page is compiled twice, without and with its force hooks (kernels/forces.py: FORCED).
+    With a zero force the forced kernels must give the unforced run bit for bit (the hooks add
+    exact zeros; these pages have no straight-line fast path that would change the arithmetic),
+    and both entry points exist."""
+    mech = rl.mechanics(HINGE)
+    m = get_method(method)
+    assert m.entry(mech.kernels) is not m.entry(mech.kernels, forced=True)
+    zero = forces.feedback(np.zeros((3, 3)))
+    x0, xd0 = [1.0, 0.0, math.pi], [0.0, 0.01, -0.01]
+    a = simulate(HINGE, x0, xd0, nu_dot0=1.0000375, t_end=2.0, dt=0.05, method=method)
+    b = simulate(HINGE, x0, xd0, nu_dot0=1.0000375, t_end=2.0, dt=0.05, method=method, force=zero)
+    assert a.ok and b.ok
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.nu, b.nu) and np.all(b.work == 0.0)
