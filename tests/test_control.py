@@ -155,3 +155,66 @@ def test_cli_control_lqr(paper_pair):
     assert res.exit_code == 2 and "reduced metric h is singular" in " ".join(res.output.split())
     res = runner.invoke(app, args[:-1] + ["wheel"])
     assert res.exit_code == 2 and "'wheel' is not a hinge" in " ".join(res.output.split())
+
+
+def test_orbit_elements_of_a_kepler_ellipse():
+    """A point mass: a from vis-viva, e from e² = 1 + 2εh²/μ², the apse angle −f₀ with f₀ the true
+    anomaly of the start (cos f₀ = (h²/(μr₀) − 1)/e, ṙ₀ > 0 after periapsis); all constant."""
+    m = rl.models.point_mass(mass=2.0, mu=3.0)
+    r0, rd0, nd0, mu = 1.0, 0.1, 1.9, 3.0
+    tr = rl.simulate(m, [r0], [rd0], nu_dot0=nd0, t_end=10.0, dt=0.01, method="gauss12", save_every=10)
+    el = control.orbit_elements(m, tr)
+    eps = 0.5 * (rd0**2 + (r0 * nd0) ** 2) - mu / r0
+    h = r0**2 * nd0
+    e = math.sqrt(1 + 2 * eps * h**2 / mu**2)
+    f0 = math.acos((h**2 / (mu * r0) - 1) / e)
+    np.testing.assert_allclose(el.a, -mu / (2 * eps), rtol=1e-13)
+    np.testing.assert_allclose(el.e, e, rtol=1e-13)
+    np.testing.assert_allclose(el.apse, -f0, atol=1e-12)
+    np.testing.assert_allclose(el.orbit_angular_momentum, 2.0 * h, rtol=1e-13)
+    assert np.abs(el.body_energy).max() < 1e-13 and np.abs(el.body_angular_momentum).max() < 1e-13
+
+
+def test_centre_of_mass_against_the_hinged_pair_geometry():
+    """Independent route: the tips at r u(ν) + l u(ν − α) and r u(ν) + l u(ν + β) (paper §5), their
+    mean and its time derivative written by hand."""
+    hp = rl.models.hinged_pair(length=0.01, metric="paper")
+    tr = rl.simulate(hp, [1.0, 0.3, 2.5], [0.01, 0.02, -0.03], nu_dot0=1.0, t_end=3.0, dt=0.05, method="gauss8")
+    R, V = control.centre_of_mass(hp, tr.x, tr.xdot, tr.nu, tr.nu_dot)
+    u = lambda a: np.stack([np.cos(a), np.sin(a)], axis=-1)  # noqa: E731
+    du = lambda a: np.stack([-np.sin(a), np.cos(a)], axis=-1)  # noqa: E731
+    r, al, be = tr.x.T
+    rd, ald, bed = tr.xdot.T
+    nu, nd = tr.nu, tr.nu_dot
+    l = 0.01
+    Rh = r[:, None] * u(nu) + 0.5 * l * (u(nu - al) + u(nu + be))
+    Vh = rd[:, None] * u(nu) + (r * nd)[:, None] * du(nu) + 0.5 * l * (((nd - ald)[:, None]) * du(nu - al)
+                                                                     + ((nd + bed)[:, None]) * du(nu + be))
+    np.testing.assert_allclose(R, Rh, atol=1e-14)
+    np.testing.assert_allclose(V, Vh, atol=1e-14)
+
+
+@pytest.mark.parametrize("eps", [0.005, 0.02])
+def test_the_taut_pair_in_circular_orbit_has_an_eccentric_centre_of_mass(eps):
+    """At x₂ the centre of mass moves on a circle of radius R at the rate ω of eq. (61),
+    ω² = μ/(2R)(1/(R+l)² + 1/(R−l)²) > μ/R³: its osculating Kepler orbit has e = ω²R³/μ − 1 exactly
+    (= 3ε² + 5ε⁴ + …) and a = R/(2 − ω²R³/μ) — the gravity gradient of the body, seen as an orbit."""
+    from routhlab.paper import family_closed_forms
+    hp = rl.models.hinged_pair(length=eps, metric="paper")
+    eq = [q for q in rl.relative_equilibria(hp, radius=1.0) if q.family == "x2"][0]
+    tr = rl.simulate(hp, eq.x, [0.0, 0.0, 0.0], momentum=eq.momentum, t_end=2.0, dt=0.1, method="gauss12")
+    el = control.orbit_elements(hp, tr)
+    w2, _ = family_closed_forms("x2", 1.0, eps)
+    np.testing.assert_allclose(el.e, w2 - 1.0, rtol=1e-10)
+    np.testing.assert_allclose(el.a, 1.0 / (2.0 - w2), rtol=1e-13)
+
+
+def test_orbit_elements_vary_at_the_order_of_the_quadrupole():
+    """Free libration about x₂: the centre of mass's a oscillates at O(ε²) (×4 from ε to 2ε)."""
+    spread = []
+    for eps in (0.005, 0.01):
+        hp = rl.models.hinged_pair(length=eps, metric="paper")
+        eq = [q for q in rl.relative_equilibria(hp, radius=1.0) if q.family == "x2"][0]
+        tr = rl.simulate(hp, eq.x, [0.0, 0.01, -0.01], momentum=eq.momentum, t_end=40.0, dt=0.05, method="gauss12")
+        spread.append(np.ptp(control.orbit_elements(hp, tr).a))
+    assert 3.8 < spread[1] / spread[0] < 4.2, spread

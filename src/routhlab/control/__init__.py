@@ -3,9 +3,13 @@
 Built so far: linear control at relative equilibria — the input matrix of actuated hinges,
 controllability mode by mode (PBH, with the inputs that reach each mode) and the Kalman rank,
 LQR with energy-norm default weights, the closed loop as a force for the variational integrators
-(``rl.simulate(..., force=ctl)``). See docs/control.md for what is not built yet.
+(``rl.simulate(..., force=ctl)``); the osculating orbit of the centre of mass along any run,
+with the energy and angular momentum split between orbit and body. See docs/control.md for what
+is not built yet.
 """
 
 from .linear import ControlError, LinearControl, Mode, controllability, input_matrix, lqr
+from .orbit import OrbitElements, centre_of_mass, orbit_elements
 
-__all__ = ["ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr"]
+__all__ = ["ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr", "OrbitElements",
+           "centre_of_mass", "orbit_elements"]
