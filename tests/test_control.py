@@ -218,3 +218,16 @@ def test_orbit_elements_vary_at_the_order_of_the_quadrupole():
         tr = rl.simulate(hp, eq.x, [0.0, 0.01, -0.01], momentum=eq.momentum, t_end=40.0, dt=0.05, method="gauss12")
         spread.append(np.ptp(control.orbit_elements(hp, tr).a))
     assert 3.8 < spread[1] / spread[0] < 4.2, spread
+
+
+def test_region_of_attraction_by_sampled_perturbations(paper_pair):
+    """The LQR hinge torque at x₄ holds every sampled perturbation of attitude and shape up to
+    0.03 rad (and rates ω·0.03) over 10 orbits; at 1 rad the linear feedback loses members — the
+    estimate can fail, and says where."""
+    ctl = control.lqr(paper_pair, _family_point(paper_pair, "x4"), "hinge")
+    ra = control.region_of_attraction(ctl, amplitudes=(1e-3, 3e-2, 1.0), members=12, orbits=10)
+    assert list(ra.fraction[:2]) == [1.0, 1.0] and ra.fraction[2] < 1.0
+    assert ra.radius == pytest.approx(3e-2) and ra.coordinates == ("alpha", "beta")
+    assert np.all(ra.final_deviation[0] < 1e-3)
+    with pytest.raises(control.ControlError, match=r"coordinates=\['gamma'\]\): choose among"):
+        control.region_of_attraction(ctl, coordinates=["gamma"])

@@ -8,8 +8,10 @@ with the energy and angular momentum split between orbit and body. See docs/cont
 is not built yet.
 """
 
-from .linear import ControlError, LinearControl, Mode, controllability, input_matrix, lqr
+from .linear import (Attraction, ControlError, LinearControl, Mode, controllability, input_matrix, lqr,
+                     region_of_attraction)
 from .orbit import OrbitElements, centre_of_mass, orbit_elements
 
-__all__ = ["ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr", "OrbitElements",
+__all__ = ["Attraction", "ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr",
+           "region_of_attraction", "OrbitElements",
            "centre_of_mass", "orbit_elements"]

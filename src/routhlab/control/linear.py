@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg
 
 __all__ = ["ControlError", "Mode", "LinearControl", "input_matrix", "first_order", "modes", "kalman_rank",
-           "controllability", "lqr", "PBH_TOL"]
+           "controllability", "lqr", "PBH_TOL", "Attraction", "region_of_attraction"]
 
 
 class ControlError(ValueError):
@@ -285,3 +285,76 @@ def lqr(model, equilibrium, inputs="hinges", Q=None, R=None) -> LinearControl:
                "asymptotically_stable": bool(np.all(cl.real < 0))}
     return LinearControl(**{**base.__dict__, "gain": gain, "Q": Qw, "R": Rw, "closed_loop_spectrum": cl,
                             "details": details})
+
+
+@dataclass(frozen=True)
+class Attraction:
+    """Sampled estimate of the region of attraction of a closed loop: for each perturbation
+    amplitude, the share of members that ran to the end (status ok) within the amplitude they
+    started from (deviation max |x − x_e| and |ẋ|/ω over the perturbed coordinates). ``radius``:
+    the largest amplitude at which every member did (0 when none)."""
+
+    amplitudes: np.ndarray
+    fraction: np.ndarray
+    final_deviation: np.ndarray      # (amplitudes, members)
+    coordinates: tuple[str, ...]
+    orbits: float
+    members: int
+
+    @property
+    def radius(self) -> float:
+        order = np.argsort(self.amplitudes)
+        r = 0.0
+        for i in order:
+            if self.fraction[i] < 1.0:
+                break
+            r = float(self.amplitudes[i])
+        return r
+
+
+def region_of_attraction(ctl: LinearControl, amplitudes=(1e-3, 3e-3, 1e-2, 3e-2, 0.1), *, members: int = 32,
+                         orbits: float = 10.0, steps_per_orbit: int = 64, method: str = "midpoint",
+                         coordinates=None, seed: int = 0) -> Attraction:
+    """Estimate the region of attraction of the closed loop ``ctl`` (from :func:`lqr`) by sampled
+    perturbations: at each amplitude A, ``members`` random states with every perturbed coordinate
+    and its rate/ω uniform in [−A, A] (default: the attitude and shape coordinates; r is the orbit,
+    reached by the hinges only through the quadrupole), run for ``orbits`` orbits as one ensemble
+    (the forced variational integrator, p exact). Members are independent of the amplitude grid
+    (one seed, scaled)."""
+    from ..integrators import simulate_ensemble
+    from ..mechanics import mechanics
+    if ctl.gain is None:
+        raise ControlError("region_of_attraction(ctl): needs a closed loop; use routhlab.control.lqr(...)")
+    model = ctl.model
+    coords = tuple(model.coordinates[1:]) if coordinates is None else tuple(coordinates)
+    bad = [c for c in coords if c not in model.coordinates]
+    if bad or not coords:
+        raise ControlError(f"region_of_attraction(coordinates={list(coords)!r}): choose among {model.coordinates}")
+    amps = np.asarray(amplitudes, dtype=float).ravel()
+    if amps.size == 0 or not np.all((amps > 0) & np.isfinite(amps)):
+        raise ControlError(f"region_of_attraction(amplitudes={amplitudes!r}): expected positive amplitudes")
+    if int(members) < 1 or not orbits > 0 or int(steps_per_orbit) < 1:
+        raise ControlError("region_of_attraction: members, orbits and steps_per_orbit must be positive")
+    idx = [model.coordinates.index(c) for c in coords]
+    w = ctl.orbital_rate
+    T = 2 * np.pi / w
+    rng = np.random.default_rng(seed)
+    unit = rng.uniform(-1.0, 1.0, (int(members), 2, len(idx)))
+    red = mechanics(model).reduce(ctl.momentum)
+    frac, dev = [], []
+    n = model.n
+    for A in amps:
+        X0 = np.tile(ctl.x, (members, 1))
+        XD0 = np.zeros((members, n))
+        X0[:, idx] += A * unit[:, 0]
+        XD0[:, idx] += A * w * unit[:, 1]
+        ens = simulate_ensemble(model, X0, XD0, momentum=ctl.momentum, t_end=orbits * T, dt=T / steps_per_orbit,
+                                method=method, force=ctl)
+        d = np.full(members, np.inf)
+        for k in range(members):
+            if ens.ok[k]:
+                xd = red.velocity(ens.x[k], ens.y[k])
+                d[k] = max(np.abs(ens.x[k, idx] - ctl.x[idx]).max(), np.abs(xd[idx]).max() / w)
+        dev.append(d)
+        frac.append(float(np.mean(d <= A)))
+    return Attraction(amps, np.array(frac), np.array(dev), coords, float(orbits), int(members))
