@@ -134,6 +134,26 @@ def test_simulations_in_report_are_ok(report):
     assert phys["alpha_final_locked"] != pytest.approx(phys["alpha_final_printed"], rel=1e-3)
 
 
+def test_report_control_section_matches_the_library(report):
+    """The section the paper left for later: x₄ and x₅ held by the hinge torque. Entries equal the
+    library's LQR (recomputed here), the closed loop stays near the equilibrium, the free one leaves."""
+    import numpy as np
+
+    out, res = report
+    rows = {r_["equilibrium"]: r_ for r_ in res["tables"]["control"]}
+    model = rl.models.hinged_pair(length=0.005, metric="paper")
+    eqs = relative_equilibria(model, radius=1.0)
+    for label in ("x4", "x5"):
+        ctl = rl.control.lqr(model, eqs.family(label).at(alpha=math.pi / 6), "hinge")
+        np.testing.assert_allclose(rows[label]["gain"], ctl.gain, rtol=1e-9, atol=1e-14)
+        assert rows[label]["controllable"] == ctl.controllable
+        assert rows[label]["closed_loop_status"] == "ok" and rows[label]["max_deviation"] < 2e-3
+        assert rows[label]["free_status"] != "ok" or rows[label]["free_deviation_end"] > 0.1
+    assert rows["x4"]["controllable"] and not rows["x5"]["controllable"]
+    assert rows["x4"]["deviation_after_5_orbits"] < 1e-4
+    assert "x₄ and x₅ held by the hinge torque" in (out / "report.md").read_text()
+
+
 def test_cli_reproduce(tmp_path):
     from typer.testing import CliRunner
 

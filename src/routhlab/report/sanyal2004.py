@@ -179,6 +179,33 @@ def kepler_pair(model, x0, xdot0, nu_dot0, t_end, samples=400):
     return {"time": sol.t, "r1": np.hypot(s_[0], s_[1]), "r2": np.hypot(s_[2], s_[3]), "separation_over_2l": sep / two_l}
 
 
+def control_table(orbits: int = 20) -> list[dict]:
+    """What the paper left for later (§7, conclusion): the unstable x₄ and x₅ of the printed metric
+    (α = π/6) held by the hinge torque — controllability mode by mode, the LQR closed loop, and the
+    nonlinear closed loop against the free motion from a 1e-3 perturbation."""
+    from ..control import lqr
+    model = hinged_pair(length=EPS, metric="paper")
+    eqs = relative_equilibria(model, radius=1.0)
+    rows = []
+    for label in ("x4", "x5"):
+        e = eqs.family(label).at(alpha=math.pi / 6)
+        ctl = lqr(model, e, "hinge")
+        T = 2 * math.pi / e.orbital_rate
+        x0 = e.x + np.array([0.0, 1e-3, -5e-4])
+        run = dict(momentum=e.momentum, t_end=orbits * T, dt=T / 64, method="midpoint")
+        closed = simulate(model, x0, np.zeros(3), force=ctl, **run)
+        free = simulate(model, x0, np.zeros(3), **run)
+        dev = np.abs(closed.x - e.x).max(axis=1)
+        rows.append({"equilibrium": label, "x": e.x.tolist(), "controllable": ctl.controllable,
+                     "kalman_rank": ctl.kalman_rank, "modes": [m.to_data() for m in ctl.modes],
+                     "closed_loop_spectrum": [[float(v.real), float(v.imag)] for v in ctl.closed_loop_spectrum],
+                     "gain": ctl.gain.tolist(), "orbits": orbits, "closed_loop_status": closed.status,
+                     "deviation_after_5_orbits": float(dev[5 * 64]), "deviation_end": float(dev[-1]),
+                     "max_deviation": float(dev.max()), "free_status": free.status,
+                     "free_deviation_end": float(np.abs(free.x[-1] - e.x).max())})
+    return rows
+
+
 def _fig(fig) -> str:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
@@ -337,6 +364,8 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     sims["long_x2"] = {"orbits": orbits, "status": tr.status,
                        "max_rel_energy_error": float(np.abs(tr.energy - tr.energy[0]).max() / abs(tr.energy[0]))}
     result["simulations"] = sims
+    say("control")
+    result["tables"]["control"] = control_table()
     say("report")
     _write(out / "data" / "tables.json", json.dumps(result["tables"], indent=1, default=float))
     _write(out / "data" / "errata.json", json.dumps(result["errata"], indent=1, default=float))
@@ -393,6 +422,20 @@ def _render(res) -> tuple[str, str]:
         lines.append(f"| {r_['label']} | {r_['claim']} | {nfd} | {r_['degree_of_resonance']} | "
                      f"{r_['centre_leading_form']} ({r_['centre_kind']}) | {c1} | {r_['verdict']} "
                      f"({'proved' if r_['proved'] else 'not proved'}) |")
+    if res["tables"].get("control"):
+        lines += ["", "## What the paper left for later: x₄ and x₅ held by the hinge torque", "",
+                  "The paper's conclusion leaves control to later work. Printed metric, α = π/6, the hinge torque "
+                  "as the only input (internal: p exact); LQR with energy-norm weights (docs/control.md); 1e-3 "
+                  "perturbation, midpoint at T/64.", "",
+                  "| equilibrium | controllable (Kalman rank) | modes no input reaches | closed-loop spectrum | "
+                  "deviation after 5 orbits / at the end | free motion |", "|---|---|---|---|---|---|"]
+        for r_ in res["tables"]["control"]:
+            missed = [m for m in r_["modes"] if m["uncontrollable"]]
+            miss = ", ".join(f"{m['eigenvalue'][0]:.3g}{m['eigenvalue'][1]:+.4g}i" for m in missed) or "none"
+            cl = ", ".join(f"{a:.3g}{b:+.4g}i" for a, b in r_["closed_loop_spectrum"])
+            lines.append(f"| {r_['equilibrium']} | {r_['controllable']} ({r_['kalman_rank']}) | {miss} | {cl} | "
+                         f"{r_['deviation_after_5_orbits']:.2e} / {r_['deviation_end']:.2e} ({r_['closed_loop_status']}) | "
+                         f"{r_['free_status']}, deviation {r_['free_deviation_end']:.3g} |")
     lines += ["", "## Errata (each decided by the computation shown)", ""]
     for e in res["errata"]:
         mark = "agrees" if e["agrees"] else "**disagrees**"

@@ -1,0 +1,62 @@
+"""Benchmark: the cost of control (issue "Control: steering the orbit…").
+
+    .venv/bin/python bench/bench_control.py
+
+* a forced step against an unforced one, per method, on the printed-metric hinged pair at x₄
+  (the LQR hinge torque as the force; the same run without it), in one process — the issue's
+  target is ≤ 1.3×;
+* building the controller (equilibria, controllability, LQR) and the closed-loop run;
+* the region-of-attraction estimate (16 members × 5 amplitudes × 10 orbits).
+DMOC (optimal manoeuvres on CasADi/IPOPT) is not built yet: no figure.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+import routhlab as rl
+
+
+def best(f, reps=3):
+    t = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        f()
+        t.append(time.perf_counter() - t0)
+    return min(t)
+
+
+def main():
+    paper = rl.models.hinged_pair(length=0.005, metric="paper")
+    t0 = time.perf_counter()
+    x4 = rl.relative_equilibria(paper, radius=1.0).family("x4").at(alpha=math.pi / 6)
+    t_eq = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ctl = rl.control.lqr(paper, x4, "hinge")
+    t_lqr = time.perf_counter() - t0
+    print(f"== equilibria {t_eq:.2f} s; controllability + LQR {t_lqr * 1e3:.1f} ms; closed loop "
+          f"{', '.join(f'{s.real:.3g}{s.imag:+.3g}i' for s in ctl.closed_loop_spectrum)}")
+    T = 2 * math.pi / x4.orbital_rate
+    x0 = x4.x + np.array([0.0, 1e-3, -5e-4])
+    print("== forced (LQR hinge torque) against unforced step, 20 orbits from a 1e-3 perturbation of x4")
+    for method, spo in (("discrete_routh", 256), ("midpoint", 64), ("trapezoid", 64), ("composition6", 16),
+                        ("gauss8", 8), ("gauss12", 8)):
+        n = 20 * spo
+        run = dict(momentum=x4.momentum, t_end=20 * T, dt=T / spo, method=method, save_every=n)
+        rl.simulate(paper, x0, np.zeros(3), **run)
+        rl.simulate(paper, x0, np.zeros(3), force=ctl, **run)
+        tu = best(lambda: rl.simulate(paper, x0, np.zeros(3), **run))
+        tf = best(lambda: rl.simulate(paper, x0, np.zeros(3), force=ctl, **run))
+        print(f"   {method:15s} T/{spo:<4d} unforced {tu / n * 1e6:7.3f} µs/step, forced {tf / n * 1e6:7.3f} µs/step: "
+              f"ratio {tf / tu:.2f} (target ≤ 1.3)")
+    t0 = time.perf_counter()
+    ra = rl.control.region_of_attraction(ctl, amplitudes=(1e-3, 1e-2, 3e-2, 0.1, 0.3), members=16, orbits=10)
+    print(f"== region of attraction (16 members × 5 amplitudes × 10 orbits): {time.perf_counter() - t0:.1f} s; "
+          f"fraction held {ra.fraction.tolist()}; radius {ra.radius:g} rad")
+
+
+if __name__ == "__main__":
+    main()
