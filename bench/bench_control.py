@@ -2,9 +2,9 @@
 
     .venv/bin/python bench/bench_control.py
 
-* a forced step against an unforced one, per method, on the printed-metric hinged pair at x₄
-  (the LQR hinge torque as the force; the same run without it), in one process — the issue's
-  target is ≤ 1.3×;
+* a forced step against an unforced one, per method, on the printed-metric hinged pair near the
+  stable x₂ (the LQR hinge torque at x₂ as the force; the same run without it: both complete), in
+  one process — the issue's target is ≤ 1.3×;
 * building the controller (equilibria, controllability, LQR) and the closed-loop run;
 * the region-of-attraction estimate (16 members × 5 amplitudes × 10 orbits).
 DMOC (optimal manoeuvres on CasADi/IPOPT) is not built yet: no figure.
@@ -39,19 +39,22 @@ def main():
     t_lqr = time.perf_counter() - t0
     print(f"== equilibria {t_eq:.2f} s; controllability + LQR {t_lqr * 1e3:.1f} ms; closed loop "
           f"{', '.join(f'{s.real:.3g}{s.imag:+.3g}i' for s in ctl.closed_loop_spectrum)}")
-    T = 2 * math.pi / x4.orbital_rate
-    x0 = x4.x + np.array([0.0, 1e-3, -5e-4])
-    print("== forced (LQR hinge torque) against unforced step, 20 orbits from a 1e-3 perturbation of x4")
+    # the step costs on the stable x2 (both runs complete): unforced, and forced by the LQR hinge torque at x2
+    x2 = [e for e in rl.relative_equilibria(paper, radius=1.0) if e.family == "x2"][0]
+    ctl2 = rl.control.lqr(paper, x2, "hinge")
+    T = 2 * math.pi / x2.orbital_rate
+    x0 = x2.x + np.array([0.0, 1e-3, -5e-4])
+    print("== forced (LQR hinge torque) against unforced step, 20 orbits from a 1e-3 perturbation of x2")
     for method, spo in (("discrete_routh", 256), ("midpoint", 64), ("trapezoid", 64), ("composition6", 16),
                         ("gauss8", 8), ("gauss12", 8)):
         n = 20 * spo
-        run = dict(momentum=x4.momentum, t_end=20 * T, dt=T / spo, method=method, save_every=n)
-        rl.simulate(paper, x0, np.zeros(3), **run)
-        rl.simulate(paper, x0, np.zeros(3), force=ctl, **run)
+        run = dict(momentum=x2.momentum, t_end=20 * T, dt=T / spo, method=method, save_every=n)
+        a = rl.simulate(paper, x0, np.zeros(3), **run)
+        b = rl.simulate(paper, x0, np.zeros(3), force=ctl2, **run)
         tu = best(lambda: rl.simulate(paper, x0, np.zeros(3), **run))
-        tf = best(lambda: rl.simulate(paper, x0, np.zeros(3), force=ctl, **run))
-        print(f"   {method:15s} T/{spo:<4d} unforced {tu / n * 1e6:7.3f} µs/step, forced {tf / n * 1e6:7.3f} µs/step: "
-              f"ratio {tf / tu:.2f} (target ≤ 1.3)")
+        tf = best(lambda: rl.simulate(paper, x0, np.zeros(3), force=ctl2, **run))
+        print(f"   {method:15s} T/{spo:<4d} unforced {tu / n * 1e6:7.3f} µs/step ({a.status}), forced "
+              f"{tf / n * 1e6:7.3f} µs/step ({b.status}): ratio {tf / tu:.2f} (target ≤ 1.3)")
     t0 = time.perf_counter()
     ra = rl.control.region_of_attraction(ctl, amplitudes=(1e-3, 1e-2, 3e-2, 0.1, 0.3), members=16, orbits=10)
     print(f"== region of attraction (16 members × 5 amplitudes × 10 orbits): {time.perf_counter() - t0:.1f} s; "
