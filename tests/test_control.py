@@ -231,3 +231,36 @@ def test_region_of_attraction_by_sampled_perturbations(paper_pair):
     assert np.all(ra.final_deviation[0] < 1e-3)
     with pytest.raises(control.ControlError, match=r"coordinates=\['gamma'\]\): choose among"):
         control.region_of_attraction(ctl, coordinates=["gamma"])
+
+
+def test_cli_simulate_with_feedback_from_an_lqr_document(tmp_path, paper_pair):
+    """`routhlab control lqr --json > lqr.json; routhlab simulate ... --feedback lqr.json`: the closed loop
+    from the command line holds x₄ (the same feedback as the API's), and the energy balance is printed;
+    a document for another model is refused with the reason."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    runner = CliRunner()
+    res = runner.invoke(app, ["control", "lqr", "hinged-pair", "--metric", "paper", "--radius", "1", "--equilibrium",
+                              "x4", "--at", "alpha=pi/6", "--json"])
+    doc = json.loads(res.stdout)
+    (tmp_path / "lqr.json").write_text(res.stdout)
+    x0 = np.array(doc["x"]) + [0.0, 1e-3, -5e-4]
+    T = 2 * math.pi / doc["orbital_rate"]
+    res = runner.invoke(app, ["simulate", "hinged-pair", "--metric", "paper", "--x0", ",".join(f"{v:.17g}" for v in x0),
+                              "--xdot0", "0,0,0", "--momentum", f"{doc['momentum']:.17g}", "--t-end", f"{10 * T:.17g}",
+                              "--dt", f"{T / 64:.17g}", "--out", str(tmp_path / "run.nc"),
+                              "--feedback", str(tmp_path / "lqr.json")])
+    assert res.exit_code == 0, res.output
+    assert "energy-balance error" in " ".join(res.output.split())
+    tr = rl.load_trajectory(tmp_path / "run.nc")
+    assert tr.ok and np.abs(tr.x[-1] - np.array(doc["x"])).max() < 1e-4
+    api = rl.simulate(paper_pair, x0, np.zeros(3), momentum=doc["momentum"], t_end=10 * T, dt=T / 64,
+                      force=control.feedback_from_data(paper_pair, doc))
+    np.testing.assert_array_equal(api.x[-1], tr.x[-1])
+    res = runner.invoke(app, ["simulate", "chain", "--masses", "1,1,1", "--lengths", "0.01", "--x0", "1,0,0,0",
+                              "--xdot0", "0,0,0,0", "--nu-dot0", "1", "--t-end", "1", "--dt", "0.1",
+                              "--out", str(tmp_path / "c.nc"), "--feedback", str(tmp_path / "lqr.json")])
+    assert res.exit_code == 2 and "'hinge' is not a hinge of the model 'chain'" in " ".join(res.output.split())

@@ -353,7 +353,9 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                                              "(Gauss–Legendre, named by order) | unreduced_midpoint | reference"),
              save_every: int = typer.Option(1, "--save-every"),
              out: Path = typer.Option(..., "--out", help="netCDF file (written chunk by chunk)"),
-             resume: bool = typer.Option(False, "--resume", help="continue the run stored in --out")):
+             resume: bool = typer.Option(False, "--resume", help="continue the run stored in --out"),
+             feedback: Path = typer.Option(None, "--feedback",
+                                           help="closed loop: a JSON written by `routhlab control lqr --json`")):
     """Integrate the reduced dynamics and write a netCDF trajectory."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -362,6 +364,15 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
     m = _model(ctx, model)
     if (nu_dot0 is None) == (momentum is None) and not resume:
         _fail("give exactly one of --nu-dot0 or --momentum")
+    force = None
+    if feedback is not None:
+        from .control import ControlError, feedback_from_data
+        try:
+            force = feedback_from_data(m, json.loads(Path(feedback).read_text()))
+        except (OSError, json.JSONDecodeError) as exc:
+            _fail(f"--feedback {feedback}: cannot read it as JSON ({exc})")
+        except ControlError as exc:
+            _fail(f"--feedback {feedback}: {exc}")
     con = Console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                   TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:
@@ -369,7 +380,7 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         try:
             traj = run(m, _floats("x0", x0), _floats("xdot0", xdot0), nu_dot0=nu_dot0,
                        momentum=momentum if nu_dot0 is None else None, t_end=t_end, dt=dt, method=method,
-                       save_every=save_every, out=out, resume=resume,
+                       save_every=save_every, out=out, resume=resume, force=force,
                        progress=lambda done, total: bar.update(task, completed=done))
         except (ModelError, ValueError) as exc:
             _fail(str(exc))
@@ -377,9 +388,12 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
             con.print(f"interrupted: {out} holds every finished chunk; continue with --resume")
             raise typer.Exit(130)
     e = traj.energy
-    drift = float(abs(e - e[0]).max() / abs(e[0])) if len(e) else float("nan")
+    forced = traj.force is not None and len(e)
+    bal = e - e[0] - (traj.work if forced else 0.0)     # with a force: the energy balance E − E₀ − W
+    drift = float(abs(bal).max() / abs(e[0])) if len(e) else float("nan")
+    what = "max relative energy-balance error |E − E₀ − W|/|E₀|" if forced else "max relative energy error"
     Console().print(f"{traj.status}: {traj.message}\nwrote {out}: {len(traj.time)} saved states, "
-                    f"max relative energy error {drift:.3e}", highlight=False)
+                    f"{what} {drift:.3e}", highlight=False)
     if traj.status != "ok":
         raise typer.Exit(1)
 

@@ -8,10 +8,10 @@ with the energy and angular momentum split between orbit and body. See docs/cont
 is not built yet.
 """
 
-from .linear import (Attraction, ControlError, LinearControl, Mode, controllability, input_matrix, lqr,
-                     region_of_attraction)
+from .linear import (Attraction, ControlError, LinearControl, Mode, controllability, feedback_from_data, input_matrix,
+                     lqr, region_of_attraction)
 from .orbit import OrbitElements, centre_of_mass, orbit_elements
 
 __all__ = ["Attraction", "ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr",
-           "region_of_attraction", "OrbitElements",
+           "region_of_attraction", "feedback_from_data", "OrbitElements",
            "centre_of_mass", "orbit_elements"]

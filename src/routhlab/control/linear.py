@@ -22,7 +22,7 @@ import numpy as np
 import scipy.linalg
 
 __all__ = ["ControlError", "Mode", "LinearControl", "input_matrix", "first_order", "modes", "kalman_rank",
-           "controllability", "lqr", "PBH_TOL", "Attraction", "region_of_attraction"]
+           "controllability", "lqr", "PBH_TOL", "Attraction", "region_of_attraction", "feedback_from_data"]
 
 
 class ControlError(ValueError):
@@ -189,11 +189,9 @@ class LinearControl:
 
     def as_force(self):
         """The closed loop u = −gain·(x − x_e, ẋ) as a feedback Force on the model's coordinates."""
-        from ..integrators.forces import feedback
         if self.gain is None:
             raise ControlError("as_force(): no gain yet; use routhlab.control.lqr(...) for a stabilising feedback")
-        n = self.model.n
-        return feedback(self.G @ self.gain[:, :n], reference=self.x, damping=self.G @ self.gain[:, n:])
+        return feedback_from_data(self.model, self.to_data())
 
     def to_data(self) -> dict:
         pair = lambda s: [[float(np.real(v)), float(np.imag(v))] for v in s]  # noqa: E731
@@ -358,3 +356,21 @@ def region_of_attraction(ctl: LinearControl, amplitudes=(1e-3, 3e-3, 1e-2, 3e-2,
         dev.append(d)
         frac.append(float(np.mean(d <= A)))
     return Attraction(amps, np.array(frac), np.array(dev), coords, float(orbits), int(members))
+
+
+def feedback_from_data(model, data: dict):
+    """The closed loop of an LQR document (``LinearControl.to_data()``, ``routhlab control lqr --json``)
+    as a feedback Force on ``model``: Q = −G K_x (x − x_e) − G K_v ẋ, G from the document's inputs."""
+    from ..integrators.forces import feedback
+    if not isinstance(data, dict) or data.get("gain") is None:
+        raise ControlError("feedback: the document has no gain (write it with `routhlab control lqr ... --json` "
+                           "for an equilibrium the inputs can stabilise)")
+    G, _ = input_matrix(model, list(data.get("inputs", [])))
+    gain = np.asarray(data["gain"], dtype=float)
+    x = np.asarray(data.get("x", []), dtype=float)
+    n = model.n
+    if gain.shape != (G.shape[1], 2 * n) or x.shape != (n,):
+        raise ControlError(f"feedback: the document's gain {gain.shape} and x {x.shape} do not fit this model "
+                           f"({G.shape[1]} inputs, {n} coordinates {model.coordinates}); was it written for "
+                           f"{data.get('model')!r}?")
+    return feedback(G @ gain[:, :n], reference=x, damping=G @ gain[:, n:])
