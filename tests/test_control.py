@@ -264,3 +264,65 @@ def test_cli_simulate_with_feedback_from_an_lqr_document(tmp_path, paper_pair):
                               "--xdot0", "0,0,0,0", "--nu-dot0", "1", "--t-end", "1", "--dt", "0.1",
                               "--out", str(tmp_path / "c.nc"), "--feedback", str(tmp_path / "lqr.json")])
     assert res.exit_code == 2 and "'hinge' is not a hinge of the model 'chain'" in " ".join(res.output.split())
+
+
+def _with_wheel_point(model_w, e):
+    """The equilibrium e of the wheel-less model as (x, p) of the model with a wheel (wheel angle 0,
+    at rest relative to its body: p from eq. 47 with the wheel's inertia)."""
+    x = np.r_[e.x, 0.0]
+    n = len(x)
+    p = rl.mechanics(model_w).momentum(np.insert(x, 1, 0.0), np.insert(np.zeros(n), 1, e.orbital_rate))
+    return x, p
+
+
+def test_a_momentum_wheel_is_an_internal_actuator():
+    """dumbbell(wheel=J): a rotor at the centre of mass, its angle relative to the link a new
+    coordinate, its motor torque a hinge. Driven open loop, p stays exact (the torque moves angular
+    momentum between wheel and body) and the energy changes by the motor's work."""
+    db = rl.models.dumbbell(length=0.005, wheel=1e-6)
+    assert db.coordinates == ("r", "alpha", "wheel") and set(db.hinges) == {"wheel"} and db.periodic[2]
+    assert rl.models.dumbbell(length=0.005, wheel=0.0).key == rl.models.dumbbell(length=0.005).key
+    G, _ = control.input_matrix(db, "wheel")
+    torque = rl.integrators.forces.piecewise([0.0, 5.0, 10.0], (G @ np.array([[1e-9, -2e-9, 0.0]])).T)
+    tr = rl.simulate(db, [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], nu_dot0=1.0, t_end=10.0, dt=0.01, force=torque)
+    assert tr.ok and abs(tr.xdot[500, 2]) > 1e-3   # spun up relative to the link (J = 1e-6, τ = 1e-9 for 5 time units)
+    p = np.array([rl.mechanics(db).momentum(np.insert(x, 1, 0.0), np.insert(xd, 1, nd))
+                  for x, xd, nd in zip(tr.x, tr.xdot, tr.nu_dot)])
+    assert np.ptp(p) < 1e-13 * abs(p[0])
+    assert np.abs(tr.energy - tr.energy[0] - tr.work).max() < 1e-12 * abs(tr.energy[0])
+
+
+def test_wheel_stabilises_the_along_track_dumbbell():
+    """The dumbbell along the track (α = π/2) is unstable (±√3 ω, the gravity gradient); a wheel
+    torque reaches every mode and LQR holds it: a 1e-3 attitude error decays below 1e-5 in 20
+    orbits, where the free dumbbell tumbles."""
+    db = rl.models.dumbbell(length=0.005, wheel=1e-6)
+    e = [q for q in rl.relative_equilibria(rl.models.dumbbell(length=0.005), radius=1.0).isolated
+         if abs(q.x[1] - math.pi / 2) < 1e-6][0]
+    x, p = _with_wheel_point(db, e)
+    c = control.controllability(db, (x, p), "wheel")
+    assert c.controllable and c.kalman_rank == 6
+    assert max(m.eigenvalue.real for m in c.modes) == pytest.approx(math.sqrt(3) * c.orbital_rate, rel=1e-4)
+    ctl = control.lqr(db, (x, p), "wheel")
+    T = 2 * math.pi / ctl.orbital_rate
+    run = dict(momentum=p, t_end=20 * T, dt=T / 64)
+    tr = rl.simulate(db, x + [0.0, 1e-3, 0.0], np.zeros(3), force=ctl, **run)
+    free = rl.simulate(db, x + [0.0, 1e-3, 0.0], np.zeros(3), **run)
+    assert tr.ok and abs(tr.x[-1, 1] - x[1]) < 1e-5 and np.abs(tr.x[:, 1] - x[1]).max() <= 1.01e-3
+    assert abs(free.x[-1, 1] - x[1]) > 0.1
+    with pytest.raises(control.ControlError, match=r"not a relative equilibrium at momentum"):
+        control.controllability(db, (x + [0.0, 0.1, 0.0], p), "wheel")
+
+
+def test_hinge_and_wheel_together_reach_what_each_misses(paper_pair):
+    """Printed-metric x₄ with a wheel on link 1: the hinge alone misses the wheel's own modes (its
+    angle and spin), the wheel alone misses a zero pair of the pair's shape; together every mode
+    is reached (Kalman rank 8)."""
+    pw = rl.models.hinged_pair(length=EPS, metric="paper", wheel=1e-6)
+    x, p = _with_wheel_point(pw, _family_point(paper_pair, "x4"))
+    alone = {inp: control.controllability(pw, (x, p), inp) for inp in ("hinge", "wheel")}
+    both = control.controllability(pw, (x, p), ["hinge", "wheel"])
+    assert not alone["hinge"].controllable and not alone["wheel"].controllable
+    assert both.controllable and both.kalman_rank == 8
+    for c in alone.values():
+        assert all(abs(m.eigenvalue) < 1e-6 for m in c.uncontrollable_modes)     # what is missed is neutral

@@ -156,5 +156,6 @@ def test_builder_of_recognises_only_models_its_builder_rebuilds(tmp_path):
     assert builder_of(impostor) is None
     with pytest.raises(ModelError, match=r"'hinged_pair' was not made by a builder.*cannot be varied"):
         rebuild(impostor, "length", 0.02)
-    with pytest.raises(rl.analysis.SweepError, match="not made by a builder"):
-        rl.analysis.sweep(impostor, [rl.analysis.Param("length", (0.01, 0.02))], out=tmp_path / "a.nc")
+    from routhlab.analysis import Param, SweepError, sweep
+    with pytest.raises(SweepError, match="not made by a builder"):
+        sweep(impostor, [Param("length", (0.01, 0.02))], out=tmp_path / "a.nc")

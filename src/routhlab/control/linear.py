@@ -7,8 +7,9 @@ The linearisation at x_e with inputs is the gyroscopic system
 
 and its first-order form ż = A z + B_u u with z = (δx, δẋ),
 A = [[0, I], [−h⁻¹K, −h⁻¹pB]], B_u = [[0], [h⁻¹G]]. A column of G is the generalised force of one
-unit input. An input is a hinge of the model (``model.hinges``): a torque τ between the two
-bodies it joins does virtual work τ δθ on the hinge angle θ = Σ c_k x_k, so its column is c.
+unit input. An input is a hinge of the model (``model.hinges``; a momentum wheel, ``wheel=J`` in
+the builders, is one between the wheel and its body): a torque τ between the two bodies it joins
+does virtual work τ δθ on the hinge angle θ = Σ c_k x_k, so its column is c.
 Such a torque is internal: it has no component on ν, the total angular momentum p stays exactly
 conserved, and the energy changes by the actuator's work (``Trajectory.work``).
 """
@@ -39,8 +40,8 @@ def input_matrix(model, inputs) -> tuple[np.ndarray, tuple[str, ...]]:
         inputs = list(hinges) if inputs == "hinges" else [inputs]
     inputs = tuple(inputs)
     if not hinges:
-        raise ControlError(f"inputs={list(inputs)!r}: the model {model.name!r} has no hinge to actuate (an attitude "
-                           f"input needs a momentum wheel, which routhlab does not model yet)")
+        raise ControlError(f"inputs={list(inputs)!r}: the model {model.name!r} has no hinge to actuate; for an "
+                           f"attitude torque give it a momentum wheel (wheel=J in dumbbell(...) or hinged_pair(...))")
     if not inputs:
         raise ControlError(f"inputs=[]: name at least one actuated hinge of the model ({sorted(hinges)})")
     G = np.zeros((model.n, len(inputs)))
@@ -48,7 +49,7 @@ def input_matrix(model, inputs) -> tuple[np.ndarray, tuple[str, ...]]:
         if name not in hinges:
             raise ControlError(f"inputs={list(inputs)!r}: {name!r} is not a hinge of the model {model.name!r}; the "
                                f"actuated joints can be {sorted(hinges)} (an attitude torque needs a momentum "
-                               f"wheel, not modelled yet)")
+                               f"wheel: wheel=J in the builder)")
         for coord, c in hinges[name].coefficients.items():
             G[model.coordinates.index(coord), j] = c
     if len(set(inputs)) != len(inputs):
@@ -209,28 +210,61 @@ class LinearControl:
         return json.dumps(self.to_data(), indent=1)
 
 
-def _linearisation(model, equilibrium):
+@dataclass(frozen=True)
+class _Point:
+    x: np.ndarray
+    momentum: float
+    orbital_rate: float
+    family: str
+    reason: str
+
+
+def _equilibrium(model, equilibrium) -> _Point:
+    """A RelativeEquilibrium, or a pair (x, p) checked to be one (∇V_p = 0 to 1e-9 of μM/r²)."""
     from ..mechanics import mechanics
-    x = np.asarray(equilibrium.x, dtype=float)
-    p = float(equilibrium.momentum)
+    if hasattr(equilibrium, "x") and hasattr(equilibrium, "momentum"):
+        reason = equilibrium.stability.reason if hasattr(equilibrium, "stability") else ""
+        return _Point(np.asarray(equilibrium.x, float), float(equilibrium.momentum),
+                      float(equilibrium.orbital_rate), str(getattr(equilibrium, "family", "equilibrium")), reason)
+    try:
+        x, p = equilibrium
+        x = np.asarray(x, dtype=float)
+        p = float(p)
+    except (TypeError, ValueError):
+        raise ControlError(f"equilibrium={equilibrium!r}: expected a RelativeEquilibrium or a pair (x, p)") from None
+    if x.shape != (model.n,) or not np.all(np.isfinite(x)):
+        raise ControlError(f"equilibrium=(x, p): x must have {model.n} finite entries {model.coordinates} (got {x.tolist()})")
+    red = mechanics(model).reduce(p)
+    g = red.amended_potential_gradient(x)
+    scale = model.mu * model.total_mass / x[0] ** 2
+    if np.abs(g).max() > 1e-9 * scale:
+        raise ControlError(f"equilibrium=(x, p): not a relative equilibrium at momentum p={p:g} (|∇V_p| = "
+                           f"{np.abs(g).max():.3g}, against {scale:.3g}); solve for one with rl.relative_equilibria")
+    return _Point(x, p, float(red.orbital_rate(x)), "equilibrium", "")
+
+
+def _linearisation(model, e: _Point):
+    from ..mechanics import mechanics
+    x, p = e.x, e.momentum
     red = mechanics(model).reduce(p)
     h = red.metric(x)
     if np.linalg.matrix_rank(h, tol=1e-10 * np.abs(h).max()) < h.shape[0]:
-        raise ControlError(f"equilibrium {equilibrium.family} at x={np.round(x, 12).tolist()}: the reduced metric h is "
-                           f"singular there (a singular chart: {equilibrium.stability.reason}); the linearisation "
+        raise ControlError(f"equilibrium {e.family} at x={np.round(x, 12).tolist()}: the reduced metric h is "
+                           f"singular there (a singular chart: {e.reason}); the linearisation "
                            f"is not defined — use a regular model (a hinge mass, massive links) or the locked one")
     return x, p, h, p * red.curvature(x), red.amended_potential_hessian(x)
 
 
 def controllability(model, equilibrium, inputs="hinges") -> LinearControl:
     """The controllability of the linearisation at ``equilibrium`` (a RelativeEquilibrium of
-    ``model``) from ``inputs``: mode by mode (PBH), with which inputs reach each one, and the
-    Kalman rank as a check."""
+    ``model``, or a pair (x, p) checked to be one) from ``inputs``: mode by mode (PBH), with which
+    inputs reach each one, and the Kalman rank as a check."""
     G, names = input_matrix(model, inputs)
-    x, p, h, pB, K = _linearisation(model, equilibrium)
+    e = _equilibrium(model, equilibrium)
+    x, p, h, pB, K = _linearisation(model, e)
     A, B = first_order(h, pB, K, G)
     ms = modes(A, B, names)
-    return LinearControl(model, x, p, float(equilibrium.orbital_rate), equilibrium.family, names, G, A, B,
+    return LinearControl(model, x, p, e.orbital_rate, e.family, names, G, A, B,
                          np.linalg.eigvals(A), tuple(ms), kalman_rank(A, B), details={"h": h, "pB": pB, "K": K})
 
 
@@ -254,7 +288,7 @@ def lqr(model, equilibrium, inputs="hinges", Q=None, R=None) -> LinearControl:
         raise ControlError(f"lqr(inputs={list(base.inputs)!r}) at {base.label}: unstable modes that no input reaches "
                            f"({desc}); no feedback from these inputs can stabilise them — add an input that reaches "
                            f"them (controllability(...).modes says which input reaches which mode; an attitude "
-                           f"torque needs a momentum wheel, not modelled yet)")
+                           f"torque needs a momentum wheel: wheel=J in the builder)")
     Qw = np.block([[w * w * h, np.zeros((n, n))], [np.zeros((n, n)), h]]) if Q is None else np.asarray(Q, float)
     Rw = base.G.T @ np.linalg.solve(h, base.G) / (w * w) if R is None else np.atleast_2d(np.asarray(R, float))
     m = base.G.shape[1]

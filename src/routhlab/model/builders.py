@@ -46,7 +46,7 @@ def _seq(fn: str, arg: str, value, n: int, **kw) -> list[float]:
 
 def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[float] = 1.0, mu: float = 1.0,
                 metric: str = "lagrangian", hinge_mass: float = 0.0, hinge_stiffness: float = 0.0,
-                hinge_rest_angle: float = math.pi, link_mass: float = 0.0) -> Model:
+                hinge_rest_angle: float = math.pi, link_mass: float = 0.0, wheel: float = 0.0) -> Model:
     """Two links hinged at the base point, tip masses at their free ends (paper §5).
 
     Coordinates x = (r, alpha, beta): the hinge is at radius r; link 1 points at orbit-frame
@@ -63,6 +63,8 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     hinge_stiffness, hinge_rest_angle: torsional spring ½k(α + β − rest)² on the opening
         angle α + β between the links (rest π: straight).
     link_mass: mass of each uniform link (a rigid body, inertia m_L l²/12 about its middle).
+    wheel: the axial inertia J > 0 of a momentum wheel on link 1 at the hinge (an attitude actuator:
+        adds the coordinate ``wheel``, its angle relative to link 1, and the hinge ``"wheel"``).
     """
     fn = "hinged_pair"
     l1, l2 = _pair(fn, "length", length)
@@ -84,19 +86,26 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
         bodies += [RigidBody(lm * l1**2 / 12, a1, "link1"), RigidBody(lm * l2**2 / 12, a2, "link2")]
     springs = [TorsionSpring(k, Angle({"alpha": 1.0, "beta": 1.0}), rest, "hinge")] if k > 0 else []
     ci = {"alpha": m1 * l1**2, "beta": m2 * l2**2} if metric == "paper" else {}
+    J = _num(fn, "wheel", wheel, allow_zero=True)
     params = dict(length=[l1, l2], mass=[m1, m2], mu=mu, metric=metric, hinge_mass=hm, hinge_stiffness=k,
-                  hinge_rest_angle=rest, link_mass=lm)
-    return Model("hinged_pair", ("r", "alpha", "beta"), tuple(masses), mu, tuple(bodies), tuple(springs), ci, params,
-                 {"hinge": Angle({"alpha": 1.0, "beta": 1.0})})
+                  hinge_rest_angle=rest, link_mass=lm, wheel=J)
+    coords, hinges = ("r", "alpha", "beta"), {"hinge": Angle({"alpha": 1.0, "beta": 1.0})}
+    if J > 0:
+        coords, wh = _with_wheel(coords, bodies, J, {"alpha": -1.0})
+        hinges.update(wh)
+    return Model("hinged_pair", coords, tuple(masses), mu, tuple(bodies), tuple(springs), ci, params, hinges)
 
 
 def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: float = 1.0,
-             link_mass: float = 0.0) -> Model:
+             link_mass: float = 0.0, wheel: float = 0.0) -> Model:
     """A rigid dumbbell: one link of ``length`` with point masses at its ends.
 
     Coordinates x = (r, alpha): r is the orbit radius of the centre of mass, α the angle of
     the link (from mass 2 towards mass 1) to the radial direction. ``masses`` is a number or
-    a pair (m₁, m₂); ``link_mass`` adds a uniform rod.
+    a pair (m₁, m₂); ``link_mass`` adds a uniform rod. ``wheel``: the axial inertia J > 0 of a
+    momentum wheel at the centre of mass (its mass lumped in the body) — adds the coordinate
+    ``wheel``, its angle relative to the link, and the hinge ``"wheel"`` between them (a motor
+    torque on it is internal: it moves angular momentum between the wheel and the rest).
     """
     fn = "dumbbell"
     L = _num(fn, "length", length)
@@ -114,8 +123,19 @@ def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: f
         mid = d1 - L / 2
         pts.append(PointMass(lm, (Segment(abs(mid), Angle({"alpha": 1.0}, 0.0 if mid > 0 else math.pi)),) if mid != 0 else (), "rod"))
         bodies.append(RigidBody(lm * L**2 / 12, Angle({"alpha": 1.0}), "rod"))
-    return Model("dumbbell", ("r", "alpha"), tuple(pts), mu, tuple(bodies), (), {},
-                 dict(length=L, masses=masses, mu=mu, link_mass=lm))
+    coords, hinges = ("r", "alpha"), {}
+    J = _num(fn, "wheel", wheel, allow_zero=True)
+    if J > 0:
+        coords, hinges = _with_wheel(coords, bodies, J, {"alpha": 1.0})
+    return Model("dumbbell", coords, tuple(pts), mu, tuple(bodies), (), {},
+                 dict(length=L, masses=masses, mu=mu, link_mass=lm, wheel=J), hinges)
+
+
+def _with_wheel(coords, bodies, J, body_angle):
+    """A momentum wheel of axial inertia J on a body whose orbit-frame angle is ``body_angle``: the
+    coordinate ``wheel`` (its angle relative to the body) and the hinge ``"wheel"``."""
+    bodies.append(RigidBody(J, Angle({**body_angle, "wheel": 1.0}), "wheel"))
+    return coords + ("wheel",), {"wheel": Angle({"wheel": 1.0})}
 
 
 def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | float = 0.005, mu: float = 1.0,
