@@ -297,3 +297,10 @@ def test_paper_labels_follow_the_chart_not_the_model_name():
     assert {e.family for e in relative_equilibria(renamed, radius=1.0)} >= {"x1", "x2", "x3"}
     impostor = dataclasses.replace(rl.models.dumbbell(length=EPS), name="hinged_pair")
     assert all(e.family[0] in "EF" for e in relative_equilibria(impostor, radius=1.0))
+
+
+def test_paper_labels_survive_a_momentum_wheel():
+    """A wheel on link 1 adds a flat coordinate (its angle): equilibria become families along it,
+    and still carry the paper's names."""
+    pw = rl.models.hinged_pair(length=EPS, metric="paper", wheel=1e-6)
+    assert {"x1", "x2", "x3", "x4", "x5"} <= {e.family for e in relative_equilibria(pw, radius=1.0)}

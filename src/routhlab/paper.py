@@ -58,8 +58,9 @@ NORMAL_FORM_POSITIONS = {"x1": (0.0, 0.0), "x3": (math.pi, -math.pi)}
 def uses_paper_labels(coordinates) -> bool:
     """Whether equilibria of a model with these reduced coordinates are named x1…x5: the paper's
     chart (r, α, β) — two link angles measured from the radial direction (any hinged pair, with or
-    without hinge mass, springs or massive links)."""
-    return tuple(coordinates) == ("r", "alpha", "beta")
+    without hinge mass, springs or massive links), optionally followed by a momentum wheel's angle."""
+    c = tuple(coordinates)
+    return c[:3] == ("r", "alpha", "beta") and c[3:] in ((), ("wheel",))
 
 
 def _wrap(a: float) -> float:
@@ -86,7 +87,10 @@ def paper_label(model, x, tangent, k) -> str:
         if abs(_wrap(a + b)) < 1e-6:
             return "x5"
         return f"E{k + 1}"
-    t = np.asarray(tangent, float)[1:3]
+    full = np.asarray(tangent, float)
+    t = full[1:3]
+    if np.linalg.norm(t) <= 1e-9 * np.linalg.norm(full):   # a family along a wheel's angle only: the point's name
+        return paper_label(model, x, None, k)
     t = t / np.linalg.norm(t)
     if abs(t[0] - t[1]) < 1e-3:
         return "x4"
