@@ -66,13 +66,14 @@ def test_x5_hinge_misses_the_neutral_modes_and_lqr_stabilises_the_rest(paper_pai
     unstable = [m for m in c.modes if m.eigenvalue.real > 0.1]
     assert len(unstable) == 1 and unstable[0].controllable
     missed = c.uncontrollable_modes
-    assert len(missed) == 4 and all(abs(m.eigenvalue.real) < 1e-9 and m.index < 1e-12 for m in missed)
+    assert sum(m.multiplicity for m in missed) == 6 - c.kalman_rank == 4       # ±iω and the family's zero pair
+    assert all(abs(m.eigenvalue.real) < 1e-9 and m.index < 1e-13 for m in missed)
     ctl = control.lqr(paper_pair, e, "hinge")
     assert ctl.details["controllable_dimension"] == 2 and not ctl.details["asymptotically_stable"]
     cl = ctl.closed_loop_spectrum
     assert cl.real.max() < 1e-9
     assert sorted(np.round(np.abs(cl[np.abs(cl.real) < 1e-9].imag), 6)) == \
-        sorted(np.round(np.abs([m.eigenvalue.imag for m in missed]), 6))
+        sorted(np.round(np.abs([m.eigenvalue.imag for m in missed for _ in range(m.multiplicity)]), 6))
 
 
 def test_closed_loop_spectrum_is_that_of_a_minus_bk(paper_pair):
@@ -103,7 +104,6 @@ def test_lqr_stabilises_the_nonlinear_motion(paper_pair, label):
     assert dev.max() <= 2e-3
     if label == "x4":
         assert dev[5 * 64:].max() < 1e-4
-    assert tr.attrs["p"] == e.momentum
     drift = (tr.energy - tr.energy[0]) - tr.work
     assert np.abs(drift).max() < 1e-12 * abs(tr.energy[0])
 
@@ -128,6 +128,18 @@ def test_control_errors_name_what_to_do(paper_pair):
         control.lqr(paper_pair, e, "hinge", R=[[-1.0]])
     with pytest.raises(control.ControlError, match="no gain yet"):
         control.controllability(paper_pair, e, "hinge").as_force()
+    with pytest.raises(control.ControlError, match=r"inputs=None: name the actuated hinges"):
+        control.controllability(paper_pair, e, None)
+    with pytest.raises(control.ControlError, match=r"equilibrium: found for another model"):
+        control.controllability(rl.models.hinged_pair(length=EPS, metric="paper", wheel=1e-6), e, "hinge")
+    ctl = control.lqr(paper_pair, e, "hinge")
+    v = np.r_[np.ones(3), np.zeros(3)]
+    assert control.lqr(paper_pair, e, "hinge", Q=np.outer(v, v) + 1e-3 * np.eye(6)).gain.shape == (1, 6)
+    other = rl.models.hinged_pair(length=0.02, metric="paper")
+    with pytest.raises(control.ControlError, match="written for another model"):
+        control.feedback_from_data(other, ctl.to_data())
+    with pytest.raises(control.ControlError, match=r"members=4.0"):
+        control.region_of_attraction(ctl, members=4.0)
 
 
 def test_cli_control_lqr(paper_pair):
@@ -263,7 +275,7 @@ def test_cli_simulate_with_feedback_from_an_lqr_document(tmp_path, paper_pair):
     res = runner.invoke(app, ["simulate", "chain", "--masses", "1,1,1", "--lengths", "0.01", "--x0", "1,0,0,0",
                               "--xdot0", "0,0,0,0", "--nu-dot0", "1", "--t-end", "1", "--dt", "0.1",
                               "--out", str(tmp_path / "c.nc"), "--feedback", str(tmp_path / "lqr.json")])
-    assert res.exit_code == 2 and "'hinge' is not a hinge of the model 'chain'" in " ".join(res.output.split())
+    assert res.exit_code == 2 and "written for another model ('hinged_pair'" in " ".join(res.output.split())
 
 
 def _with_wheel_point(model_w, e):
@@ -284,10 +296,12 @@ def test_a_momentum_wheel_is_an_internal_actuator():
     assert rl.models.dumbbell(length=0.005, wheel=0.0).key == rl.models.dumbbell(length=0.005).key
     G, _ = control.input_matrix(db, "wheel")
     torque = rl.integrators.forces.piecewise([0.0, 5.0, 10.0], (G @ np.array([[1e-9, -2e-9, 0.0]])).T)
-    tr = rl.simulate(db, [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], nu_dot0=1.0, t_end=10.0, dt=0.01, force=torque)
+    # unreduced (q with ν, p not imposed): the momentum recomputed from (q, q̇) is a real check
+    tr = rl.simulate(db, [1.0, 0.0, 0.0], [0.0, 0.0, 0.0], nu_dot0=1.0, t_end=10.0, dt=0.01, force=torque,
+                     method="unreduced_midpoint")
     assert tr.ok and abs(tr.xdot[500, 2]) > 1e-3   # spun up relative to the link (J = 1e-6, τ = 1e-9 for 5 time units)
-    p = np.array([rl.mechanics(db).momentum(np.insert(x, 1, 0.0), np.insert(xd, 1, nd))
-                  for x, xd, nd in zip(tr.x, tr.xdot, tr.nu_dot)])
+    p = np.array([rl.mechanics(db).momentum(np.insert(x, 1, nu), np.insert(xd, 1, nd))
+                  for x, xd, nu, nd in zip(tr.x, tr.xdot, tr.nu, tr.nu_dot)])
     assert np.ptp(p) < 1e-13 * abs(p[0])
     assert np.abs(tr.energy - tr.energy[0] - tr.work).max() < 1e-12 * abs(tr.energy[0])
 
@@ -324,5 +338,11 @@ def test_hinge_and_wheel_together_reach_what_each_misses(paper_pair):
     both = control.controllability(pw, (x, p), ["hinge", "wheel"])
     assert not alone["hinge"].controllable and not alone["wheel"].controllable
     assert both.controllable and both.kalman_rank == 8
-    for c in alone.values():
-        assert all(abs(m.eigenvalue) < 1e-6 for m in c.uncontrollable_modes)     # what is missed is neutral
+    for inp, c in alone.items():
+        # one zero-eigenvalue direction out of reach each (a Jordan pair: Kalman rank 6 of 8), neutral
+        assert c.kalman_rank == 6 and [m.uncontrollable for m in c.uncontrollable_modes] == [1]
+        assert abs(c.uncontrollable_modes[0].eigenvalue) < 1e-6 and c.stabilisable
+        ctl = control.lqr(pw, (x, p), inp)          # the unstable pair ±0.502 is reached: held, neutral modes left
+        assert not ctl.details["asymptotically_stable"] and ctl.closed_loop_spectrum.real.max() < 1e-5
+        assert np.sort(ctl.closed_loop_spectrum.real)[-3] < -1e-4
+    assert control.lqr(pw, (x, p), ["hinge", "wheel"]).details["asymptotically_stable"]

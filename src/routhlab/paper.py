@@ -68,7 +68,8 @@ def _wrap(a: float) -> float:
 
 
 def paper_label(model, x, tangent, k) -> str:
-    """x1 (α=β=0), x2 (α=0, β=π; x2b for α=π, β=0 when the links differ), x3 (α=β=π),
+    """x1 (α=β=0), x2 (α=0, β=π), x2b (α=π, β=0: the mirror of x2, a distinct point of the chart;
+    physically the same configuration with the links swapped when they are equal), x3 (α=β=π),
     x4 (family α=β, or an isolated point on that line), x5 (β = −α); E…/F… for anything else."""
     if tangent is None:
         a, b = _wrap(float(x[1])), _wrap(float(x[2]))

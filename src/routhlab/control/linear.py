@@ -36,6 +36,9 @@ def input_matrix(model, inputs) -> tuple[np.ndarray, tuple[str, ...]]:
     reduced coordinates. ``inputs``: hinge names of the model (``model.hinges``), or "hinges"
     for all of them."""
     hinges = dict(model.hinges)
+    if inputs is None or not (isinstance(inputs, str) or all(isinstance(i, str) for i in inputs)):
+        raise ControlError(f"inputs={inputs!r}: name the actuated hinges, e.g. 'hinge', ['hinge', 'wheel'] or "
+                           f"'hinges' for all of {sorted(hinges)}")
     if isinstance(inputs, str):
         inputs = list(hinges) if inputs == "hinges" else [inputs]
     inputs = tuple(inputs)
@@ -66,10 +69,14 @@ def first_order(h, pB, K, G) -> tuple[np.ndarray, np.ndarray]:
     return A, Bu
 
 
-#: a mode counts as uncontrollable when the PBH index (below) is under this: the rounding level of
-#: the eigenproblem, far below a weak but real coupling (the orbital mode of the paper's hinged
-#: pair is reached by the hinge torque with index 3.5e-6 = O(ε²), through the mass quadrupole)
-PBH_TOL = 1e-9
+#: a mode counts as uncontrollable when the PBH index (below) is under this: above the rounding level
+#: of exact zeros (1e-16 … 2e-14 measured), below weak but real couplings (the orbital mode of the
+#: paper's hinged pair is reached by the hinge torque with index 1.2e-6 = O(ε²) at ε = 0.005, through
+#: the mass quadrupole: 1e-12 is reached at ε ≈ 5e-6)
+PBH_TOL = 1e-12
+#: eigenvalues within this (relative to |A|) are one mode: a Jordan block (the zero pair of a family of
+#: equilibria, a wheel's angle and spin) splits by ~√ε_machine·|A| in floating point (2e-7 measured)
+CLUSTER_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -77,8 +84,10 @@ class Mode:
     """One eigenvalue s of the open loop (a cluster of equal ones, with its multiplicity) and how
     the inputs reach it. ``index``: the PBH controllability index σ_min[A − sI, B̂]/|A| (B̂: each
     input column scaled to |A|; for a simple eigenvalue ≈ the cosine between its left eigenvector
-    and the inputs: 0 exactly when no input reaches it); ``uncontrollable``: how many of its modes
-    no input reaches (2n − numerical rank of [A − sI, B̂]); ``reach``: the index of each input alone."""
+    and the inputs: 0 exactly when no input reaches it); ``uncontrollable``: the PBH rank deficiency
+    2n − rank [A − sI, B̂], the number of independent eigenvectors at s that no input reaches (a Jordan
+    block counts once; the dimension of the unreachable subspace is 2n − the Kalman rank);
+    ``reach``: the index of each input alone."""
 
     eigenvalue: complex
     multiplicity: int
@@ -112,7 +121,7 @@ def _pbh(A, Bh, s, a):
     return int(np.sum(sv <= PBH_TOL * a)), float(sv[-1] / a)
 
 
-def modes(A, B, names, cluster_tol=1e-7) -> list[Mode]:
+def modes(A, B, names, cluster_tol=CLUSTER_TOL) -> list[Mode]:
     """The PBH test at every distinct eigenvalue of A (clusters within cluster_tol·|A|), for all
     inputs together and for each input alone."""
     a, Bh = _balanced(A, B)
@@ -185,8 +194,10 @@ class LinearControl:
 
     @property
     def stabilisable(self) -> bool:
-        """Every mode no input reaches is strictly stable (Re s < 0) — what LQR needs."""
-        return all(m.eigenvalue.real < -1e-9 * max(self.orbital_rate, 1e-300) for m in self.uncontrollable_modes)
+        """No mode that the inputs cannot reach is unstable (Re s > 0): what :func:`lqr` needs — it
+        stabilises the reachable modes and leaves the others (stable or neutral) as they are."""
+        tol = CLUSTER_TOL * np.linalg.norm(self.A, 2)
+        return all(m.eigenvalue.real <= tol for m in self.uncontrollable_modes)
 
     def as_force(self):
         """The closed loop u = −gain·(x − x_e, ẋ) as a feedback Force on the model's coordinates."""
@@ -196,7 +207,8 @@ class LinearControl:
 
     def to_data(self) -> dict:
         pair = lambda s: [[float(np.real(v)), float(np.imag(v))] for v in s]  # noqa: E731
-        d = {"model": self.model.name, "equilibrium": self.label, "x": self.x.tolist(), "momentum": self.momentum,
+        d = {"model": self.model.name, "model_key": self.model.key, "equilibrium": self.label, "x": self.x.tolist(),
+             "momentum": self.momentum,
              "orbital_rate": self.orbital_rate, "inputs": list(self.inputs), "controllable": self.controllable,
              "kalman_rank": self.kalman_rank, "state_dimension": int(self.A.shape[0]),
              "open_loop_spectrum": pair(self.open_loop_spectrum),
@@ -224,8 +236,13 @@ def _equilibrium(model, equilibrium) -> _Point:
     from ..mechanics import mechanics
     if hasattr(equilibrium, "x") and hasattr(equilibrium, "momentum"):
         reason = equilibrium.stability.reason if hasattr(equilibrium, "stability") else ""
-        return _Point(np.asarray(equilibrium.x, float), float(equilibrium.momentum),
-                      float(equilibrium.orbital_rate), str(getattr(equilibrium, "family", "equilibrium")), reason)
+        x = np.asarray(equilibrium.x, float)
+        if x.shape != (model.n,) or (hasattr(equilibrium, "model") and equilibrium.model.key != model.key):
+            raise ControlError(f"equilibrium: found for another model ({getattr(equilibrium.model, 'name', '?')!r}, "
+                               f"x of {x.size} entries); this model is {model.name!r} with coordinates "
+                               f"{model.coordinates} — solve its own with rl.relative_equilibria(model, ...)")
+        return _Point(x, float(equilibrium.momentum), float(equilibrium.orbital_rate),
+                      str(getattr(equilibrium, "family", "equilibrium")), reason)
     try:
         x, p = equilibrium
         x = np.asarray(x, dtype=float)
@@ -234,12 +251,18 @@ def _equilibrium(model, equilibrium) -> _Point:
         raise ControlError(f"equilibrium={equilibrium!r}: expected a RelativeEquilibrium or a pair (x, p)") from None
     if x.shape != (model.n,) or not np.all(np.isfinite(x)):
         raise ControlError(f"equilibrium=(x, p): x must have {model.n} finite entries {model.coordinates} (got {x.tolist()})")
-    red = mechanics(model).reduce(p)
+    mech = mechanics(model)
+    try:
+        mech.check_configuration("equilibrium=(x, p)", x)
+    except ValueError as exc:
+        raise ControlError(str(exc)) from None
+    red = mech.reduce(p)
     g = red.amended_potential_gradient(x)
-    scale = model.mu * model.total_mass / x[0] ** 2
-    if np.abs(g).max() > 1e-9 * scale:
-        raise ControlError(f"equilibrium=(x, p): not a relative equilibrium at momentum p={p:g} (|∇V_p| = "
-                           f"{np.abs(g).max():.3g}, against {scale:.3g}); solve for one with rl.relative_equilibria")
+    step = np.linalg.lstsq(red.amended_potential_hessian(x), g, rcond=1e-10)[0]     # the Newton step to V_p's
+    if np.abs(step).max() > 1e-9 * max(1.0, abs(x[0])):                            # critical point (flat ones: 0)
+        raise ControlError(f"equilibrium=(x, p): not a relative equilibrium at momentum p={p:g} (a Newton step of "
+                           f"{np.abs(step).max():.3g} from x to a critical point of V_p); solve for one with "
+                           f"rl.relative_equilibria")
     return _Point(x, p, float(red.orbital_rate(x)), "equilibrium", "")
 
 
@@ -274,14 +297,16 @@ def lqr(model, equilibrium, inputs="hinges", Q=None, R=None) -> LinearControl:
 
     Default weights: the energy norm of the linear oscillator at the orbital rate ω,
     Q = diag(ω²h, h), and R = Gᵀh⁻¹G/ω² (a unit-less trade: an input that moves δx by its own
-    size in a time 1/ω costs as much as that deviation). Raises ControlError when a mode that is
-    not strictly stable is reached by no input (naming the mode), or when the Riccati solution
-    does not stabilise."""
+    size in a time 1/ω costs as much as that deviation). The Riccati equation is solved on the
+    controllable subspace: the modes the inputs reach are made asymptotically stable, the others
+    keep their eigenvalues (``details["asymptotically_stable"]`` says whether any neutral one is
+    left). Raises ControlError when an unstable mode is reached by no input (naming it)."""
     base = controllability(model, equilibrium, inputs)
     n = model.n
-    w = base.orbital_rate
+    w = abs(base.orbital_rate)      # retrograde orbits: p < 0, ω < 0
     h = base.details["h"]
-    bad = [m for m in base.uncontrollable_modes if m.eigenvalue.real > 1e-9 * w]
+    tol = CLUSTER_TOL * np.linalg.norm(base.A, 2)
+    bad = [m for m in base.uncontrollable_modes if m.eigenvalue.real > tol]
     if bad:
         desc = "; ".join(f"s = {m.eigenvalue.real:.4g}{m.eigenvalue.imag:+.4g}i ({m.uncontrollable} of "
                          f"{m.multiplicity} not reached)" for m in bad)
@@ -292,7 +317,8 @@ def lqr(model, equilibrium, inputs="hinges", Q=None, R=None) -> LinearControl:
     Qw = np.block([[w * w * h, np.zeros((n, n))], [np.zeros((n, n)), h]]) if Q is None else np.asarray(Q, float)
     Rw = base.G.T @ np.linalg.solve(h, base.G) / (w * w) if R is None else np.atleast_2d(np.asarray(R, float))
     m = base.G.shape[1]
-    if Qw.shape != (2 * n, 2 * n) or not np.allclose(Qw, Qw.T) or np.min(np.linalg.eigvalsh(Qw)) < 0:
+    if Qw.shape != (2 * n, 2 * n) or not np.allclose(Qw, Qw.T) or \
+            np.min(np.linalg.eigvalsh(Qw)) < -1e-12 * max(np.abs(Qw).max(), 1e-300):
         raise ControlError(f"lqr(Q=...): Q must be a symmetric positive semi-definite ({2 * n}, {2 * n}) matrix on "
                            f"z = (δx, δẋ) (got shape {Qw.shape})")
     if Rw.shape != (m, m) or not np.allclose(Rw, Rw.T) or np.min(np.linalg.eigvalsh(Rw)) <= 0:
@@ -322,9 +348,10 @@ def lqr(model, equilibrium, inputs="hinges", Q=None, R=None) -> LinearControl:
 @dataclass(frozen=True)
 class Attraction:
     """Sampled estimate of the region of attraction of a closed loop: for each perturbation
-    amplitude, the share of members that ran to the end (status ok) within the amplitude they
-    started from (deviation max |x − x_e| and |ẋ|/ω over the perturbed coordinates). ``radius``:
-    the largest amplitude at which every member did (0 when none)."""
+    amplitude A, the share of members that ran to the end (status ok) with their final deviation
+    (max |x − x_e| and |ẋ|/ω over the perturbed coordinates) at most ``decay``·A — "held" for
+    decay = 1, "attracted by that factor" below 1 (weakly controllable modes decay slowly: x₄'s
+    orbital mode at 3.4e-4 ω). ``radius``: the largest amplitude up to which every member did."""
 
     amplitudes: np.ndarray
     fraction: np.ndarray
@@ -332,6 +359,7 @@ class Attraction:
     coordinates: tuple[str, ...]
     orbits: float
     members: int
+    decay: float = 1.0
 
     @property
     def radius(self) -> float:
@@ -346,29 +374,35 @@ class Attraction:
 
 def region_of_attraction(ctl: LinearControl, amplitudes=(1e-3, 3e-3, 1e-2, 3e-2, 0.1), *, members: int = 32,
                          orbits: float = 10.0, steps_per_orbit: int = 64, method: str = "midpoint",
-                         coordinates=None, seed: int = 0) -> Attraction:
+                         coordinates=None, decay: float = 1.0, seed: int = 0) -> Attraction:
     """Estimate the region of attraction of the closed loop ``ctl`` (from :func:`lqr`) by sampled
     perturbations: at each amplitude A, ``members`` random states with every perturbed coordinate
     and its rate/ω uniform in [−A, A] (default: the attitude and shape coordinates; r is the orbit,
     reached by the hinges only through the quadrupole), run for ``orbits`` orbits as one ensemble
-    (the forced variational integrator, p exact). Members are independent of the amplitude grid
-    (one seed, scaled)."""
+    (the forced variational integrator, p exact); a member counts when it ends within decay·A
+    (:class:`Attraction`). Members are independent of the amplitude grid (one seed, scaled)."""
     from ..integrators import simulate_ensemble
     from ..mechanics import mechanics
     if ctl.gain is None:
         raise ControlError("region_of_attraction(ctl): needs a closed loop; use routhlab.control.lqr(...)")
     model = ctl.model
+    if isinstance(coordinates, str):
+        coordinates = [coordinates]
     coords = tuple(model.coordinates[1:]) if coordinates is None else tuple(coordinates)
     bad = [c for c in coords if c not in model.coordinates]
     if bad or not coords:
         raise ControlError(f"region_of_attraction(coordinates={list(coords)!r}): choose among {model.coordinates}")
     amps = np.asarray(amplitudes, dtype=float).ravel()
+    if not (0 < float(decay) <= 10):
+        raise ControlError(f"region_of_attraction(decay={decay!r}): expected a factor in (0, 10]")
     if amps.size == 0 or not np.all((amps > 0) & np.isfinite(amps)):
         raise ControlError(f"region_of_attraction(amplitudes={amplitudes!r}): expected positive amplitudes")
-    if int(members) < 1 or not orbits > 0 or int(steps_per_orbit) < 1:
-        raise ControlError("region_of_attraction: members, orbits and steps_per_orbit must be positive")
+    if not (isinstance(members, (int, np.integer)) and members >= 1 and isinstance(steps_per_orbit, (int, np.integer))
+            and steps_per_orbit >= 1 and float(orbits) > 0):
+        raise ControlError(f"region_of_attraction(members={members!r}, orbits={orbits!r}, steps_per_orbit="
+                           f"{steps_per_orbit!r}): members and steps_per_orbit are positive integers, orbits > 0")
     idx = [model.coordinates.index(c) for c in coords]
-    w = ctl.orbital_rate
+    w = abs(ctl.orbital_rate)
     T = 2 * np.pi / w
     rng = np.random.default_rng(seed)
     unit = rng.uniform(-1.0, 1.0, (int(members), 2, len(idx)))
@@ -388,8 +422,8 @@ def region_of_attraction(ctl: LinearControl, amplitudes=(1e-3, 3e-3, 1e-2, 3e-2,
                 xd = red.velocity(ens.x[k], ens.y[k])
                 d[k] = max(np.abs(ens.x[k, idx] - ctl.x[idx]).max(), np.abs(xd[idx]).max() / w)
         dev.append(d)
-        frac.append(float(np.mean(d <= A)))
-    return Attraction(amps, np.array(frac), np.array(dev), coords, float(orbits), int(members))
+        frac.append(float(np.mean(d <= decay * A)))
+    return Attraction(amps, np.array(frac), np.array(dev), coords, float(orbits), int(members), float(decay))
 
 
 def feedback_from_data(model, data: dict):
@@ -399,6 +433,10 @@ def feedback_from_data(model, data: dict):
     if not isinstance(data, dict) or data.get("gain") is None:
         raise ControlError("feedback: the document has no gain (write it with `routhlab control lqr ... --json` "
                            "for an equilibrium the inputs can stabilise)")
+    if data.get("model_key") not in (None, model.key):
+        raise ControlError(f"feedback: the document was written for another model ({data.get('model')!r}, key "
+                           f"{data.get('model_key')}), not this {model.name!r} (key {model.key}); design the "
+                           f"feedback for this model with `routhlab control lqr`")
     G, _ = input_matrix(model, list(data.get("inputs", [])))
     gain = np.asarray(data["gain"], dtype=float)
     x = np.asarray(data.get("x", []), dtype=float)

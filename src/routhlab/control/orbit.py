@@ -69,6 +69,10 @@ def centre_of_mass(model, x, xdot, nu, nu_dot):
     xd = np.atleast_2d(np.asarray(xdot, float))
     nu = np.atleast_1d(np.asarray(nu, float))
     nud = np.atleast_1d(np.asarray(nu_dot, float))
+    if not (x.shape == xd.shape and x.shape[1] == model.n and nu.shape == nud.shape == (x.shape[0],)):
+        raise ValueError(f"centre_of_mass: expected rows of x and xdot ({model.n} entries {model.coordinates}) and "
+                         f"one nu and nu_dot per row (got x {x.shape}, xdot {xd.shape}, nu {nu.shape}, "
+                         f"nu_dot {nud.shape})")
     R, V = np.empty((len(x), 2)), np.empty((len(x), 2))
     M = m.sum()
     for k in range(len(x)):
