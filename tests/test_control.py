@@ -346,3 +346,26 @@ def test_hinge_and_wheel_together_reach_what_each_misses(paper_pair):
         assert not ctl.details["asymptotically_stable"] and ctl.closed_loop_spectrum.real.max() < 1e-5
         assert np.sort(ctl.closed_loop_spectrum.real)[-3] < -1e-4
     assert control.lqr(pw, (x, p), ["hinge", "wheel"]).details["asymptotically_stable"]
+
+
+def test_new_error_paths_name_the_argument(tmp_path, paper_pair):
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    ctl = control.lqr(paper_pair, _family_point(paper_pair, "x4"), "hinge")
+    with pytest.raises(control.ControlError, match=r"region_of_attraction\(decay=0.0\): expected a factor"):
+        control.region_of_attraction(ctl, decay=0.0)
+    with pytest.raises(ValueError, match=r"centre_of_mass: expected rows of x and xdot"):
+        control.centre_of_mass(paper_pair, np.zeros((2, 3)), np.zeros((2, 3)), 0.0, [1.0, 1.0])
+    with pytest.raises(rl.ModelError, match=r"dumbbell\(wheel=-1\): wheel must be >= 0"):
+        rl.models.dumbbell(wheel=-1)
+    runner = CliRunner()
+    (tmp_path / "bad.json").write_text("{bad")
+    base = ["simulate", "hinged-pair", "--x0", "1,0,3.14", "--xdot0", "0,0,0", "--nu-dot0", "1", "--t-end", "1",
+            "--dt", "0.1", "--out", str(tmp_path / "q.nc"), "--feedback"]
+    for f in ("bad.json", "missing.json"):
+        res = runner.invoke(app, base + [str(tmp_path / f)])
+        assert res.exit_code == 2 and "cannot read it as JSON" in " ".join(res.output.split())
+    res = runner.invoke(app, ["control", "lqr", "hinged-pair", "--metric", "paper", "--radius", "1",
+                              "--equilibrium", "x4", "--at", "foo=1"])
+    assert res.exit_code == 2 and "--at 'foo=1'" in " ".join(res.output.split())

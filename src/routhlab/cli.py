@@ -233,6 +233,16 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
             con.print(f"   locked ({e.lock}): {e.locked.verdict}: {e.locked.reason}", highlight=False)
 
 
+def _pick(eqs, equilibrium: str, index: int):
+    """Member ``index`` of the equilibria labelled ``equilibrium`` (--equilibrium, --index)."""
+    match = [e for e in eqs if e.family == equilibrium]
+    if not match:
+        _fail(f"--equilibrium {equilibrium!r}: no such equilibrium; found {sorted({e.family for e in eqs})}")
+    if not 0 <= index < len(match):
+        _fail(f"--index {index}: {equilibrium} has {len(match)} member(s)")
+    return match[index]
+
+
 @app.command("normal-form", context_settings=_EXTRA)
 def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
                  radius: float = typer.Option(None, "--radius", help="orbit radius of the base point"),
@@ -255,12 +265,7 @@ def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="buil
         eqs = relative_equilibria(m, radius=radius, momentum=momentum)
     except (EquilibriumError, ModelError, ValueError) as exc:
         _fail(str(exc))
-    match = [e for e in eqs if e.family == equilibrium]
-    if not match:
-        _fail(f"--equilibrium {equilibrium!r}: no such equilibrium; found {sorted({e.family for e in eqs})}")
-    if not 0 <= index < len(match):
-        _fail(f"--index {index}: {equilibrium} has {len(match)} member(s)")
-    e = match[index]
+    e = _pick(eqs, equilibrium, index)
     try:
         ns = nonlinear_stability(m, e.x, e.momentum, order)
     except (NormalFormError, ValueError) as exc:
@@ -571,12 +576,7 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
         except (ValueError, UsageError) as exc:
             _fail(f"--at {at!r}: {exc}")
     else:
-        match = [e for e in eqs if e.family == equilibrium]
-        if not match:
-            _fail(f"--equilibrium {equilibrium!r}: no such equilibrium; found {sorted({e.family for e in eqs})}")
-        if not 0 <= index < len(match):
-            _fail(f"--index {index}: {equilibrium} has {len(match)} member(s)")
-        e = match[index]
+        e = _pick(eqs, equilibrium, index)
     try:
         ctl = lqr(m, e, names)
     except ControlError as exc:
