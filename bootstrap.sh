@@ -10,6 +10,6 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 if [ ! -f "$stamp" ] || [ "$here/pyproject.toml" -nt "$stamp" ]; then
   "$venv/bin/python" -m pip install --quiet --upgrade pip >/dev/null 2>&1 || true
-  "$venv/bin/python" -m pip install --quiet -e "$here[dev]"
+  "$venv/bin/python" -m pip install --quiet -e "$here[all,dev]"
   touch "$stamp"
 fi

@@ -360,7 +360,9 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
              out: Path = typer.Option(..., "--out", help="netCDF file (written chunk by chunk)"),
              resume: bool = typer.Option(False, "--resume", help="continue the run stored in --out"),
              feedback: Path = typer.Option(None, "--feedback",
-                                           help="closed loop: a JSON written by `routhlab control lqr --json`")):
+                                           help="closed loop: a JSON written by `routhlab control lqr --json`"),
+             control: Path = typer.Option(None, "--control",
+                                          help="open loop: a plan written by `routhlab control transfer --out`")):
     """Integrate the reduced dynamics and write a netCDF trajectory."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -378,6 +380,13 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
             _fail(f"--feedback {feedback}: cannot read it as JSON ({exc})")
         except ControlError as exc:
             _fail(f"--feedback {feedback}: {exc}")
+    if control is not None:
+        from .control import ControlError, load_plan
+        try:
+            plan_force = load_plan(control, model=m).force()
+        except ControlError as exc:
+            _fail(f"--control {control}: {exc}")
+        force = plan_force if force is None else force + plan_force
     con = Console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                   TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:
@@ -540,8 +549,123 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
                     f"{len(doc['simulations'])} simulations", highlight=False)
 
 
-control_app = typer.Typer(no_args_is_help=True, help="control by the model's actuated hinges: controllability, LQR")
+control_app = typer.Typer(no_args_is_help=True, help="control by the model's actuated hinges and wheels: "
+                                                      "controllability, LQR, optimal manoeuvres (DMOC)")
 app.add_typer(control_app, name="control")
+
+
+def _control_equilibrium(m, radius, momentum, equilibrium, at, index):
+    """The equilibrium of --radius/--momentum, --equilibrium, --at or --index."""
+    from .equilibria import EquilibriumError, relative_equilibria
+    if (radius is None) == (momentum is None):
+        _fail("give exactly one of --radius R or --momentum P")
+    try:
+        eqs = relative_equilibria(m, radius=radius, momentum=momentum)
+    except (EquilibriumError, ModelError, ValueError) as exc:
+        _fail(str(exc))
+    if at is None:
+        return _pick(eqs, equilibrium, index)
+    fam = [f for f in eqs.families if f.label == equilibrium]
+    if not fam:
+        _fail(f"--at: {equilibrium!r} is not a family here; families: {sorted(f.label for f in eqs.families)}")
+    key, _, val = at.partition("=")
+    try:
+        return fam[0].at(**{key.strip(): float(_parse_value(val, None))})
+    except (ValueError, UsageError) as exc:
+        _fail(f"--at {at!r}: {exc}")
+
+
+def _inputs(text: str):
+    names = [i.strip() for i in text.split(",") if i.strip()]
+    return "hinges" if names == ["hinges"] else names
+
+
+def _pairs(option: str, text: str | None) -> dict:
+    """NAME=VALUE[,NAME=VALUE…] (values may use pi)."""
+    out = {}
+    for part in (text or "").split(","):
+        if not part.strip():
+            continue
+        key, eq, val = part.partition("=")
+        if not eq or not key.strip():
+            _fail(f"{option} {text!r}: expected NAME=VALUE (comma-separated), e.g. {option} hinge=1e-3")
+        try:
+            out[key.strip()] = _number(val.strip())
+        except (ValueError, SyntaxError, UsageError):
+            _fail(f"{option} {text!r}: {val.strip()!r} is not a number")
+    return out
+
+
+@control_app.command("transfer", context_settings=_EXTRA)
+def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
+                     radius: float = typer.Option(None, "--radius", help="orbit radius of the start (base point)"),
+                     momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
+                     equilibrium: str = typer.Option(..., "--equilibrium", help="the start: a family label (x2, …)"),
+                     at: str = typer.Option(None, "--at", help="a member of a family: COORDINATE=VALUE"),
+                     index: int = typer.Option(0, "--index", help="which member when the label has several"),
+                     target: str = typer.Option(..., "--target",
+                                                help="energy=ΔE (orbital energy of the centre of mass) or radius=R1 "
+                                                     "(a circular orbit; needs a wheel)"),
+                     orbits: float = typer.Option(..., "--orbits", help="duration, in orbits of the start"),
+                     inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges/wheels, comma-separated"),
+                     bound: str = typer.Option(None, "--bound", help="torque bounds NAME=VALUE, comma-separated"),
+                     nodes: int = typer.Option(400, "--nodes", help="steps of the program (inputs held on each)"),
+                     method: str = typer.Option("gauss8", "--method", help="midpoint | gauss4 | gauss6 | gauss8"),
+                     reference: bool = typer.Option(True, "--reference/--no-reference",
+                                                    help="replay also with DOP853 on the unreduced equations"),
+                     out: Path = typer.Option(None, "--out", help="the plan as netCDF (for simulate --control)"),
+                     as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+    """The minimum-∫|u|² manoeuvre to a target orbit by shape and attitude change (DMOC on IPOPT),
+    replayed by the forced simulation. Exit 1 when IPOPT does not converge (its status named)."""
+    import warnings
+
+    from .control import ControlError, transfer
+
+    m = _model(ctx, model)
+    tgt = _pairs("--target", target)
+    e = _control_equilibrium(m, radius, momentum, equilibrium, at, index)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            plan = transfer(m, e, tgt, orbits=orbits, inputs=_inputs(inputs), bounds=_pairs("--bound", bound),
+                            nodes=nodes, method=method)
+            rep = plan.replay()
+            ref = plan.replay("reference") if reference else None
+    except (ControlError, ImportError) as exc:
+        _fail(str(exc))
+    if out is not None:
+        plan.to_netcdf(out)
+    doc = {"converged": plan.converged, "status": plan.status, "cost": plan.cost, "target": plan.target,
+           "planned": plan.planned, "achieved": rep.achieved, "max_input": plan.max_input,
+           "momentum_error": rep.momentum_error, "deviation_from_plan": rep.deviation,
+           "iterations": plan.iterations, "solve_seconds": plan.solve_seconds, "nodes": len(plan.u),
+           "dt": plan.dt, "method": plan.method, "inputs": list(plan.inputs), "x0": plan.x0.tolist(),
+           "momentum": plan.momentum, "duration": plan.duration,
+           "reference": ref.to_data() if ref is not None else None, "out": str(out) if out else None}
+    if as_json:
+        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+    else:
+        con = Console()
+        key = next(iter(plan.target))
+        con.print(f"[bold]{m.name}[/] from {equilibrium}: {key} target {plan.target[key]:+.6g} in {orbits:g} orbits, "
+                  f"inputs {', '.join(plan.inputs)}; IPOPT {plan.status} after {plan.iterations} iterations "
+                  f"({plan.solve_seconds:.1f} s)", highlight=False)
+        con.print(f"cost ∫|u|² dt = {plan.cost:.6e}; max |u| " +
+                  ", ".join(f"{k} {v:.4e}" for k, v in plan.max_input.items()), highlight=False)
+        con.print(f"replay ({rep.method}): {key} {rep.achieved.get(key, float('nan')):+.12g}, deviation from the plan "
+                  f"{rep.deviation:.2e}, |Δp|/|p| {rep.momentum_error:.1e}", highlight=False)
+        if ref is not None:
+            con.print(f"replay (reference, DOP853): {key} {ref.achieved.get(key, float('nan')):+.12g}, deviation "
+                      f"{ref.deviation:.2e}, |Δp|/|p| {ref.momentum_error:.1e}", highlight=False)
+        if out is not None:
+            con.print(f"wrote {out}; run it with: routhlab simulate {model} … --x0 "
+                      f"{','.join(repr(float(v)) for v in plan.x0)} --xdot0 {','.join(['0'] * m.n)} --momentum "
+                      f"{plan.momentum!r} --t-end {plan.duration!r} --dt {plan.dt!r} --method {plan.method} "
+                      f"--control {out} --out run.nc", highlight=False)
+    if not plan.converged:
+        Console(stderr=True).print(f"[bold red]not converged[/]: IPOPT {plan.status}; the plan is not a solution",
+                                   highlight=False)
+        raise typer.Exit(1)
 
 
 @control_app.command("lqr", context_settings=_EXTRA)
@@ -555,28 +679,10 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
                 as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
     """Controllability (mode by mode) and the LQR feedback at one relative equilibrium."""
     from .control import ControlError, controllability, lqr
-    from .equilibria import EquilibriumError, relative_equilibria
 
     m = _model(ctx, model)
-    if (radius is None) == (momentum is None):
-        _fail("give exactly one of --radius R or --momentum P")
-    try:
-        eqs = relative_equilibria(m, radius=radius, momentum=momentum)
-    except (EquilibriumError, ModelError, ValueError) as exc:
-        _fail(str(exc))
-    names = [i.strip() for i in inputs.split(",") if i.strip()]
-    names = "hinges" if names == ["hinges"] else names
-    if at is not None:
-        fam = [f for f in eqs.families if f.label == equilibrium]
-        if not fam:
-            _fail(f"--at: {equilibrium!r} is not a family here; families: {sorted(f.label for f in eqs.families)}")
-        key, _, val = at.partition("=")
-        try:
-            e = fam[0].at(**{key.strip(): float(_parse_value(val, None))})
-        except (ValueError, UsageError) as exc:
-            _fail(f"--at {at!r}: {exc}")
-    else:
-        e = _pick(eqs, equilibrium, index)
+    e = _control_equilibrium(m, radius, momentum, equilibrium, at, index)
+    names = _inputs(inputs)
     try:
         ctl = lqr(m, e, names)
     except ControlError as exc:

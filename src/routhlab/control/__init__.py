@@ -4,14 +4,16 @@ Built so far: linear control at relative equilibria — the input matrix of actu
 controllability mode by mode (PBH, with the inputs that reach each mode) and the Kalman rank,
 LQR with energy-norm default weights, the closed loop as a force for the variational integrators
 (``rl.simulate(..., force=ctl)``); the osculating orbit of the centre of mass along any run,
-with the energy and angular momentum split between orbit and body. See docs/control.md for what
-is not built yet.
+with the energy and angular momentum split between orbit and body; optimal manoeuvres by DMOC
+(``transfer``: the forced discrete Euler–Lagrange equations as constraints, IPOPT through CasADi),
+replayed by the forced simulation. See docs/control.md for what is not built yet.
 """
 
 from .linear import (Attraction, ControlError, LinearControl, Mode, controllability, feedback_from_data, input_matrix,
                      lqr, region_of_attraction)
 from .orbit import OrbitElements, centre_of_mass, orbit_elements
+from .transfer import Plan, Replay, load_plan, transfer
 
 __all__ = ["Attraction", "ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr",
            "region_of_attraction", "feedback_from_data", "OrbitElements",
-           "centre_of_mass", "orbit_elements"]
+           "centre_of_mass", "orbit_elements", "Plan", "Replay", "transfer", "load_plan"]

@@ -311,6 +311,24 @@ class Model:
             "coordinate_inertia": dict(self.coordinate_inertia),
         }
 
+    @classmethod
+    def from_data(cls, data: dict, hinges: dict | None = None, parameters: dict | None = None) -> "Model":
+        """The inverse of :meth:`to_data` (files that carry a model as data: plans, runs); ``hinges``
+        as ``{name: Angle.to_data()}``."""
+        import sympy
+
+        ang = lambda d: Angle(d.get("coefficients", {}), d.get("offset", 0.0))  # noqa: E731
+        masses = tuple(PointMass(m["mass"], tuple(Segment(s["length"], ang(s["angle"])) for s in m.get("path", [])),
+                                 m.get("name", ""),
+                                 tuple(sympy.sympify(e) for e in m["expression"]) if m.get("expression") else None)
+                       for m in data["masses"])
+        return cls(data["name"], tuple(data["coordinates"]), masses, data["mu"],
+                   tuple(RigidBody(b["inertia"], ang(b["angle"]), b.get("name", "")) for b in data.get("bodies", [])),
+                   tuple(TorsionSpring(s["stiffness"], ang(s["angle"]), s.get("rest_angle", 0.0), s.get("name", ""))
+                         for s in data.get("springs", [])),
+                   dict(data.get("coordinate_inertia", {})), dict(parameters or {}),
+                   {k: ang(v) for k, v in (hinges or {}).items()})
+
     @property
     def key(self) -> str:
         """A content hash of every number that defines the dynamics."""

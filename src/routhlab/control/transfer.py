@@ -1,0 +1,427 @@
+"""Optimal orbit manoeuvres by shape and attitude change: the target, the DMOC program (dmoc.py),
+the plan, its replay by the ordinary forced simulation, and its file.
+
+A manoeuvre starts at a relative equilibrium (at rest in the orbit frame) and ends, after
+``orbits`` orbits of the start, with
+
+* ``{"energy": ΔE}``: the orbital energy of the centre of mass, M(|V|²/2 − μ/|R|), changed by ΔE,
+  with every actuated joint back at its start angle and at rest (a closed shape stroke: what is
+  gained is kept by the orbit, not stored in the joints); wheels are free;
+* ``{"radius": R₁}``: a steady motion on a circular orbit of radius R₁ — the configuration at rest
+  in the orbit frame with zero acceleration and zero input (wheels spinning at whatever rate takes
+  the angular momentum the larger orbit needs: p is conserved, so a larger circle needs a wheel);
+
+at minimum ∫|u|² dt under |u_j| ≤ bound_j. All inputs are internal torques: p is exact.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .linear import ControlError, _equilibrium, input_matrix
+
+__all__ = ["Plan", "Replay", "transfer", "load_plan", "TARGETS"]
+
+TARGETS = ("energy", "radius")
+#: the largest |s|·Δt allowed for the start's fastest linear mode: at 0.5 the gauss8 program's plan
+#: reaches its target in the reference replay to 1e-9 (hinged pair, ε = 0.005, 400 nodes over 4 orbits);
+#: at 2.5 (400 nodes over 20 orbits) gauss4's plan exploited a discrete resonance the true motion lacks
+#: (reference reached 6e-10 of a 1e-6 target)
+MAX_PHASE_STEP = 1.0
+
+
+def _stages(method: str) -> int:
+    from ..integrators.methods import get_method
+    try:
+        m = get_method(method)
+    except ValueError:
+        m = None
+    if m is None or m.scheme != "gauss" and m.name != "midpoint":
+        raise ControlError(f"transfer(method={method!r}): the program is written in a Gauss–Legendre collocation "
+                           f"scheme; choose 'midpoint' (= gauss2), 'gauss4', 'gauss6' or 'gauss8'")
+    return 1 if m.name == "midpoint" else m.order // 2
+
+
+def _wheels(model) -> set:
+    """Coordinates that are flat (appear in no entry of the metric or the potential): momentum wheels."""
+    from ..mechanics import mechanics
+    S = mechanics(model).symbolic
+    used = set().union(*(e.free_symbols for e in list(S.gxx) + list(S.gxn) + [S.gnn, S.V]))
+    return {c for c, s in zip(model.coordinates, S.x) if s not in used}
+
+
+@dataclass
+class Replay:
+    """A plan run by ``simulate``: the trajectory, what it achieved (the target's quantity at the
+    end), the largest deviation from the plan's node states, and the drift of p recomputed from the
+    states (``mech.momentum``; 0 to rounding: the inputs are internal)."""
+
+    method: str
+    trajectory: object
+    achieved: dict
+    deviation: float
+    momentum_error: float
+
+    def to_data(self) -> dict:
+        return {"method": self.method, "achieved": self.achieved, "deviation_from_plan": self.deviation,
+                "momentum_error": self.momentum_error, "status": self.trajectory.status}
+
+
+@dataclass
+class Plan:
+    """An optimal manoeuvre: the inputs u (nodes × m, held on [t_k, t_{k+1})), the planned node
+    states x (nodes+1 × n), the cost ∫|u|² dt, the solver's verdict. ``replay()`` runs it."""
+
+    model: object
+    x0: np.ndarray
+    momentum: float
+    orbital_rate: float
+    inputs: tuple
+    G: np.ndarray
+    times: np.ndarray
+    u: np.ndarray
+    x: np.ndarray
+    xdot_end: np.ndarray
+    method: str
+    target: dict
+    bounds: dict
+    cost: float
+    converged: bool
+    status: str
+    iterations: int
+    solve_seconds: float
+    constraint_violation: float
+    planned: dict = field(default_factory=dict)
+
+    @property
+    def dt(self) -> float:
+        return float(self.times[1] - self.times[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1])
+
+    @property
+    def max_input(self) -> dict:
+        return {nm: float(np.abs(self.u[:, j]).max()) for j, nm in enumerate(self.inputs)}
+
+    def force(self):
+        """The plan's inputs as the open-loop force Q = G u_k on [t_k, t_{k+1}) (held)."""
+        from ..integrators.forces import piecewise
+        return piecewise(self.times[:-1], self.u @ self.G.T, hold="constant")
+
+    def replay(self, method: str | None = None, dt: float | None = None, tol: float = 1e-15,
+               max_newton: int = 100) -> Replay:
+        """Run the plan with ``simulate`` (default: the program's own scheme and step, which retraces
+        it to the Newton tolerance; ``"reference"``: DOP853 on the unreduced equations, which shows
+        the program's discretisation error) and measure what it achieved. ``max_newton`` is raised
+        from simulate's 30: under strong strokes the simplified Newton of the Gauss schemes contracts
+        slowly (0.5–0.8 per pass measured at Ω·Δt ≈ 0.5) and 30 passes can end just above the floor."""
+        from ..integrators import simulate
+        from ..mechanics import mechanics
+        method = self.method if method is None else method
+        if not self.converged:
+            warnings.warn(f"replay(): the plan did not converge ({self.status}); its replay is not an optimal "
+                          f"manoeuvre", RuntimeWarning, stacklevel=2)
+        step = self.dt if dt is None else float(dt)
+        k = round(self.dt / step)
+        if k < 1 or abs(k * step - self.dt) > 1e-12 * self.dt:
+            raise ControlError(f"replay(dt={dt!r}): the step must divide the plan's node spacing {self.dt:.17g}")
+        tr = simulate(self.model, self.x0, np.zeros(self.model.n), momentum=self.momentum, t_end=self.duration,
+                      dt=step, method=method, force=self.force(), tol=tol, save_every=k,
+                      max_newton=max_newton)
+        n_ok = min(len(tr.time), len(self.times))
+        dev = float(np.abs(tr.x[:n_ok] - self.x[:n_ok]).max()) if n_ok else math.inf
+        mech = mechanics(self.model)
+        q = np.insert(tr.x, 1, tr.nu, axis=1)
+        qd = np.insert(tr.xdot, 1, tr.nu_dot, axis=1)
+        pm = np.array([mech.momentum(a, b) for a, b in zip(q, qd)])
+        merr = float(np.abs(pm - self.momentum).max() / abs(self.momentum))
+        ach = _achieved(self, tr) if tr.ok else {}
+        return Replay(tr.method, tr, ach, dev, merr)
+
+    def to_data(self) -> dict:
+        return {"model": self.model.name, "model_key": self.model.key, "x0": self.x0.tolist(),
+                "momentum": self.momentum, "orbital_rate": self.orbital_rate, "inputs": list(self.inputs),
+                "method": self.method, "nodes": int(len(self.u)), "dt": self.dt, "duration": self.duration,
+                "target": self.target, "bounds": self.bounds, "converged": self.converged, "status": self.status,
+                "cost": self.cost, "iterations": self.iterations, "solve_seconds": self.solve_seconds,
+                "constraint_violation": self.constraint_violation, "max_input": self.max_input,
+                "planned": self.planned}
+
+    def to_dataset(self):
+        """The plan as an xarray Dataset: u(time, input) held on [t_k, t_{k+1}), the generalised force
+        Q(time, coord), the planned node states x(node_time, coord); metadata as attributes."""
+        import xarray as xr
+        t = self.times
+        ds = xr.Dataset(
+            {"u": (("time", "input"), self.u, {"long_name": "actuator torque, held on [time, time + dt)",
+                                               "units": "model torque unit"}),
+             "Q": (("time", "coord"), self.u @ self.G.T, {"long_name": "generalised force on the reduced coordinates"}),
+             "x": (("node_time", "coord"), self.x, {"long_name": "planned reduced coordinates at the nodes"})},
+            coords={"time": ("time", t[:-1], {"long_name": "start of each input interval"}),
+                    "node_time": ("node_time", t), "input": list(self.inputs), "coord": list(self.model.coordinates)},
+            attrs={"title": "routhlab optimal manoeuvre (DMOC)", "routhlab_plan": json.dumps(self.to_data()),
+                   "model": json.dumps(self.model.to_data()), "model_key": self.model.key,
+                   "model_hinges": json.dumps({k: a.to_data() for k, a in dict(self.model.hinges).items()}),
+                   "model_parameters": json.dumps(dict(self.model.parameters), default=repr),
+                   "G": json.dumps(self.G.tolist()), "xdot_end": json.dumps(self.xdot_end.tolist())})
+        return ds
+
+    def to_netcdf(self, path):
+        from ..integrators.trajectory import _write
+        from pathlib import Path
+        _write(self.to_dataset(), Path(path))
+        return Path(path)
+
+
+def load_plan(path, model=None) -> Plan:
+    """A plan from its file (``Plan.to_netcdf``, ``routhlab control transfer --out``); ``model``
+    (optional) must be the one it was made for (checked by content key)."""
+    import xarray as xr
+    from pathlib import Path
+
+    from ..model.core import Model
+    p = Path(path)
+    try:
+        with xr.open_dataset(p, engine="scipy") as ds:
+            ds = ds.load()
+        meta = json.loads(ds.attrs["routhlab_plan"])
+        mdl = Model.from_data(json.loads(ds.attrs["model"]), json.loads(ds.attrs.get("model_hinges", "{}")),
+                              json.loads(ds.attrs.get("model_parameters", "{}")))
+        if mdl.key != meta["model_key"]:
+            raise ValueError("the model stored in the file does not match its key")
+    except Exception as exc:
+        raise ControlError(f"load_plan({str(path)!r}): not a routhlab plan file ({type(exc).__name__}: {exc}); write one "
+                           f"with `routhlab control transfer ... --out plan.nc`") from None
+    if model is not None and model.key != meta["model_key"]:
+        raise ControlError(f"load_plan({str(path)!r}): the plan was made for another model ({meta['model']!r}, key "
+                           f"{meta['model_key']}), not this {model.name!r} (key {model.key}); plan for this model "
+                           f"with `routhlab control transfer`")
+    times = np.append(ds["time"].values, meta["duration"])
+    return Plan(model if model is not None else mdl, np.asarray(meta["x0"]), meta["momentum"], meta["orbital_rate"],
+                tuple(meta["inputs"]), np.asarray(json.loads(ds.attrs["G"])), times, ds["u"].values, ds["x"].values,
+                np.asarray(json.loads(ds.attrs["xdot_end"])), meta["method"], meta["target"], meta["bounds"],
+                meta["cost"], meta["converged"], meta["status"], meta["iterations"], meta["solve_seconds"],
+                meta["constraint_violation"], meta.get("planned", {}))
+
+
+def _orbit_energy(model, x, xdot, nu_dot):
+    from .orbit import centre_of_mass
+    R, V = centre_of_mass(model, np.atleast_2d(x), np.atleast_2d(xdot), np.zeros(1), np.atleast_1d(nu_dot))
+    M = float(sum(pm.mass for pm in model.masses))
+    return float(M * (0.5 * V[0] @ V[0] - model.mu / np.linalg.norm(R[0])))
+
+
+def _achieved(plan: Plan, tr) -> dict:
+    key = next(iter(plan.target))
+    if key == "energy":
+        e0 = _orbit_energy(plan.model, tr.x[0], tr.xdot[0], tr.nu_dot[0])
+        e1 = _orbit_energy(plan.model, tr.x[-1], tr.xdot[-1], tr.nu_dot[-1])
+        return {"energy": e1 - e0}
+    return {"radius": float(tr.x[-1, 0]), "radial_rate": float(tr.xdot[-1, 0])}
+
+
+def _target(target, model, e, wheels, inputs):
+    if not isinstance(target, dict) or len(target) != 1 or next(iter(target)) not in TARGETS:
+        raise ControlError(f"transfer(target={target!r}): give one target, {{'energy': ΔE}} (raise the orbital energy "
+                           f"of the centre of mass by ΔE) or {{'radius': R1}} (a circular orbit of radius R1)")
+    key, val = next(iter(target.items()))
+    try:
+        val = float(val)
+    except (TypeError, ValueError):
+        raise ControlError(f"transfer(target={target!r}): the value must be a number") from None
+    if not math.isfinite(val) or val == 0 and key == "energy":
+        raise ControlError(f"transfer(target={target!r}): the {key} target must be finite and nonzero")
+    if key == "radius":
+        if not val > 0:
+            raise ControlError(f"transfer(target={target!r}): a radius must be > 0")
+        if not wheels & set(inputs):
+            Lc = float(sum(pm.mass for pm in model.masses)) * math.sqrt(model.mu * val)
+            raise ControlError(
+                f"transfer(target={{'radius': {val:g}}}): a circular orbit of radius {val:g} carries orbital angular "
+                f"momentum ≈ M√(μR₁) = {Lc:.6g}, but the total p = {e.momentum:.6g} is conserved exactly by internal "
+                f"inputs and the body at rest cannot hold the difference; the momentum must be moved into a momentum "
+                f"wheel — give the model wheel=J and name the input 'wheel'")
+    return key, val
+
+
+def _pumping_guess(tr, orbit_energy, E_target, w, us, bnd, frequencies):
+    """A start for IPOPT: a sinusoidal stroke u_j = a sin(Ωt + φ) through the discrete equations
+    (dmoc.Transcription.simulate), at the linearisation's mode frequencies and a few multiples of ω —
+    the one whose orbital energy change per unit amplitude is largest with the target's sign, its
+    amplitude then adjusted (secant in log a, joint excursions kept under 0.5 rad) toward the target.
+    From u = 0 IPOPT would start where the target's gradient is O(ε²) and resonances are invisible."""
+    N, dt = tr.N, tr.dt
+    t = (np.arange(N) + 0.5) * dt
+    E0 = float(orbit_energy(tr.x0, np.zeros(tr.n)))
+    want = E_target - E0
+    cap = np.minimum(us, bnd)
+    a0 = 1e-3
+
+    def run(shape, a):
+        sim = tr.simulate(a * cap[:, None] * shape[None, :])
+        if sim is None or np.abs(sim["x"][1:] - tr.x0[1:, None]).max() > 0.5:
+            return None, sim
+        return float(orbit_energy(sim["x"][:, -1], sim["v_end"])) - E0, sim
+
+    best = None
+    for om in sorted(set(np.round(list(frequencies) + [k * w for k in (0.5, 1.0, 1.5, 2.0, 3.0)], 12))):
+        for ph in (0.0, 0.5 * math.pi):
+            shape = np.sin(om * t + ph)
+            gain, sim = run(shape, a0)
+            if gain is not None and gain * want > 0 and (best is None or abs(gain) > abs(best[0])):
+                best = (gain, shape, sim)
+    if best is None:
+        return None
+    gain, shape, sim = best
+    la, lg = math.log(a0), math.log(abs(gain))
+    slope = 1.0
+    for _ in range(8):                       # gain ~ a^slope: step log a toward log |want|
+        if abs(lg - math.log(abs(want))) < 0.05:
+            break
+        la_new = min(la + (math.log(abs(want)) - lg) / max(slope, 0.5), math.log(0.9 * float(np.min(bnd / cap))))
+        g_new, s_new = run(shape, math.exp(la_new))
+        if g_new is None or g_new * want <= 0:
+            la_new = 0.5 * (la + la_new)
+            g_new, s_new = run(shape, math.exp(la_new))
+            if g_new is None or g_new * want <= 0:
+                break
+        lg_new = math.log(abs(g_new))
+        if la_new != la:
+            slope = min(max((lg_new - lg) / (la_new - la), 0.5), 3.0)
+        la, lg, sim = la_new, lg_new, s_new
+    return sim
+
+
+def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", bounds: dict | None = None,
+             nodes: int = 400, method: str = "gauss8", weights=None, tol: float = 1e-10, max_iter: int = 3000,
+             print_level: int = 0, jit: bool = False) -> Plan:
+    """The minimum-∫|u|² manoeuvre from the relative equilibrium ``start`` to ``target`` within
+    ``orbits`` orbits (of the start), by DMOC with ``nodes`` steps of ``method`` (a Gauss–Legendre
+    scheme: the plan replays exactly by ``simulate(method=...)`` at the same step), inputs held
+    constant on each step, |u_j| ≤ ``bounds[j]``. ``weights``: W of ∫uᵀWu (default I). The step must
+    resolve the start's fastest linear mode (|s|·Δt ≤ MAX_PHASE_STEP, else ControlError naming the
+    nodes needed). ``jit``: compile the step function with the system C compiler (≈ 50 s, then each
+    IPOPT iteration ~5× faster: for large programs). ``tol``: IPOPT's tolerance on the scaled problem.
+
+    Returns a :class:`Plan`; when IPOPT does not converge, ``plan.converged`` is False and
+    ``plan.status`` says why (a RuntimeWarning too) — never a silent result."""
+    from ..mechanics import mechanics
+    G, names = input_matrix(model, inputs)
+    e = _equilibrium(model, start)
+    s = _stages(method)
+    try:
+        orbits = float(orbits)
+    except (TypeError, ValueError):
+        orbits = math.nan
+    if not (orbits > 0 and math.isfinite(orbits)):
+        raise ControlError(f"transfer(orbits={orbits!r}): expected a positive number of orbits")
+    if not (isinstance(nodes, (int, np.integer)) and 4 <= nodes <= 100000):
+        raise ControlError(f"transfer(nodes={nodes!r}): expected an integer number of steps from 4 to 100000")
+    bnd = np.full(len(names), np.inf)
+    for k, v in dict(bounds or {}).items():
+        if k not in names:
+            raise ControlError(f"transfer(bounds={{{k!r}: ...}}): {k!r} is not one of the inputs {list(names)}")
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            v = math.nan
+        if not v > 0:
+            raise ControlError(f"transfer(bounds={{{k!r}: {v!r}}}): a torque bound must be > 0 (infinite: no bound)")
+        bnd[names.index(k)] = v
+    W = np.eye(len(names)) if weights is None else np.atleast_2d(np.asarray(weights, float))
+    if W.shape != (len(names),) * 2 or not np.allclose(W, W.T) or np.min(np.linalg.eigvalsh(W)) <= 0:
+        raise ControlError(f"transfer(weights=...): W must be a symmetric positive definite {len(names)}×{len(names)} "
+                           f"matrix on the inputs {list(names)}")
+    wheels = _wheels(model)
+    key, val = _target(target, model, e, wheels, names)
+    mech = mechanics(model)
+    red = mech.reduce(e.momentum)
+    x0 = e.x
+    h0 = red.metric(x0)
+    if np.linalg.cond(h0) > 1e10:
+        raise ControlError(f"transfer(start=...): the reduced metric is singular at the start (cond {np.linalg.cond(h0):.3g}: "
+                           f"a singular chart, e.g. the massless links of the physical hinged pair in line); use a "
+                           f"regular model (hinge_mass > 0, massive links)")
+    w = abs(e.orbital_rate)
+    T = orbits * 2 * math.pi / w
+    dt = T / nodes
+    from .linear import controllability
+    ev = controllability(model, e, names).open_loop_spectrum
+    freqs = [float(z.imag) for z in ev if z.imag > 1e-6 * w]
+    fast = max([abs(complex(z)) for z in ev] + [w])
+    if fast * dt > MAX_PHASE_STEP:
+        need = math.ceil(fast * T / MAX_PHASE_STEP)
+        raise ControlError(f"transfer(nodes={nodes}, orbits={orbits:g}): a step of {dt:.4g} does not resolve the "
+                           f"fastest mode of the start (|s| = {fast:.4g} = {fast / w:.3g} ω: |s|·Δt = {fast * dt:.2f} > "
+                           f"{MAX_PHASE_STEP}); the program would steer a motion the true dynamics does not have. Use "
+                           f"nodes ≥ {need} or fewer orbits")
+    y0 = red.canonical_momentum(x0, np.zeros(model.n))
+    from .dmoc import Transcription, casadi, routhian
+    ca = casadi()
+    fns = routhian(model, e.momentum)
+    eff = 1.0 / np.diag(G.T @ np.linalg.solve(h0, G))               # the inputs' effective inertias
+    us = np.where(np.isfinite(bnd), bnd, w * w * eff)
+    ys = np.abs(np.diag(h0)) * w + np.abs(y0)
+    tr = Transcription(fns["R"], G, x0, y0, dt, nodes, s, v_scale=np.full(model.n, w), y_scale=ys, u_scale=us, W=W, jit=jit)
+    M = float(fns["masses"].sum())
+    mu = model.mu
+
+    xs, vs_ = ca.SX.sym("x", model.n), ca.SX.sym("v", model.n)
+    P = fns["positions"](xs)
+    Pd = ca.reshape(ca.jacobian(ca.vec(P), xs) @ vs_, 2, -1)
+    mvec = ca.DM(fns["masses"])
+    yc, ydc = P @ mvec / M, Pd @ mvec / M
+    nud = fns["nu_dot"](xs, vs_)
+    vc = ca.vertcat(ydc[0] - nud * yc[1], ydc[1] + nud * yc[0])           # ẏ + ν̇ J y of the centre of mass
+    orbit_energy = ca.Function("orbit_energy", [xs, vs_], [M * (0.5 * ca.dot(vc, vc) - mu / ca.norm_2(yc))])
+
+    idx_wheel = [model.coordinates.index(c) for c in wheels]
+    joints = [j for j, nm in enumerate(names) if not set(dict(model.hinges)[nm].coefficients) & wheels]
+    E0 = _orbit_energy(model, x0, np.zeros(model.n), red.nu_dot(x0, np.zeros(model.n)))
+    e_scale = M * mu / x0[0]
+    if key == "energy":
+        # scaled by ΔE, but never below where E's own rounding (ε_mach·|E|) would reach the tolerance
+        # (a 2e-8 target scaled by itself stalled IPOPT at 1.1e-8 = ulp(E)/ΔE, "infeasible")
+        tr.end(lambda x, v: orbit_energy(x, v), E0 + val,
+               scale=max(abs(val), 100 * np.finfo(float).eps * max(abs(E0), e_scale) / tol))
+        for j in joints:
+            c = ca.DM(G[:, j])
+            tr.end(lambda x, v, c=c: ca.vertcat(ca.dot(c, x), ca.dot(c, v) / w),
+                   [float(G[:, j] @ x0), 0.0])
+    else:
+        keep = [i for i in range(model.n) if i not in idx_wheel]
+        Rexpr = fns["R"](xs, vs_)
+        Rx = ca.gradient(Rexpr, xs)
+        Rvx = ca.jacobian(ca.gradient(Rexpr, vs_), xs)
+        steady = ca.Function("steady", [xs, vs_], [Rx - Rvx @ vs_])     # the EL residual at ẍ = 0
+        acc_scale = M * mu / x0[0] ** 2
+        tr.end(lambda x, v: ca.vertcat(x[0], *[v[i] / w for i in keep[1:]], v[0] / w), [val] + [0.0] * len(keep))
+        tr.end(lambda x, v: ca.vertcat(*[steady(x, v)[i] / (acc_scale if i == 0 else w * w * h0[i, i])
+                                         for i in keep]), np.zeros(len(keep)))
+    guess = None
+    if key == "energy":
+        guess = _pumping_guess(tr, orbit_energy, E0 + val, w, us, bnd, freqs)
+    sol = tr.solve(bounds=bnd, guess=guess, tol=tol, max_iter=max_iter, print_level=print_level)
+    times = np.arange(nodes + 1) * dt
+    times[-1] = T
+    planned = {}
+    if key == "energy":
+        xN, vN = sol.x[:, -1], sol.v_end
+        planned["energy"] = _orbit_energy(model, xN, vN, red.nu_dot(xN, vN)) - E0
+    else:
+        planned["radius"] = float(sol.x[0, -1])
+    plan = Plan(model, x0.copy(), e.momentum, e.orbital_rate, names, G, times, sol.u.T.copy(), sol.x.T.copy(),
+                sol.v_end, method if method != "midpoint" else "midpoint", {key: val},
+                {nm: float(b) for nm, b in zip(names, bnd) if np.isfinite(b)}, sol.cost, sol.success, sol.status,
+                sol.iterations, sol.seconds, sol.constraint_violation, planned)
+    if not sol.success:
+        warnings.warn(f"transfer: IPOPT did not converge ({sol.status} after {sol.iterations} iterations); the plan "
+                      f"is not a solution (plan.converged is False)", RuntimeWarning, stacklevel=2)
+    return plan
