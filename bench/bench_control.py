@@ -6,13 +6,17 @@
   stable x₂ (the LQR hinge torque at x₂ as the force; the same run without it: both complete), in
   one process — the issue's target is ≤ 1.3×;
 * building the controller (equilibria, controllability, LQR) and the closed-loop run;
-* the region-of-attraction estimate (16 members × 5 amplitudes × 10 orbits).
-DMOC (optimal manoeuvres on CasADi/IPOPT) is not built yet: no figure.
+* the region-of-attraction estimate (16 members × 5 amplitudes × 10 orbits);
+* DMOC with 400 nodes (the issue's target: ≤ 60 s on 2 cores): the energy manoeuvre of the bent hinged
+  pair (ε = 0.05) over 2 and 4 orbits, and the wheel raising the dumbbell's circular orbit — IPOPT's
+  time, the whole call (program built, solved), iterations, and the target reached in the replay.
+  ``--jit`` adds the 4-orbit case with the step compiled in C (its compile time included).
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 
 import numpy as np
@@ -59,6 +63,32 @@ def main():
     ra = rl.control.region_of_attraction(ctl, amplitudes=(1e-3, 1e-2, 3e-2, 0.1, 0.3), members=16, orbits=10)
     print(f"== region of attraction (16 members × 5 amplitudes × 10 orbits): {time.perf_counter() - t0:.1f} s; "
           f"fraction held {ra.fraction.tolist()}; radius {ra.radius:g} rad")
+
+    dmoc(jit="--jit" in sys.argv)
+
+
+def dmoc(jit=False):
+    import warnings
+    print("== DMOC, 400 nodes (gauss8), target ≤ 60 s")
+    bent = rl.models.hinged_pair(length=0.05, hinge_mass=0.1, hinge_stiffness=1e-2, hinge_rest_angle=2 * math.pi / 3)
+    e3 = [e for e in rl.relative_equilibria(bent, radius=1.0) if e.family == "E3"][0]
+    wheel = rl.models.dumbbell(length=0.005, wheel=0.01)
+    f1 = [e for e in rl.relative_equilibria(wheel, radius=1.0) if e.family == "F1"][0]
+    cases = [("bent pair, energy +1e-6, 2 orbits", bent, e3, {"energy": 1e-6}, 2, "hinge", False),
+             ("bent pair, energy +1e-6, 4 orbits", bent, e3, {"energy": 1e-6}, 4, "hinge", False),
+             ("dumbbell + wheel, radius 1 → 1.0002, 4 orbits", wheel, f1, {"radius": 1.0002}, 4, "wheel", False)]
+    if jit:
+        cases.append(("bent pair, energy +1e-6, 4 orbits, jit", bent, e3, {"energy": 1e-6}, 4, "hinge", True))
+    for name, model, e, target, orbits, inp, j in cases:
+        t0 = time.perf_counter()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            plan = rl.control.transfer(model, e, target, orbits=orbits, inputs=inp, nodes=400, jit=j)
+        total = time.perf_counter() - t0
+        key = next(iter(target))
+        got = plan.replay().achieved.get(key, float("nan"))
+        print(f"   {name:48s} {plan.status:28s} {plan.iterations:4d} it, IPOPT {plan.solve_seconds:6.1f} s, "
+              f"call {total:6.1f} s; replay {key} {got:.12g} (target {target[key]:g})")
 
 
 if __name__ == "__main__":

@@ -369,3 +369,60 @@ def test_new_error_paths_name_the_argument(tmp_path, paper_pair):
     res = runner.invoke(app, ["control", "lqr", "hinged-pair", "--metric", "paper", "--radius", "1",
                               "--equilibrium", "x4", "--at", "foo=1"])
     assert res.exit_code == 2 and "--at 'foo=1'" in " ".join(res.output.split())
+
+
+def test_three_link_chain_unstable_equilibrium_held_by_its_hinges():
+    """The example chain (examples/three_link_chain.toml, springs and [actuators] hinge1, hinge2 with
+    bounds 1e-3) at E1 (unstable pair ±1.734, modes 1.005 … 11.62). Each hinge alone reaches every mode
+    (PBH and the Kalman rank agree: 8 — the raw-Krylov SVD had counted the weak orbital mode out, index
+    4.8e-7, and the LQR built on that subspace left it at Re s = +0.012); its LQR closed loop is
+    asymptotically stable but strongly non-normal: a 1e-5 attitude/shape perturbation swings 90× before
+    it decays (measured), so from 1e-3 the run leaves the linear regime. Both declared actuators
+    together (22× at 1e-5) hold a 1e-3 perturbation in the nonlinear run; the free motion leaves."""
+    model = rl.load_model("examples/three_link_chain.toml")
+    assert dict(model.actuators) == {"hinge1": 1e-3, "hinge2": 1e-3}
+    e1 = [e for e in rl.relative_equilibria(model, radius=1.0) if e.family == "E1"][0]
+    assert e1.verdict == "unstable"
+    one = control.lqr(model, e1, "hinge1")
+    assert one.controllable and one.kalman_rank == 8
+    assert all(m.index > PBH_TOL for m in one.modes)
+    assert np.all(one.closed_loop_spectrum.real < 0)
+    np.testing.assert_allclose(np.sort_complex(one.closed_loop_spectrum),
+                               np.sort_complex(np.linalg.eigvals(one.A - one.B @ one.gain)), rtol=1e-12)
+    ctl = control.lqr(model, e1, "hinges")             # the model's declared actuators
+    assert ctl.inputs == ("hinge1", "hinge2") and np.all(ctl.closed_loop_spectrum.real < 0)
+    T = 2 * math.pi / e1.orbital_rate
+    x0 = e1.x + 1e-3 * np.array([0.0, 1.0, -1.0, 0.5])
+    run = dict(momentum=e1.momentum, t_end=10 * T, dt=T / 256, method="midpoint")
+    closed = rl.simulate(model, x0, np.zeros(4), force=ctl, **run)
+    free = rl.simulate(model, x0, np.zeros(4), **run)
+    dev = np.abs(closed.x[:, 1:] - e1.x[1:]).max(axis=1)
+    assert closed.ok and dev.max() < 0.05 and dev[-1] < 1e-4        # measured 0.024 (2 orbits), 3e-5
+    assert not free.ok or np.abs(free.x[:, 1:] - e1.x[1:]).max() > 0.1
+    with pytest.raises(control.ControlError, match="carries no actuator"):
+        control.controllability(rl.models.chain(actuators="hinge1"), (np.zeros(3), 1.0), "hinge2")
+
+
+def test_actuators_declared_in_builders_and_files():
+    m = rl.models.hinged_pair(actuators="hinge=1e-3")
+    assert dict(m.actuators) == {"hinge": 1e-3}
+    assert dict(rl.models.hinged_pair(wheel=1e-6, actuators="hinges").actuators) == {"hinge": math.inf,
+                                                                                     "wheel": math.inf}
+    assert dict(rl.models.dumbbell(wheel=0.01, actuators={"wheel": 2e-4}).actuators) == {"wheel": 2e-4}
+    with pytest.raises(rl.ModelError, match="'hinge' is not a hinge of this model.*wheel=J"):
+        rl.models.dumbbell(actuators="hinge")
+    with pytest.raises(rl.ModelError, match="torque bound must be > 0"):
+        rl.models.chain(actuators={"hinge1": -1.0})
+    with pytest.raises(rl.ModelError, match="'x' is not a torque bound"):
+        rl.models.chain(actuators="hinge1=x")
+    from routhlab.model import model_from_dict
+    base = {"coordinates": ["r", "alpha"], "masses": [{"mass": 1.0, "path": [{"length": 0.01, "angle": {"alpha": 1.0}}]},
+                                                      {"mass": 1.0}]}
+    with pytest.raises(rl.ModelError, match="'motor' is not a hinge"):
+        model_from_dict({**base, "actuators": {"motor": 1.0}})
+    with pytest.raises(rl.ModelError, match="actuators.motor must be a torque bound"):
+        model_from_dict({**base, "hinges": {"motor": {"alpha": 1.0}}, "actuators": {"motor": "big"}})
+    wheel = rl.models.dumbbell(length=0.005, wheel=0.01, actuators={"wheel": 1e-5})
+    f1 = [e for e in rl.relative_equilibria(wheel, radius=1.0) if e.family == "F1"][0]
+    plan = control.transfer(wheel, f1, {"radius": 1.0002}, orbits=4, inputs="wheel", nodes=200)
+    assert plan.converged and plan.bounds == {"wheel": 1e-5} and plan.max_input["wheel"] <= 1e-5

@@ -154,6 +154,21 @@ def test_report_control_section_matches_the_library(report):
     assert "x₄ and x₅ held by the hinge torque" in (out / "report.md").read_text()
 
 
+def test_report_manoeuvre_section(report):
+    """The fuel-free manoeuvre: converged, the DOP853 replay reaches the energy target with the body
+    back at rest and p exact, and afterwards the orbit keeps it — its mean semi-major axis up by the
+    Kepler value 2ΔE·a²/(μM) to the body's O(ε²) share (ε = 0.05: measured 2.5 %)."""
+    out, res = report
+    r_ = res["tables"]["manoeuvre"]
+    assert r_["converged"] and r_["after_status"] == "ok"
+    assert r_["achieved_replay"] == pytest.approx(r_["target_energy"], rel=1e-8)
+    assert r_["achieved_reference"] == pytest.approx(r_["target_energy"], rel=1e-5)
+    assert r_["body_rest_error_reference"] < 1e-6 and r_["momentum_error_reference"] < 1e-12
+    assert r_["mean_da_after"] == pytest.approx(r_["kepler_da"], rel=0.1)
+    assert "an orbit manoeuvre without fuel" in (out / "report.md").read_text()
+    assert (out / "data" / "manoeuvre.png").is_file()
+
+
 def test_cli_reproduce(tmp_path):
     from typer.testing import CliRunner
 

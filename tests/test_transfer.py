@@ -96,37 +96,75 @@ def pair_x2():
 
 
 @pytest.fixture(scope="module")
-def energy_plan(pair_x2):
-    model, x2 = pair_x2
-    return control.transfer(model, x2, {"energy": 2e-8}, orbits=2, inputs="hinge", nodes=200)
+def bent_pair():
+    """ε = 0.05, hinge mass 0.1, a hinge spring (k = 1e-2, rest 2π/3): the stable bent equilibrium E3,
+    where the hinge reaches the orbital mode at first order (PBH index ∝ ε²)."""
+    model = rl.models.hinged_pair(length=0.05, hinge_mass=0.1, hinge_stiffness=1e-2, hinge_rest_angle=2 * math.pi / 3)
+    e3 = [e for e in rl.relative_equilibria(model, radius=1.0) if e.family == "E3"][0]
+    return model, e3
 
 
-def test_fuel_free_orbit_energy_manoeuvre_replays_to_its_target(energy_plan, pair_x2):
-    """Raise the orbital energy of the hinged pair's centre of mass (ε = 0.005, hinge mass 0.1, at
-    x₂) by 2e-8 in two orbits by the hinge torque alone, ending with the hinge back at its start
-    angle and at rest. The gauss8 replay retraces the plan; DOP853 on the unreduced equations reaches
+@pytest.fixture(scope="module")
+def energy_plan(bent_pair):
+    model, e3 = bent_pair
+    return control.transfer(model, e3, {"energy": 1e-6}, orbits=2, inputs="hinge")
+
+
+def test_fuel_free_orbit_energy_manoeuvre_replays_to_its_target(energy_plan, bent_pair):
+    """Raise the energy of the bent hinged pair by 1e-6 in two orbits by the hinge torque alone, the
+    attitude and the hinge ending at rest at their start angles (so the energy is in the orbit's
+    epicycle, for good). The gauss8 replay retraces the plan; DOP853 on the unreduced equations reaches
     the target to the program's discretisation error (|s|·Δt = 0.5 for the fastest mode); p exact."""
     plan = energy_plan
-    model, x2 = pair_x2
+    model, e3 = bent_pair
     assert plan.converged, plan.status
-    assert plan.planned["energy"] == pytest.approx(2e-8, rel=1e-6)
+    assert len(plan.u) == 191                                           # nodes=None: |s|·Δt = 0.5
+    assert plan.planned["energy"] == pytest.approx(1e-6, rel=1e-8)
     rep = plan.replay()
-    assert rep.trajectory.ok
-    assert rep.achieved["energy"] == pytest.approx(2e-8, rel=1e-6)      # measured 5e-8 relative
-    assert rep.deviation < 1e-8                                         # measured 3e-11
-    assert rep.momentum_error < 1e-13                                   # reduced scheme: p exact
-    ref = plan.replay("reference")
-    assert ref.achieved["energy"] == pytest.approx(2e-8, rel=1e-5)      # measured 1.5e-7 relative
-    assert ref.momentum_error < 1e-12                                   # measured 2e-14 (DOP853)
-    # the stroke is closed: the hinge angle back where it started, at rest
-    theta = rep.trajectory.x[:, 1] + rep.trajectory.x[:, 2]
-    assert abs(theta[-1] - theta[0]) < 1e-9 and abs(rep.trajectory.xdot[-1, 1:].sum()) < 1e-9
-    assert abs(theta - theta[0]).max() > 1e-4                          # ... after a real stroke
-    # the energy balance: the actuator's work went in, the orbit kept 2e-8 of it
     tr = rep.trajectory
-    assert abs(tr.energy[-1] - tr.energy[0] - tr.work[-1]) < 1e-14
-    # the cost is what the inputs say: Σ Δt u²
+    assert tr.ok
+    assert rep.achieved["energy"] == pytest.approx(1e-6, rel=1e-8)      # measured 8e-10 relative
+    assert rep.deviation < 1e-9                                         # measured 2.3e-11
+    assert rep.momentum_error < 1e-14                                   # reduced scheme: p exact
+    assert rep.achieved["body_rest_error"] < 1e-8                       # measured 1.2e-10
+    ref = plan.replay("reference")
+    assert ref.achieved["energy"] == pytest.approx(1e-6, rel=1e-5)      # measured 5.3e-7 relative
+    assert ref.momentum_error < 1e-12                                   # measured 9e-15 (DOP853)
+    assert ref.achieved["body_rest_error"] < 1e-6                       # measured 9.6e-8
+    # a real stroke, and the actuator's work is the energy gained (gauss8's discrete work: rel 2.3e-4)
+    theta = tr.x[:, 1] + tr.x[:, 2]
+    assert np.abs(theta - theta[0]).max() > 1e-3
+    assert tr.work[-1] == pytest.approx(1e-6, rel=1e-3)
+    # the cost is what the inputs say: Σ Δt u²; the bound-free optimum uses |u| far below ω²·inertia
     assert plan.cost == pytest.approx(plan.dt * float((plan.u ** 2).sum()), rel=1e-9)
+
+
+def test_program_equations_are_the_integrators(bent_pair):
+    """The program's discrete equations, solved step by step (Transcription.simulate, CasADi's
+    Newton), against simulate(method="gauss8") with the same held inputs: one scheme."""
+    from routhlab.control.dmoc import routhian
+    from routhlab.integrators.forces import piecewise
+    model, e3 = bent_pair
+    red = rl.mechanics(model).reduce(e3.momentum)
+    G, _ = control.input_matrix(model, "hinge")
+    dt, N = 0.05, 120
+    tr = Transcription(routhian(model, e3.momentum)["R"], G, e3.x, red.canonical_momentum(e3.x, np.zeros(3)), dt, N, 4)
+    u = 1e-4 * np.sin(1.3 * (np.arange(N) + 0.5) * dt)[None, :]
+    sim = tr.simulate(u)
+    run = rl.simulate(model, e3.x, np.zeros(3), momentum=e3.momentum, t_end=N * dt, dt=dt, method="gauss8",
+                      force=piecewise(np.arange(N) * dt, (G @ u).T))
+    assert run.ok and np.abs(run.x - e3.x).max() > 1e-4
+    assert np.abs(run.x - sim["x"].T).max() < 1e-12
+
+
+def test_symmetric_start_reaches_the_orbit_only_weakly(pair_x2):
+    """At x₂ (the pair straight and radial) the hinge's quadrupole changes only at second order in
+    the stroke: the orbital mode's PBH index is O(ε⁴) (1.6e-10 at ε = 0.005) against O(ε²) at a bent
+    equilibrium — recorded in the plan, and named in the warning when IPOPT fails."""
+    model, x2 = pair_x2
+    c = control.controllability(model, x2, "hinge")
+    orb = [m.index for m in c.modes if abs(abs(m.eigenvalue.imag) - x2.orbital_rate) < 1e-3]
+    assert orb and max(orb) < 1e-9
 
 
 def test_plan_file_round_trip_and_simulate_control(energy_plan, tmp_path):
@@ -138,15 +176,17 @@ def test_plan_file_round_trip_and_simulate_control(energy_plan, tmp_path):
     back = control.load_plan(path)
     assert back.model.key == plan.model.key and back.model.hinges == plan.model.hinges
     assert np.array_equal(back.u, plan.u) and np.array_equal(back.times, plan.times)
-    assert back.replay().achieved["energy"] == plan.replay().achieved["energy"]
+    assert back.replay().achieved == plan.replay().achieved
     import xarray as xr
     with xr.open_dataset(path) as ds:
         assert ds["u"].dims == ("time", "input") and list(ds["input"].values) == ["hinge"]
     run = tmp_path / "run.nc"
-    res = CliRunner().invoke(app, ["simulate", "hinged-pair", "--hinge-mass", "0.1", "--x0",
+    res = CliRunner().invoke(app, ["simulate", "hinged-pair", "--length", "0.05", "--hinge-mass", "0.1",
+                                   "--hinge-stiffness", "0.01", "--hinge-rest-angle", "2*pi/3", "--x0",
                                    ",".join(repr(float(v)) for v in plan.x0), "--xdot0", "0,0,0", "--momentum",
                                    repr(plan.momentum), "--t-end", repr(plan.duration), "--dt", repr(plan.dt),
                                    "--method", "gauss8", "--control", str(path), "--out", str(run)])
+    # (simulate's default max_newton = 30 suffices here; Plan.replay raises it for strong strokes)
     assert res.exit_code == 0, res.output
     tr = rl.load_trajectory(run)
     assert np.abs(tr.x - plan.replay().trajectory.x).max() < 1e-12

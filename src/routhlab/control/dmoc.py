@@ -163,9 +163,14 @@ class Transcription:
         """Extra terms: ``stage(x_k, y_k, u_k)`` summed with Δt over k < N, ``end(x_N, y_N)``."""
         self._stage_cost, self._end_cost = stage, end
 
-    def solve(self, bounds=None, guess=None, tol=1e-10, max_iter=3000, print_level=0) -> Solution:
+    def solve(self, bounds=None, guess=None, tol=1e-8, feasibility_tol=1e-10, max_iter=3000,
+              print_level=0) -> Solution:
         """Solve with IPOPT. ``bounds``: |u_j| ≤ bounds[j] (None: unbounded); ``guess``: a Solution or
-        dict with x, y, stages, u (default: the start held, u = 0)."""
+        dict with x, y, stages, u (default: the start held, u = 0). ``tol``: IPOPT's optimality
+        tolerance (scaled NLP error); ``feasibility_tol``: the (scaled) constraint violation allowed —
+        what the replay's agreement with the target rests on. The optimality test is the looser: near
+        a target of 1e-9 the Lagrangian's gradient carries the rounding of O(1) energies times a large
+        multiplier, and a 1e-10 dual tolerance sent IPOPT into restoration at a feasible optimum."""
         ca = self.ca
         n, m, N, s = self.n, self.m, self.N, self.s
         opti_x = ca.MX.sym("X", n, N + 1)
@@ -212,9 +217,10 @@ class Transcription:
                     lbw[o + j: o + m * N: m] = -bnd[j]
                     ubw[o + j: o + m * N: m] = bnd[j]
         w0 = self._guess(guess)
-        opts = {"ipopt.print_level": print_level, "print_time": print_level > 0, "ipopt.sb": "yes", "ipopt.tol": tol,
-                "ipopt.constr_viol_tol": tol, "ipopt.max_iter": int(max_iter), "ipopt.mu_strategy": "adaptive",
-                "ipopt.acceptable_tol": 100 * tol, "ipopt.acceptable_constr_viol_tol": 100 * tol}
+        opts = {"ipopt.print_level": print_level, "print_time": print_level > 0, "ipopt.sb": "yes",
+                "ipopt.tol": tol, "ipopt.constr_viol_tol": feasibility_tol, "ipopt.max_iter": int(max_iter),
+                "ipopt.mu_strategy": "adaptive", "ipopt.acceptable_tol": 100 * tol,
+                "ipopt.acceptable_constr_viol_tol": 10 * feasibility_tol, "ipopt.acceptable_iter": 10}
         solver = ca.nlpsol("dmoc", "ipopt", {"x": w, "f": J, "g": ca.vertcat(*g)}, opts)
         t0 = time.perf_counter()
         r = solver(x0=w0, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)

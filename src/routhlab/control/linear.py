@@ -34,13 +34,14 @@ class ControlError(ValueError):
 def input_matrix(model, inputs) -> tuple[np.ndarray, tuple[str, ...]]:
     """G (n × m): one column per named input, the generalised force of a unit input on the
     reduced coordinates. ``inputs``: hinge names of the model (``model.hinges``), or "hinges"
-    for all of them."""
+    for all of them (all its declared actuators, when it declares any: ``model.actuators``)."""
     hinges = dict(model.hinges)
     if inputs is None or not (isinstance(inputs, str) or all(isinstance(i, str) for i in inputs)):
         raise ControlError(f"inputs={inputs!r}: name the actuated hinges, e.g. 'hinge', ['hinge', 'wheel'] or "
                            f"'hinges' for all of {sorted(hinges)}")
     if isinstance(inputs, str):
-        inputs = list(hinges) if inputs == "hinges" else [inputs]
+        allowed = list(model.actuators) if model.actuators else list(hinges)
+        inputs = allowed if inputs == "hinges" else [inputs]
     inputs = tuple(inputs)
     if not hinges:
         raise ControlError(f"inputs={list(inputs)!r}: the model {model.name!r} has no hinge to actuate; for an "
@@ -53,6 +54,10 @@ def input_matrix(model, inputs) -> tuple[np.ndarray, tuple[str, ...]]:
             raise ControlError(f"inputs={list(inputs)!r}: {name!r} is not a hinge of the model {model.name!r}; the "
                                f"actuated joints can be {sorted(hinges)} (an attitude torque needs a momentum "
                                f"wheel: wheel=J in the builder)")
+        if model.actuators and name not in model.actuators:
+            raise ControlError(f"inputs={list(inputs)!r}: the hinge {name!r} carries no actuator in the model "
+                               f"{model.name!r}; its actuators are {sorted(model.actuators)} (declare more with "
+                               f"actuators=... in the builder or [actuators] in the model file)")
         for coord, c in hinges[name].coefficients.items():
             G[model.coordinates.index(coord), j] = c
     if len(set(inputs)) != len(inputs):
@@ -140,20 +145,40 @@ def modes(A, B, names, cluster_tol=CLUSTER_TOL) -> list[Mode]:
 
 
 def controllable_subspace(A, B) -> np.ndarray:
-    """An orthonormal basis (2n × r) of the range of [B̂, ÂB̂, …, Â²ⁿ⁻¹B̂] (Â = A/|A|, B̂ the columns
-    scaled to 1): the controllable subspace, A-invariant; r = 2n when the pair is controllable."""
+    """An orthonormal basis (2n × r) of the controllable subspace, A-invariant; r = 2n when the pair is
+    controllable. It is the orthogonal complement of the left vectors no input reaches: at each
+    eigenvalue s the PBH test finds unreached (wᴴ(A − sI) = 0, wᴴB = 0), then the generalised ones of a
+    Jordan block (wᴴ(A − sI) in the span of those found, wᴴB = 0), to PBH_TOL·|A| — so the subspace and
+    the PBH verdicts agree by construction. Not the SVD of the Krylov matrix [B, AB, …]: with a spread
+    spectrum its columns lose the slow modes as (|s|/|A|)^k — on the 3-link chain (modes 1 … 11.6) it
+    counted the weakly reached orbital mode (index 4.8e-7) out, and an LQR built on that subspace left
+    the mode unstable (Re s = +0.012)."""
     a, Bh = _balanced(A, B)
-    Bh = Bh / a
-    blocks, Ak = [], Bh
-    for _ in range(A.shape[0]):
-        blocks.append(Ak)
-        Ak = A @ Ak / a
-    U, sv, _ = np.linalg.svd(np.hstack(blocks), full_matrices=False)
-    return U[:, :int(np.sum(sv > PBH_TOL * sv[0]))]
+    N = A.shape[0]
+    I = np.eye(N)
+    left = []
+    for m in modes(A, B, [f"u{j}" for j in range(B.shape[1])]):
+        if m.controllable:
+            continue
+        W = np.zeros((N, 0), complex)
+        while True:
+            P = I - W @ W.conj().T
+            U, sv, _ = np.linalg.svd(np.hstack([(A - m.eigenvalue * I) @ P, Bh]))
+            k = int(np.sum(sv[:N] <= PBH_TOL * a)) + max(0, N - len(sv))
+            if k <= W.shape[1]:
+                break
+            W, _ = np.linalg.qr(U[:, N - k:])
+        left.append(W)
+    if not left:
+        return np.eye(N)
+    L = np.hstack([np.hstack([w.real, w.imag]) for w in left])
+    U, sv, _ = np.linalg.svd(L, full_matrices=True)
+    rank = int(np.sum(sv > 1e-8 * sv[0]))
+    return U[:, rank:]
 
 
 def kalman_rank(A, B) -> int:
-    """The dimension of the controllable subspace (the Kalman rank; a second route to the PBH test)."""
+    """The dimension of the controllable subspace (the Kalman rank)."""
     return controllable_subspace(A, B).shape[1]
 
 

@@ -4,9 +4,13 @@ the plan, its replay by the ordinary forced simulation, and its file.
 A manoeuvre starts at a relative equilibrium (at rest in the orbit frame) and ends, after
 ``orbits`` orbits of the start, with
 
-* ``{"energy": ΔE}``: the orbital energy of the centre of mass, M(|V|²/2 − μ/|R|), changed by ΔE,
-  with every actuated joint back at its start angle and at rest (a closed shape stroke: what is
-  gained is kept by the orbit, not stored in the joints); wheels are free;
+* ``{"energy": ΔE}``: the energy raised by ΔE with the attitude and every joint back at their start
+  angles and at rest in the orbit frame (wheels free): what the actuators put in is then in the
+  orbit's motion (its epicycle: at fixed p a higher energy is a larger and more eccentric orbit),
+  and it stays, since E is conserved once the inputs stop. Not the osculating energy of the centre
+  of mass, M(|V|²/2 − μ/|R|), at the final instant: for an extended body it oscillates by O(ε²) with
+  the attitude and by O(ε²e) along an eccentric orbit, and a program that targeted it "gained" 2e-8
+  by exciting a pitch libration that then swung it ±2e-8 forever (measured);
 * ``{"radius": R₁}``: a steady motion on a circular orbit of radius R₁ — the configuration at rest
   in the orbit frame with zero acceleration and zero input (wheels spinning at whatever rate takes
   the angular momentum the larger orbit needs: p is conserved, so a larger circle needs a wheel);
@@ -33,6 +37,8 @@ TARGETS = ("energy", "radius")
 #: at 2.5 (400 nodes over 20 orbits) gauss4's plan exploited a discrete resonance the true motion lacks
 #: (reference reached 6e-10 of a 1e-6 target)
 MAX_PHASE_STEP = 1.0
+#: the |s|·Δt that ``nodes=None`` chooses
+AUTO_PHASE_STEP = 0.5
 
 
 def _stages(method: str) -> int:
@@ -170,6 +176,7 @@ class Plan:
                    "model": json.dumps(self.model.to_data()), "model_key": self.model.key,
                    "model_hinges": json.dumps({k: a.to_data() for k, a in dict(self.model.hinges).items()}),
                    "model_parameters": json.dumps(dict(self.model.parameters), default=repr),
+                   "model_actuators": json.dumps(dict(self.model.actuators)),
                    "G": json.dumps(self.G.tolist()), "xdot_end": json.dumps(self.xdot_end.tolist())})
         return ds
 
@@ -193,7 +200,8 @@ def load_plan(path, model=None) -> Plan:
             ds = ds.load()
         meta = json.loads(ds.attrs["routhlab_plan"])
         mdl = Model.from_data(json.loads(ds.attrs["model"]), json.loads(ds.attrs.get("model_hinges", "{}")),
-                              json.loads(ds.attrs.get("model_parameters", "{}")))
+                              json.loads(ds.attrs.get("model_parameters", "{}")),
+                              json.loads(ds.attrs.get("model_actuators", "{}")))
         if mdl.key != meta["model_key"]:
             raise ValueError("the model stored in the file does not match its key")
     except Exception as exc:
@@ -223,7 +231,9 @@ def _achieved(plan: Plan, tr) -> dict:
     if key == "energy":
         e0 = _orbit_energy(plan.model, tr.x[0], tr.xdot[0], tr.nu_dot[0])
         e1 = _orbit_energy(plan.model, tr.x[-1], tr.xdot[-1], tr.nu_dot[-1])
-        return {"energy": e1 - e0}
+        return {"energy": float(tr.energy[-1] - tr.energy[0]), "orbit_energy": e1 - e0,
+                "body_rest_error": float(max(np.abs(tr.x[-1, 1:] - tr.x[0, 1:]).max(),
+                                             np.abs(tr.xdot[-1, 1:]).max() / abs(plan.orbital_rate)))}
     return {"radius": float(tr.x[-1, 0]), "radial_rate": float(tr.xdot[-1, 0])}
 
 
@@ -251,64 +261,40 @@ def _target(target, model, e, wheels, inputs):
     return key, val
 
 
-def _pumping_guess(tr, orbit_energy, E_target, w, us, bnd, frequencies):
-    """A start for IPOPT: a sinusoidal stroke u_j = a sin(Ωt + φ) through the discrete equations
-    (dmoc.Transcription.simulate), at the linearisation's mode frequencies and a few multiples of ω —
-    the one whose orbital energy change per unit amplitude is largest with the target's sign, its
-    amplitude then adjusted (secant in log a, joint excursions kept under 0.5 rad) toward the target.
-    From u = 0 IPOPT would start where the target's gradient is O(ε²) and resonances are invisible."""
+def _resonant_guess(tr, gain, target, w, us, bnd):
+    """A start for IPOPT: the energy is stationary at an equilibrium, so from u = 0 the target's
+    gradient vanishes (IPOPT stalls at a degenerate point). Instead: a stroke u_j = a sin(ωt) at the
+    orbital (epicyclic) frequency, whose energy gain grows as a², run through the discrete equations
+    (dmoc.Transcription.simulate) and scaled once to the target (bounds respected)."""
     N, dt = tr.N, tr.dt
     t = (np.arange(N) + 0.5) * dt
-    E0 = float(orbit_energy(tr.x0, np.zeros(tr.n)))
-    want = E_target - E0
-    cap = np.minimum(us, bnd)
+    shape = np.minimum(us, bnd)[:, None] * np.sin(w * t)[None, :]
     a0 = 1e-3
-
-    def run(shape, a):
-        sim = tr.simulate(a * cap[:, None] * shape[None, :])
-        if sim is None or np.abs(sim["x"][1:] - tr.x0[1:, None]).max() > 0.5:
-            return None, sim
-        return float(orbit_energy(sim["x"][:, -1], sim["v_end"])) - E0, sim
-
-    best = None
-    for om in sorted(set(np.round(list(frequencies) + [k * w for k in (0.5, 1.0, 1.5, 2.0, 3.0)], 12))):
-        for ph in (0.0, 0.5 * math.pi):
-            shape = np.sin(om * t + ph)
-            gain, sim = run(shape, a0)
-            if gain is not None and gain * want > 0 and (best is None or abs(gain) > abs(best[0])):
-                best = (gain, shape, sim)
-    if best is None:
+    sim = tr.simulate(a0 * shape)
+    if sim is None:
         return None
-    gain, shape, sim = best
-    la, lg = math.log(a0), math.log(abs(gain))
-    slope = 1.0
-    for _ in range(8):                       # gain ~ a^slope: step log a toward log |want|
-        if abs(lg - math.log(abs(want))) < 0.05:
-            break
-        la_new = min(la + (math.log(abs(want)) - lg) / max(slope, 0.5), math.log(0.9 * float(np.min(bnd / cap))))
-        g_new, s_new = run(shape, math.exp(la_new))
-        if g_new is None or g_new * want <= 0:
-            la_new = 0.5 * (la + la_new)
-            g_new, s_new = run(shape, math.exp(la_new))
-            if g_new is None or g_new * want <= 0:
-                break
-        lg_new = math.log(abs(g_new))
-        if la_new != la:
-            slope = min(max((lg_new - lg) / (la_new - la), 0.5), 3.0)
-        la, lg, sim = la_new, lg_new, s_new
+    g = gain(sim["x"][:, -1], sim["v_end"])
+    if not g * target > 0:
+        return None
+    a = min(a0 * math.sqrt(target / g), 0.9)
+    sim = tr.simulate(a * shape)
     return sim
 
 
 def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", bounds: dict | None = None,
-             nodes: int = 400, method: str = "gauss8", weights=None, tol: float = 1e-10, max_iter: int = 3000,
+             nodes: int | None = None, method: str = "gauss8", weights=None, tol: float = 1e-8,
+             feasibility_tol: float = 1e-10, max_iter: int = 3000,
              print_level: int = 0, jit: bool = False) -> Plan:
     """The minimum-∫|u|² manoeuvre from the relative equilibrium ``start`` to ``target`` within
-    ``orbits`` orbits (of the start), by DMOC with ``nodes`` steps of ``method`` (a Gauss–Legendre
+    ``orbits`` orbits (of the start), by DMOC with ``nodes`` steps (default: |s|·Δt = 0.5 for the
+    start's fastest linear mode, at least 50) of ``method`` (a Gauss–Legendre
     scheme: the plan replays exactly by ``simulate(method=...)`` at the same step), inputs held
-    constant on each step, |u_j| ≤ ``bounds[j]``. ``weights``: W of ∫uᵀWu (default I). The step must
+    constant on each step, |u_j| ≤ ``bounds[j]`` (default: the model's actuator bounds, ``model.actuators``). ``weights``: W of ∫uᵀWu (default I). The step must
     resolve the start's fastest linear mode (|s|·Δt ≤ MAX_PHASE_STEP, else ControlError naming the
     nodes needed). ``jit``: compile the step function with the system C compiler (≈ 50 s, then each
-    IPOPT iteration ~5× faster: for large programs). ``tol``: IPOPT's tolerance on the scaled problem.
+    IPOPT iteration ~5× faster: for large programs). ``tol``: IPOPT's optimality tolerance;
+    ``feasibility_tol``: its constraint tolerance (scaled: the discrete equations relative to their
+    terms, the target relative to its size) — the replay reaches the target to this.
 
     Returns a :class:`Plan`; when IPOPT does not converge, ``plan.converged`` is False and
     ``plan.status`` says why (a RuntimeWarning too) — never a silent result."""
@@ -322,9 +308,9 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         orbits = math.nan
     if not (orbits > 0 and math.isfinite(orbits)):
         raise ControlError(f"transfer(orbits={orbits!r}): expected a positive number of orbits")
-    if not (isinstance(nodes, (int, np.integer)) and 4 <= nodes <= 100000):
+    if nodes is not None and not (isinstance(nodes, (int, np.integer)) and 4 <= nodes <= 100000):
         raise ControlError(f"transfer(nodes={nodes!r}): expected an integer number of steps from 4 to 100000")
-    bnd = np.full(len(names), np.inf)
+    bnd = np.array([float(model.actuators.get(nm, math.inf)) for nm in names])    # the model's, then these
     for k, v in dict(bounds or {}).items():
         if k not in names:
             raise ControlError(f"transfer(bounds={{{k!r}: ...}}): {k!r} is not one of the inputs {list(names)}")
@@ -351,11 +337,15 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
                            f"regular model (hinge_mass > 0, massive links)")
     w = abs(e.orbital_rate)
     T = orbits * 2 * math.pi / w
-    dt = T / nodes
+    dt = T / nodes if nodes is not None else math.nan
     from .linear import controllability
-    ev = controllability(model, e, names).open_loop_spectrum
-    freqs = [float(z.imag) for z in ev if z.imag > 1e-6 * w]
+    lin = controllability(model, e, names)
+    ev = lin.open_loop_spectrum
     fast = max([abs(complex(z)) for z in ev] + [w])
+    if nodes is None:
+        nodes = max(50, math.ceil(fast * T / AUTO_PHASE_STEP))
+        dt = T / nodes
+    orbital = [md.index for md in lin.modes if abs(abs(md.eigenvalue.imag) - w) < 1e-3 * w and md.eigenvalue.imag > 0]
     if fast * dt > MAX_PHASE_STEP:
         need = math.ceil(fast * T / MAX_PHASE_STEP)
         raise ControlError(f"transfer(nodes={nodes}, orbits={orbits:g}): a step of {dt:.4g} does not resolve the "
@@ -383,21 +373,24 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
     orbit_energy = ca.Function("orbit_energy", [xs, vs_], [M * (0.5 * ca.dot(vc, vc) - mu / ca.norm_2(yc))])
 
     idx_wheel = [model.coordinates.index(c) for c in wheels]
-    joints = [j for j, nm in enumerate(names) if not set(dict(model.hinges)[nm].coefficients) & wheels]
     E0 = _orbit_energy(model, x0, np.zeros(model.n), red.nu_dot(x0, np.zeros(model.n)))
     e_scale = M * mu / x0[0]
+    Rexpr = fns["R"](xs, vs_)
+    energy = ca.Function("energy", [xs, vs_], [ca.dot(vs_, ca.gradient(Rexpr, vs_)) - Rexpr])   # ½vᵀhv + V_p
+    guess = None
     if key == "energy":
-        # scaled by ΔE, but never below where E's own rounding (ε_mach·|E|) would reach the tolerance
-        # (a 2e-8 target scaled by itself stalled IPOPT at 1.1e-8 = ulp(E)/ΔE, "infeasible")
-        tr.end(lambda x, v: orbit_energy(x, v), E0 + val,
-               scale=max(abs(val), 100 * np.finfo(float).eps * max(abs(E0), e_scale) / tol))
-        for j in joints:
-            c = ca.DM(G[:, j])
-            tr.end(lambda x, v, c=c: ca.vertcat(ca.dot(c, x), ca.dot(c, v) / w),
-                   [float(G[:, j] @ x0), 0.0])
+        # the energy above the start, the body back at rest: what is left is in the orbit, and it stays
+        # (E is conserved once the inputs stop). Scaled by ΔE, but never below where E's own rounding
+        # (ε_mach·|E|) would reach the tolerance (a 2e-8 target scaled by itself stalled IPOPT at 1.1e-8)
+        Es = float(energy(x0, np.zeros(model.n)))
+        tr.end(lambda x, v: energy(x, v), Es + val,
+               scale=max(abs(val), 100 * np.finfo(float).eps * max(abs(Es), e_scale) / feasibility_tol))
+        rest = [i for i in range(1, model.n) if i not in idx_wheel]      # attitude and shape, back at rest
+        tr.end(lambda x, v: ca.vertcat(*[x[i] for i in rest], *[v[i] / w for i in rest]),
+               [float(x0[i]) for i in rest] + [0.0] * len(rest))
+        guess = _resonant_guess(tr, lambda x, v: float(energy(x, v)) - Es, val, w, us, bnd)
     else:
         keep = [i for i in range(model.n) if i not in idx_wheel]
-        Rexpr = fns["R"](xs, vs_)
         Rx = ca.gradient(Rexpr, xs)
         Rvx = ca.jacobian(ca.gradient(Rexpr, vs_), xs)
         steady = ca.Function("steady", [xs, vs_], [Rx - Rvx @ vs_])     # the EL residual at ẍ = 0
@@ -405,16 +398,14 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         tr.end(lambda x, v: ca.vertcat(x[0], *[v[i] / w for i in keep[1:]], v[0] / w), [val] + [0.0] * len(keep))
         tr.end(lambda x, v: ca.vertcat(*[steady(x, v)[i] / (acc_scale if i == 0 else w * w * h0[i, i])
                                          for i in keep]), np.zeros(len(keep)))
-    guess = None
-    if key == "energy":
-        guess = _pumping_guess(tr, orbit_energy, E0 + val, w, us, bnd, freqs)
-    sol = tr.solve(bounds=bnd, guess=guess, tol=tol, max_iter=max_iter, print_level=print_level)
+    sol = tr.solve(bounds=bnd, guess=guess, tol=tol, feasibility_tol=feasibility_tol, max_iter=max_iter, print_level=print_level)
     times = np.arange(nodes + 1) * dt
     times[-1] = T
-    planned = {}
+    planned = {"orbital_mode_index": float(orbital[0]) if orbital else None}
     if key == "energy":
         xN, vN = sol.x[:, -1], sol.v_end
-        planned["energy"] = _orbit_energy(model, xN, vN, red.nu_dot(xN, vN)) - E0
+        planned["energy"] = float(energy(xN, vN)) - Es
+        planned["orbit_energy"] = _orbit_energy(model, xN, vN, red.nu_dot(xN, vN)) - E0
     else:
         planned["radius"] = float(sol.x[0, -1])
     plan = Plan(model, x0.copy(), e.momentum, e.orbital_rate, names, G, times, sol.u.T.copy(), sol.x.T.copy(),
@@ -422,6 +413,9 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
                 {nm: float(b) for nm, b in zip(names, bnd) if np.isfinite(b)}, sol.cost, sol.success, sol.status,
                 sol.iterations, sol.seconds, sol.constraint_violation, planned)
     if not sol.success:
+        hint = (f"; the inputs reach the start's orbital mode (s ≈ ±iω) with PBH index {orbital[0]:.2g} — a weak reach "
+                f"(at a symmetric equilibrium the quadrupole changes only at second order in the stroke) asks for "
+                f"strokes beyond the linear regime" if orbital and orbital[0] < 1e-8 else "")
         warnings.warn(f"transfer: IPOPT did not converge ({sol.status} after {sol.iterations} iterations); the plan "
-                      f"is not a solution (plan.converged is False)", RuntimeWarning, stacklevel=2)
+                      f"is not a solution (plan.converged is False){hint}", RuntimeWarning, stacklevel=2)
     return plan

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import inspect
 import math
-from typing import Sequence
+from typing import Mapping, Sequence
 
 from .core import Angle, Model, ModelError, PointMass, RigidBody, Segment, TorsionSpring
 
@@ -46,7 +46,8 @@ def _seq(fn: str, arg: str, value, n: int, **kw) -> list[float]:
 
 def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[float] = 1.0, mu: float = 1.0,
                 metric: str = "lagrangian", hinge_mass: float = 0.0, hinge_stiffness: float = 0.0,
-                hinge_rest_angle: float = math.pi, link_mass: float = 0.0, wheel: float = 0.0) -> Model:
+                hinge_rest_angle: float = math.pi, link_mass: float = 0.0, wheel: float = 0.0,
+                actuators: str | Sequence[str] | Mapping[str, float] = "") -> Model:
     """Two links hinged at the base point, tip masses at their free ends (paper §5).
 
     Coordinates x = (r, alpha, beta): the hinge is at radius r; link 1 points at orbit-frame
@@ -65,6 +66,8 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     link_mass: mass of each uniform link (a rigid body, inertia m_L l²/12 about its middle).
     wheel: the axial inertia J > 0 of a momentum wheel on link 1 at the hinge (an attitude actuator:
         adds the coordinate ``wheel``, its angle relative to link 1, and the hinge ``"wheel"``).
+    actuators: the hinges that carry a motor, with torque bounds (``"hinge"``, ``["hinge", "wheel"]``,
+        ``{"hinge": 1e-3}``, ``"hinge=1e-3,wheel"``); default none declared: every hinge may be driven.
     """
     fn = "hinged_pair"
     l1, l2 = _pair(fn, "length", length)
@@ -93,11 +96,15 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     if J > 0:
         coords, wh = _with_wheel(coords, bodies, J, {"alpha": -1.0})
         hinges.update(wh)
-    return Model("hinged_pair", coords, tuple(masses), mu, tuple(bodies), tuple(springs), ci, params, hinges)
+    act = actuators_of(fn, actuators, hinges)
+    if act:
+        params["actuators"] = dict(act)
+    return Model("hinged_pair", coords, tuple(masses), mu, tuple(bodies), tuple(springs), ci, params, hinges, act)
 
 
 def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: float = 1.0,
-             link_mass: float = 0.0, wheel: float = 0.0) -> Model:
+             link_mass: float = 0.0, wheel: float = 0.0,
+             actuators: str | Sequence[str] | Mapping[str, float] = "") -> Model:
     """A rigid dumbbell: one link of ``length`` with point masses at its ends.
 
     Coordinates x = (r, alpha): r is the orbit radius of the centre of mass, α the angle of
@@ -106,6 +113,7 @@ def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: f
     momentum wheel at the centre of mass (its mass lumped in the body) — adds the coordinate
     ``wheel``, its angle relative to the link, and the hinge ``"wheel"`` between them (a motor
     torque on it is internal: it moves angular momentum between the wheel and the rest).
+    ``actuators``: as for :func:`hinged_pair` (the dumbbell's only hinge is ``"wheel"``).
     """
     fn = "dumbbell"
     L = _num(fn, "length", length)
@@ -127,8 +135,46 @@ def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: f
     J = _num(fn, "wheel", wheel, allow_zero=True)
     if J > 0:
         coords, hinges = _with_wheel(coords, bodies, J, {"alpha": 1.0})
-    return Model("dumbbell", coords, tuple(pts), mu, tuple(bodies), (), {},
-                 dict(length=L, masses=masses, mu=mu, link_mass=lm, wheel=J), hinges)
+    act = actuators_of(fn, actuators, hinges)
+    params = dict(length=L, masses=masses, mu=mu, link_mass=lm, wheel=J)
+    if act:
+        params["actuators"] = dict(act)
+    return Model("dumbbell", coords, tuple(pts), mu, tuple(bodies), (), {}, params, hinges, act)
+
+
+def actuators_of(fn: str, actuators, hinges: dict) -> dict:
+    """The ``actuators=`` of a builder as {hinge: torque bound}: "" or None (none declared: every hinge
+    may be driven, unbounded), a name, "hinges" (all), "hinge=1e-3,wheel" (the CLI's form), a list of
+    names, or a mapping name → bound (math.inf: unbounded)."""
+    if actuators is None or actuators == "":
+        return {}
+    if isinstance(actuators, str):
+        items = {}
+        for part in actuators.split(","):
+            name, eq, val = part.strip().partition("=")
+            if not name:
+                continue
+            try:
+                items[name] = float(val) if eq else math.inf
+            except ValueError:
+                raise ModelError(f"{fn}(actuators={actuators!r}): {val!r} is not a torque bound; write "
+                                 f"NAME or NAME=BOUND, comma-separated") from None
+        actuators = items
+    if isinstance(actuators, Mapping):
+        out = {str(k): v for k, v in actuators.items()}
+    else:
+        try:
+            out = {str(k): math.inf for k in actuators}
+        except TypeError:
+            raise ModelError(f"{fn}(actuators={actuators!r}): expected hinge names or {{name: bound}}") from None
+    if "hinges" in out:
+        b = out.pop("hinges")
+        out = {**{h: b for h in hinges}, **out}
+    for k in out:
+        if k not in hinges:
+            raise ModelError(f"{fn}(actuators={actuators!r}): {k!r} is not a hinge of this model; its hinges are "
+                             f"{sorted(hinges)}" + ("" if hinges else " (none: give it a momentum wheel, wheel=J)"))
+    return out
 
 
 def _with_wheel(coords, bodies, J, body_angle):
@@ -140,7 +186,8 @@ def _with_wheel(coords, bodies, J, body_angle):
 
 def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | float = 0.005, mu: float = 1.0,
           base_mass: float = 0.0, link_masses: Sequence[float] | float = 0.0,
-          stiffness: Sequence[float] | float = 0.0, rest_angles: Sequence[float] | float = 0.0) -> Model:
+          stiffness: Sequence[float] | float = 0.0, rest_angles: Sequence[float] | float = 0.0,
+          actuators: str | Sequence[str] | Mapping[str, float] = "") -> Model:
     """A serial chain of n links from the base point, hinged tip to root.
 
     Coordinates x = (r, alpha, s1 … s_{n−1}): r is the radius of the base point, α the
@@ -153,6 +200,7 @@ def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | 
         tip mass of the inner link). lengths: n link lengths (or one for all).
     base_mass: a point mass at the base point. link_masses: uniform link masses.
     stiffness, rest_angles: torsional springs ½k_j(s_j − rest_j)² at the n−1 hinges.
+    actuators: the hinges ``hinge1`` … that carry a motor, with torque bounds (as for :func:`hinged_pair`).
     """
     fn = "chain"
     if not isinstance(masses, (list, tuple)) or len(masses) < 1:
@@ -185,10 +233,12 @@ def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | 
         raise ModelError(f"{fn}(masses={masses!r}): the chain has no mass at all; give a tip, base or link mass > 0")
     springs = [TorsionSpring(ks[j], Angle({f"s{j + 1}": 1.0}), rests[j], f"hinge{j + 1}")
                for j in range(n - 1) if ks[j] > 0]
-    return Model("chain", coords, tuple(pts), mu, tuple(bodies), tuple(springs), {},
-                 dict(masses=list(ms), lengths=ls, mu=mu, base_mass=mb, link_masses=lms,
-                      stiffness=ks, rest_angles=rests),
-                 {f"hinge{j}": Angle({f"s{j}": 1.0}) for j in range(1, n)})
+    hinges = {f"hinge{j}": Angle({f"s{j}": 1.0}) for j in range(1, n)}
+    act = actuators_of(fn, actuators, hinges)
+    params = dict(masses=list(ms), lengths=ls, mu=mu, base_mass=mb, link_masses=lms, stiffness=ks, rest_angles=rests)
+    if act:
+        params["actuators"] = dict(act)
+    return Model("chain", coords, tuple(pts), mu, tuple(bodies), tuple(springs), {}, params, hinges, act)
 
 
 def point_mass(mass: float = 1.0, mu: float = 1.0) -> Model:

@@ -210,6 +210,7 @@ class Model:
     coordinate_inertia: Mapping[str, float] = field(default_factory=dict)
     parameters: Mapping[str, Any] = field(default_factory=dict)
     hinges: Mapping[str, Angle] = field(default_factory=dict)
+    actuators: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "coordinates", tuple(self.coordinates))
@@ -263,6 +264,20 @@ class Model:
                 raise ModelError(f"Model(hinges[{k!r}]) must be an Angle")
             check_angle(a, f"Model(hinges[{k!r}])")
         object.__setattr__(self, "hinges", MappingProxyType(dict(self.hinges)))
+        act = {}
+        for k, b in dict(self.actuators).items():
+            if k not in self.hinges:
+                raise ModelError(f"Model(actuators={{{k!r}: ...}}): {k!r} is not a hinge of the model; the joints "
+                                 f"that can carry a motor are {sorted(self.hinges)}")
+            try:
+                b = float(b)
+            except (TypeError, ValueError):
+                b = math.nan
+            if not b > 0:
+                raise ModelError(f"Model(actuators={{{k!r}: {b!r}}}): an actuator's torque bound must be > 0 "
+                                 f"(math.inf: unbounded)")
+            act[k] = b
+        object.__setattr__(self, "actuators", MappingProxyType(act))
 
     # ------------------------------------------------------------------ derived facts
     @property
@@ -312,7 +327,8 @@ class Model:
         }
 
     @classmethod
-    def from_data(cls, data: dict, hinges: dict | None = None, parameters: dict | None = None) -> "Model":
+    def from_data(cls, data: dict, hinges: dict | None = None, parameters: dict | None = None,
+                  actuators: dict | None = None) -> "Model":
         """The inverse of :meth:`to_data` (files that carry a model as data: plans, runs); ``hinges``
         as ``{name: Angle.to_data()}``."""
         import sympy
@@ -327,7 +343,7 @@ class Model:
                    tuple(TorsionSpring(s["stiffness"], ang(s["angle"]), s.get("rest_angle", 0.0), s.get("name", ""))
                          for s in data.get("springs", [])),
                    dict(data.get("coordinate_inertia", {})), dict(parameters or {}),
-                   {k: ang(v) for k, v in (hinges or {}).items()})
+                   {k: ang(v) for k, v in (hinges or {}).items()}, dict(actuators or {}))
 
     @property
     def key(self) -> str:

@@ -12,7 +12,11 @@ Two forms (see ``docs/model-files.md``):
 * an explicit model: top-level ``name``, ``mu``, ``coordinates`` and tables ``[[masses]]``
   (``mass``, ``name``, ``path = [{length, angle = {coord = coeff}, offset}]``), ``[[bodies]]``
   (``inertia``, ``angle``, ``offset``, ``name``), ``[[springs]]`` (``stiffness``, ``angle``,
-  ``offset``, ``rest_angle``, ``name``), ``[coordinate_inertia]`` (``coord = value``).
+  ``offset``, ``rest_angle``, ``name``), ``[coordinate_inertia]`` (``coord = value``),
+  ``[hinges]`` (``name = {coord = coeff}``: the joints a motor can drive, by the angle its torque
+  works on) and ``[actuators]`` (``name = bound``: the hinges that carry a motor and its torque
+  bound, ``inf`` for none). A momentum wheel is a ``[[bodies]]`` entry of inertia J whose angle is
+  its body's plus a coordinate of its own, with a hinge on that coordinate.
 """
 
 from __future__ import annotations
@@ -34,7 +38,7 @@ class ModelFileError(ModelError):
 
 _NUM = (int, float)
 _TOP = {"name": str, "mu": _NUM, "coordinates": list, "masses": list, "bodies": list, "springs": list,
-        "coordinate_inertia": dict, "builder": dict}
+        "coordinate_inertia": dict, "builder": dict, "hinges": dict, "actuators": dict}
 _MASS = {"mass": _NUM, "name": str, "path": list}
 _SEG = {"length": _NUM, "angle": dict, "offset": _NUM}
 _BODY = {"inertia": _NUM, "angle": dict, "offset": _NUM, "name": str}
@@ -113,8 +117,18 @@ def model_from_dict(data: dict, source: str = "<dict>") -> Model:
         coords = data["coordinates"]
         if not all(isinstance(c, str) for c in coords):
             raise ModelFileError(f"{source}: coordinates must be an array of strings (got {coords!r})")
+        hinges = {}
+        for k, a in data.get("hinges", {}).items():
+            if not isinstance(a, dict):
+                raise ModelFileError(f"{source}: hinges.{k} must be a table {{coord = coeff}} (got {a!r})")
+            hinges[k] = _angle(f"hinges.{k}", a, 0.0, source)
+        for k, b in data.get("actuators", {}).items():
+            if isinstance(b, bool) or not isinstance(b, _NUM):
+                raise ModelFileError(f"{source}: actuators.{k} must be a torque bound (a number; inf for none), "
+                                     f"got {b!r}")
         return Model(data.get("name", Path(source).stem), tuple(coords), tuple(masses), data.get("mu", 1.0),
-                     tuple(bodies), tuple(springs), data.get("coordinate_inertia", {}), {"file": source})
+                     tuple(bodies), tuple(springs), data.get("coordinate_inertia", {}), {"file": source}, hinges,
+                     data.get("actuators", {}))
     except ModelFileError:
         raise
     except ModelError as exc:

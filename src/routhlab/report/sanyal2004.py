@@ -206,6 +206,40 @@ def control_table(orbits: int = 20) -> list[dict]:
     return rows
 
 
+def manoeuvre(energy: float = 1e-6, orbits: float = 2.0, after: float = 3.0) -> tuple[dict, tuple]:
+    """What the paper's §7 only remarks: a fuel-free orbit manoeuvre. The physical hinged pair with a
+    hinge mass and a hinge spring (ε = 0.05, k = 1e-2, rest 2π/3), at its stable bent equilibrium E3,
+    puts ``energy`` into its orbit in ``orbits`` orbits with the hinge torque alone, at minimum ∫u² (DMOC,
+    gauss8), the attitude and the hinge ending at rest where they started; replayed by gauss8 and by
+    DOP853 on the unreduced equations, then run ``after`` more orbits without input (the orbit keeps
+    it: its mean semi-major axis and energy)."""
+    from ..control import orbit_elements, transfer
+    from ..integrators.forces import piecewise
+    model = hinged_pair(length=0.05, hinge_mass=0.1, hinge_stiffness=1e-2, hinge_rest_angle=2 * math.pi / 3)
+    e3 = [e for e in relative_equilibria(model, radius=1.0) if e.family == "E3"][0]
+    plan = transfer(model, e3, {"energy": energy}, orbits=orbits, inputs="hinge")
+    rep, ref = plan.replay(), plan.replay("reference")
+    N = len(plan.u)
+    k = int(round(after / orbits * N))
+    frc = piecewise(np.append(plan.times[:-1], plan.duration), np.vstack([plan.u @ plan.G.T, np.zeros((1, model.n))]))
+    long = simulate(model, plan.x0, np.zeros(model.n), momentum=plan.momentum, t_end=plan.dt * (N + k), dt=plan.dt,
+                    method=plan.method, force=frc, max_newton=100)
+    el = orbit_elements(model, long)
+    row = {"model": "hinged_pair(length=0.05, hinge_mass=0.1, hinge_stiffness=0.01, hinge_rest_angle=2π/3)",
+           "start": "E3", "target_energy": energy, "orbits": orbits, "nodes": N, "method": plan.method,
+           "converged": plan.converged, "status": plan.status, "iterations": plan.iterations,
+           "solve_seconds": plan.solve_seconds, "cost": plan.cost, "max_torque": plan.max_input["hinge"],
+           "achieved_replay": rep.achieved["energy"], "achieved_reference": ref.achieved.get("energy", float("nan")),
+           "body_rest_error_reference": ref.achieved.get("body_rest_error", float("nan")),
+           "deviation_replay": rep.deviation, "deviation_reference": ref.deviation,
+           "momentum_error_reference": ref.momentum_error, "work": float(rep.trajectory.work[-1]),
+           "after_orbits": after, "after_status": long.status,
+           "mean_da_after": float(el.a[N:].mean() - el.a[0]),
+           "mean_orbit_energy_after": float(el.orbit_energy[N:].mean() - el.orbit_energy[0]),
+           "kepler_da": float(2 * energy * el.a[0] ** 2 / (model.mu * sum(pm.mass for pm in model.masses)))}
+    return row, (plan, long, el)
+
+
 def _fig(fig) -> str:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=90)
@@ -366,6 +400,26 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     result["simulations"] = sims
     say("control")
     result["tables"]["control"] = control_table()
+    say("manoeuvre")
+    row, (plan, mtr, el) = manoeuvre()
+    result["tables"]["manoeuvre"] = row
+    fig, ax = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    T = 2 * math.pi / plan.orbital_rate
+    ax[0].step(plan.times[:-1] / T, plan.u[:, 0], where="post")
+    ax[0].set_ylabel("hinge torque u")
+    ax[1].plot(mtr.time / T, mtr.x[:, 1] + mtr.x[:, 2] - (plan.x0[1] + plan.x0[2]))
+    ax[1].set_ylabel("hinge angle − start")
+    ax[2].plot(el.time / T, el.orbit_energy - el.orbit_energy[0], lw=0.6, label="osculating orbit of the centre of mass")
+    ax[2].plot(mtr.time / T, mtr.energy - mtr.energy[0], label="energy E − E₀ (the actuator's work)")
+    ax[2].axhline(row["target_energy"], ls=":", c="k")
+    ax[2].axvline(plan.duration / T, ls="--", c="grey")
+    ax[2].set_ylabel("energy gained")
+    ax[2].legend(fontsize=7)
+    ax[2].set_xlabel("orbits")
+    fig.suptitle("fuel-free orbit-energy manoeuvre (DMOC, gauss8), then free")
+    fig.tight_layout()
+    result["figures"]["manoeuvre"] = _fig(fig)
+    plt.close(fig)
     say("report")
     _write(out / "data" / "tables.json", json.dumps(result["tables"], indent=1, default=float))
     _write(out / "data" / "errata.json", json.dumps(result["errata"], indent=1, default=float))
@@ -436,6 +490,29 @@ def _render(res) -> tuple[str, str]:
             lines.append(f"| {r_['equilibrium']} | {r_['controllable']} ({r_['kalman_rank']}) | {miss} | {cl} | "
                          f"{r_['deviation_after_5_orbits']:.2e} / {r_['deviation_end']:.2e} ({r_['closed_loop_status']}) | "
                          f"{r_['free_status']}, deviation {r_['free_deviation_end']:.3g} |")
+    if res["tables"].get("manoeuvre"):
+        r_ = res["tables"]["manoeuvre"]
+        lines += ["", "## What the paper left for later: an orbit manoeuvre without fuel", "",
+                  f"The paper's §7 remarks that shape changes \"may be advantageously used … to affect the overall "
+                  f"orbital motion … without using … fuel\". Here the physical {r_['model']}, at its stable bent "
+                  f"equilibrium {r_['start']}, puts {r_['target_energy']:g} of energy into its orbit in "
+                  f"{r_['orbits']:g} orbits with the hinge torque alone (internal: p exact), at minimum ∫u² dt, the "
+                  f"attitude and the hinge ending at rest where they started — so the energy is in the orbit's "
+                  f"epicycle and stays there. DMOC: the forced {r_['method']} discrete Euler–Lagrange equations as "
+                  f"constraints, {r_['nodes']} steps, IPOPT through CasADi (docs/control.md).", "",
+                  "| IPOPT | cost ∫u² dt | max torque | energy gained: plan's scheme | DOP853 replay | body at rest "
+                  "(DOP853) | p drift (DOP853) |", "|---|---|---|---|---|---|---|",
+                  f"| {r_['status']}, {r_['iterations']} iterations, {r_['solve_seconds']:.1f} s | {r_['cost']:.4g} | "
+                  f"{r_['max_torque']:.3g} | {r_['achieved_replay']:.10g} | {r_['achieved_reference']:.10g} | "
+                  f"{r_['body_rest_error_reference']:.1e} | {r_['momentum_error_reference']:.1e} |", "",
+                  f"Then {r_['after_orbits']:g} orbits without input ({r_['after_status']}): the mean semi-major axis of "
+                  f"the centre of mass is up by {r_['mean_da_after']:.3g} (a Kepler orbit of the same mass given that "
+                  f"energy: 2ΔE·a²/(μM) = {r_['kepler_da']:.3g}; the difference is the body's O(ε²) share), the mean "
+                  f"orbital energy by {r_['mean_orbit_energy_after']:.3g}. The osculating energy of the centre of mass "
+                  f"swings by O(ε²e) along the eccentric orbit (figure): a target on its value at one instant would be "
+                  f"met by a pitch libration and lost at once."]
+        if "manoeuvre" in res["figures"]:
+            lines += ["", "![manoeuvre](data/manoeuvre.png)"]
     lines += ["", "## Errata (each decided by the computation shown)", ""]
     for e in res["errata"]:
         mark = "agrees" if e["agrees"] else "**disagrees**"
@@ -443,6 +520,8 @@ def _render(res) -> tuple[str, str]:
                      f"Evidence: `{json.dumps(e['evidence'], default=float, ensure_ascii=False)[:300]}`")
     lines += ["", "## Simulations of §7 (printed metric)", ""]
     for name in res["figures"]:
+        if name == "manoeuvre":
+            continue
         lines.append(f"![{name}](data/{name}.png)")
         lines.append("")
     for lab, s in res["simulations"].items():
