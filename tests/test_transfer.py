@@ -290,3 +290,79 @@ def test_model_from_data_round_trip():
               rl.models.chain(masses=[1.0, 0.5, 0.2], stiffness=0.1), rl.load_model("examples/three_link_chain.toml")):
         back = rl.Model.from_data(json.loads(json.dumps(m.to_data())), {k: a.to_data() for k, a in m.hinges.items()})
         assert back.key == m.key and back.hinges == m.hinges
+
+
+def test_geometric_phase_of_shape_loops():
+    """The 3-link chain example at its stable E2, hinges s1, s2 driven round circles, the rest free.
+    Three routes: the motion with the shape prescribed (Lagrange–Routh equations of (r, α), DOP853),
+    the holonomy of the horizontal lift dq = −𝒜 ds (𝒜 = h_qq⁻¹h_qs only), and −area·F from the
+    curvature (exact metric derivatives). Small loops: holonomy/(−πρ²F) → 1 as ρ² (measured 1e-4 at
+    ρ = 0.025); without F's q-terms (−(∂_q𝒜₂)𝒜₁ + (∂_q𝒜₁)𝒜₂: the attitude is no symmetry in orbit)
+    the estimate is off by ×1.9. Fast loops: the simulated Δα → the holonomy linearly in the period
+    (the dynamic phase ∝ τ; the differences halve with τ, Richardson to 1 %)."""
+    model = rl.load_model("examples/three_link_chain.toml")
+    e2 = [e for e in rl.relative_equilibria(model, radius=1.0) if e.family == "E2"][0]
+    ratio = {}
+    for rho in (0.05, 0.025):
+        L = control.shape_loop(model, e2, radius=rho, period=0.01)
+        sim, hol, curv = L.attitude("alpha")
+        ratio[rho] = hol / curv
+    assert abs(ratio[0.025] - 1) < 3e-4 and abs(ratio[0.05] - 1) > 2.5 * abs(ratio[0.025] - 1)
+    x = e2.x.copy()
+    x[2] -= 0.025                                   # the centre of the ρ = 0.025 loop
+    A, F = control.connection_and_curvature(model, e2.momentum, x)
+    from routhlab.mechanics import mechanics
+    red = mechanics(model).reduce(e2.momentum)
+    h, dh = red.metric(x), red.metric_derivatives(x)
+    dA = [np.linalg.solve(h[:2, :2], dh[k][:2, 2:] - dh[k][:2, :2] @ A) for k in range(4)]
+    F0 = dA[2][:, 1] - dA[3][:, 0]                  # the curvature of a q-independent connection
+    assert F0[1] / F[1] == pytest.approx(1.91, abs=0.05)
+    sims = {tau: control.shape_loop(model, e2, radius=0.05, period=tau).attitude("alpha") for tau in (0.02, 0.01)}
+    hol = sims[0.01][1]
+    d = {tau: sims[tau][0] - hol for tau in sims}
+    assert 1.7 < d[0.02] / d[0.01] < 2.3                                   # measured 1.88
+    assert 2 * sims[0.01][0] - sims[0.02][0] == pytest.approx(hol, rel=0.01)   # measured 0.7 %
+    with pytest.raises(ControlError, match="two distinct"):
+        control.shape_loop(model, e2, shape=("s1",))
+    with pytest.raises(ControlError, match="period"):
+        control.shape_loop(model, e2, period=0.0)
+
+
+@pytest.fixture(scope="module")
+def chains():
+    """A hinged pair written as a 2-link chain (base mass 1, hinge mass 0.1 at the joint, end mass 1,
+    ε = 0.05, hinge spring 1e-2) so that the hinge angle s1 is a coordinate: bent (rest π/3, E2 at
+    s1 = 0.809) and straight (rest 0: E2 radial, s1 = 0)."""
+    out = {}
+    for name, rest in (("bent", math.pi / 3), ("straight", 0.0)):
+        m = rl.models.chain(masses=[0.1, 1.0], base_mass=1.0, lengths=0.05, stiffness=1e-2, rest_angles=rest)
+        out[name] = (m, [e for e in rl.relative_equilibria(m, radius=1.0) if e.family == "E2"][0])
+    return out
+
+
+def test_pumping_resonances_and_the_averaged_rates(chains):
+    """Which frequencies pump, and why. Bent: the stroke moves the quadrupole at Ω, and at Ω = κ (the
+    orbital mode's frequency, shape held) the eccentricity grows at the averaged rate (the resonant
+    harmonic of the shape's force projected on the mode) to O(ε) (measured 5.3 %); at
+    0.7κ it only oscillates. Straight (symmetric): the quadrupole varies at 2Ω, so Ω = κ/2 pumps, ∝ A²
+    (A = 0.1 → 0.2: ×3.99 measured), at the second-order averaged rate (measured 6 %), while Ω = κ
+    barely does (the linear coupling 200× weaker than bent's)."""
+    m, e = chains["bent"]
+    res = control.pumping(m, e, amplitude=0.02, orbits=8)
+    assert res.frequency == res.orbital_frequency
+    assert res.rate == pytest.approx(res.predicted, rel=0.1)
+    assert res.eccentricity[-1] > 10 * res.eccentricity[0]
+    off = control.pumping(m, e, amplitude=0.02, frequency=0.7 * res.orbital_frequency, orbits=8)
+    assert off.predicted == 0.0 and abs(off.rate) < 0.1 * res.rate
+    ms, es = chains["straight"]
+    lin = control.pumping(ms, es, amplitude=0.02, orbits=8)
+    assert lin.rate < 0.02 * res.rate and lin.predicted < 0.02 * res.predicted
+    half = {A: control.pumping(ms, es, amplitude=A, frequency=0.5 * lin.orbital_frequency, orbits=8)
+            for A in (0.1, 0.2)}
+    assert half[0.2].rate / half[0.1].rate == pytest.approx(4.0, rel=0.05)
+    for A in half:
+        assert half[A].rate == pytest.approx(half[A].predicted, rel=0.1)
+    with pytest.raises(ControlError, match="shape coordinate"):
+        control.pumping(m, e, coordinate="alpha")
+    with pytest.raises(ControlError, match="orbits"):
+        control.pumping(m, e, orbits=2)

@@ -609,7 +609,8 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                      orbits: float = typer.Option(..., "--orbits", help="duration, in orbits of the start"),
                      inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges/wheels, comma-separated"),
                      bound: str = typer.Option(None, "--bound", help="torque bounds NAME=VALUE, comma-separated"),
-                     nodes: int = typer.Option(400, "--nodes", help="steps of the program (inputs held on each)"),
+                     nodes: int = typer.Option(None, "--nodes", help="steps of the program, inputs held on each "
+                                                                      "(default: |s|·Δt = 0.5 for the fastest mode)"),
                      method: str = typer.Option("gauss8", "--method", help="midpoint | gauss4 | gauss6 | gauss8"),
                      reference: bool = typer.Option(True, "--reference/--no-reference",
                                                     help="replay also with DOP853 on the unreduced equations"),
