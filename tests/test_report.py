@@ -63,7 +63,7 @@ def test_report_figures_and_links(report):
     out, res = report
     page = (out / "report.html").read_text()
     imgs = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
-    assert len(imgs) == len(res["figures"]) == 7
+    assert len(imgs) == len(res["figures"]) == 8      # 7 of §7 and the runs, 1 of the manoeuvre
     import base64
 
     for _, b64 in imgs:
@@ -71,7 +71,7 @@ def test_report_figures_and_links(report):
     assert "<b>" in page and "**" not in page and "\\u2212" not in page  # inline markdown rendered
     md = (out / "report.md").read_text()
     links = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
-    assert len(links) == 7 and all((out / link).is_file() for link in links)
+    assert len(links) == 8 and all((out / link).is_file() for link in links)
 
 
 def test_report_renders_in_a_real_browser(report):
