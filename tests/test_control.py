@@ -394,13 +394,37 @@ def test_three_link_chain_unstable_equilibrium_held_by_its_hinges():
     T = 2 * math.pi / e1.orbital_rate
     x0 = e1.x + 1e-3 * np.array([0.0, 1.0, -1.0, 0.5])
     run = dict(momentum=e1.momentum, t_end=10 * T, dt=T / 256, method="midpoint")
-    closed = rl.simulate(model, x0, np.zeros(4), force=ctl, **run)
+    closed = rl.simulate(model, x0, np.zeros(4), force=ctl.as_force(saturate=False), **run)   # (bounds never met)
     free = rl.simulate(model, x0, np.zeros(4), **run)
     dev = np.abs(closed.x[:, 1:] - e1.x[1:]).max(axis=1)
     assert closed.ok and dev.max() < 0.05 and dev[-1] < 1e-4        # measured 0.024 (2 orbits), 3e-5
+    assert np.abs(closed.force).max() < 1e-3                          # under the bounds (7.5e-4): never saturated
     assert not free.ok or np.abs(free.x[:, 1:] - e1.x[1:]).max() > 0.1
     with pytest.raises(control.ControlError, match="carries no actuator"):
         control.controllability(rl.models.chain(actuators="hinge1"), (np.zeros(3), 1.0), "hinge2")
+
+
+def test_lqr_saturates_at_the_actuator_bound(paper_pair):
+    """x₄ with its hinge torque bounded at 0.3× the unsaturated loop's peak (2.0e-7 from a 1e-3
+    perturbation): the closed loop's torque never exceeds the bound (it sits on it for 1.6 % of the
+    run) and still brings the pair back (deviation 4e-5 after 10 orbits, as unsaturated)."""
+    x4 = _family_point(paper_pair, "x4")
+    T = 2 * math.pi / x4.orbital_rate
+    x0 = x4.x + np.array([0.0, 1e-3, -5e-4])
+    run = dict(momentum=x4.momentum, t_end=10 * T, dt=T / 64, method="midpoint")
+    free_peak = np.abs(rl.simulate(paper_pair, x0, np.zeros(3), force=control.lqr(paper_pair, x4, "hinge"),
+                                   **run).force[:, 1]).max()
+    bound = 0.3 * free_peak
+    bounded = rl.models.hinged_pair(length=EPS, metric="paper", actuators={"hinge": bound})
+    ctl = control.lqr(bounded, _family_point(bounded, "x4"), "hinge")
+    assert ctl.saturated()
+    tr = rl.simulate(bounded, x0, np.zeros(3), force=ctl, **run)
+    u = tr.force[:, 1]                              # Q = u·(0, 1, 1)
+    assert tr.ok and np.abs(u).max() <= bound * (1 + 1e-12)
+    assert np.mean(np.abs(u) >= bound * (1 - 1e-9)) > 0.005
+    assert np.abs(tr.x[-1] - x4.x).max() < 1e-4
+    with pytest.raises(control.ControlError, match="torque bound must be > 0"):
+        ctl.as_force(bounds={"hinge": 0.0})
 
 
 def test_actuators_declared_in_builders_and_files():

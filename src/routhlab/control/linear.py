@@ -224,11 +224,23 @@ class LinearControl:
         tol = CLUSTER_TOL * np.linalg.norm(self.A, 2)
         return all(m.eigenvalue.real <= tol for m in self.uncontrollable_modes)
 
-    def as_force(self):
-        """The closed loop u = −gain·(x − x_e, ẋ) as a feedback Force on the model's coordinates."""
+    def as_force(self, bounds=None, saturate: bool = True):
+        """The closed loop u = −gain·(x − x_e, ẋ) as a Force on the model's coordinates, saturated at
+        the actuators' torque bounds: ``bounds`` {input: bound}, default the model's
+        (``model.actuators``); none finite: the plain linear feedback. Saturation is the linear
+        feedback plus a compiled correction G(clip(u) − u), zero while no input saturates — so the
+        Newton matrix keeps the feedback's exact derivatives there (the integrators are compiled
+        again with the correction bound: ~15 s once per process and controller). ``saturate=False``:
+        the linear feedback whatever the bounds."""
         if self.gain is None:
             raise ControlError("as_force(): no gain yet; use routhlab.control.lqr(...) for a stabilising feedback")
-        return feedback_from_data(self.model, self.to_data())
+        return feedback_from_data(self.model, self.to_data(), bounds, saturate)
+
+    def saturated(self, bounds=None) -> bool:
+        """Whether :meth:`as_force` saturates (some input has a finite bound)."""
+        b = [float(dict(self.model.actuators).get(nm, np.inf)) for nm in self.inputs]
+        b += [float(v) for v in dict(bounds or {}).values()]
+        return bool(np.any(np.isfinite(b)))
 
     def to_data(self) -> dict:
         pair = lambda s: [[float(np.real(v)), float(np.imag(v))] for v in s]  # noqa: E731
@@ -245,6 +257,38 @@ class LinearControl:
 
     def to_json(self) -> str:
         return json.dumps(self.to_data(), indent=1)
+
+
+_SATURATION: dict = {}
+
+
+def _saturation(G, gain, xe, bounds):
+    """The compiled correction G(clip(u, ±b) − u), u = −gain·(x − x_e, ẋ)."""
+    from numba import njit
+
+    from ..integrators.forces import compiled
+    G, K, XE = (np.ascontiguousarray(a, dtype=float) for a in (G, gain, xe))
+    B = np.ascontiguousarray(np.where(np.isfinite(bounds), bounds, 1e300), dtype=float)
+    n, m = G.shape
+
+    @njit(cache=False, nogil=True)
+    def saturation(t, x, v, out):
+        for a in range(n):
+            out[a] = 0.0
+        for j in range(m):
+            u = 0.0
+            for a in range(n):
+                u -= K[j, a] * (x[a] - XE[a]) + K[j, n + a] * v[a]
+            c = 0.0
+            if u > B[j]:
+                c = B[j] - u
+            elif u < -B[j]:
+                c = -B[j] - u
+            if c != 0.0:
+                for a in range(n):
+                    out[a] += G[a, j] * c
+
+    return compiled(saturation, n)
 
 
 @dataclass(frozen=True)
@@ -451,9 +495,10 @@ def region_of_attraction(ctl: LinearControl, amplitudes=(1e-3, 3e-3, 1e-2, 3e-2,
     return Attraction(amps, np.array(frac), np.array(dev), coords, float(orbits), int(members), float(decay))
 
 
-def feedback_from_data(model, data: dict):
+def feedback_from_data(model, data: dict, bounds=None, saturate: bool = True):
     """The closed loop of an LQR document (``LinearControl.to_data()``, ``routhlab control lqr --json``)
-    as a feedback Force on ``model``: Q = −G K_x (x − x_e) − G K_v ẋ, G from the document's inputs."""
+    as a Force on ``model``: Q = −G K_x (x − x_e) − G K_v ẋ, G from the document's inputs, each input
+    saturated at its bound (``bounds``, default the model's actuators; see ``LinearControl.as_force``)."""
     from ..integrators.forces import feedback
     if not isinstance(data, dict) or data.get("gain") is None:
         raise ControlError("feedback: the document has no gain (write it with `routhlab control lqr ... --json` "
@@ -462,7 +507,8 @@ def feedback_from_data(model, data: dict):
         raise ControlError(f"feedback: the document was written for another model ({data.get('model')!r}, key "
                            f"{data.get('model_key')}), not this {model.name!r} (key {model.key}); design the "
                            f"feedback for this model with `routhlab control lqr`")
-    G, _ = input_matrix(model, list(data.get("inputs", [])))
+    names = list(data.get("inputs", []))
+    G, _ = input_matrix(model, names)
     gain = np.asarray(data["gain"], dtype=float)
     x = np.asarray(data.get("x", []), dtype=float)
     n = model.n
@@ -470,4 +516,19 @@ def feedback_from_data(model, data: dict):
         raise ControlError(f"feedback: the document's gain {gain.shape} and x {x.shape} do not fit this model "
                            f"({G.shape[1]} inputs, {n} coordinates {model.coordinates}); was it written for "
                            f"{data.get('model')!r}?")
-    return feedback(G @ gain[:, :n], reference=x, damping=G @ gain[:, n:])
+    lin = feedback(G @ gain[:, :n], reference=x, damping=G @ gain[:, n:])
+    if not saturate:
+        return lin
+    b = np.array([float(dict(model.actuators).get(nm, np.inf)) for nm in names])
+    for k, v in dict(bounds or {}).items():
+        if k not in names:
+            raise ControlError(f"feedback(bounds={{{k!r}: ...}}): {k!r} is not one of the inputs {names}")
+        if not float(v) > 0:
+            raise ControlError(f"feedback(bounds={{{k!r}: {v!r}}}): a torque bound must be > 0")
+        b[names.index(k)] = float(v)
+    if not np.any(np.isfinite(b)):
+        return lin
+    key = (gain.tobytes(), x.tobytes(), b.tobytes(), G.tobytes())
+    if key not in _SATURATION:
+        _SATURATION[key] = _saturation(G, gain, x, b)
+    return lin + _SATURATION[key]

@@ -298,6 +298,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
 
     Returns a :class:`Plan`; when IPOPT does not converge, ``plan.converged`` is False and
     ``plan.status`` says why (a RuntimeWarning too) — never a silent result."""
+    from ..integrators.methods import get_method
     from ..mechanics import mechanics
     G, names = input_matrix(model, inputs)
     e = _equilibrium(model, start)
@@ -409,7 +410,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
     else:
         planned["radius"] = float(sol.x[0, -1])
     plan = Plan(model, x0.copy(), e.momentum, e.orbital_rate, names, G, times, sol.u.T.copy(), sol.x.T.copy(),
-                sol.v_end, method if method != "midpoint" else "midpoint", {key: val},
+                sol.v_end, get_method(method).name, {key: val},
                 {nm: float(b) for nm, b in zip(names, bnd) if np.isfinite(b)}, sol.cost, sol.success, sol.status,
                 sol.iterations, sol.seconds, sol.constraint_violation, planned)
     if not sol.success:
