@@ -56,9 +56,8 @@ def _to_casadi(exprs, symbols, args):
 
 
 def routhian(model, p: float):
-    """CasADi functions of the model's reduced mechanics at momentum p, from its SymPy derivation:
-    ``R(x, v)`` (the Routhian), ``nu_dot(x, v)`` and ``positions(x)`` (orbit-frame positions of the
-    masses, 2 × masses), as a dict."""
+    """The model's Routhian at momentum p as a CasADi function ``R(x, v)``, from its SymPy derivation,
+    with the point masses (``masses``), as a dict."""
     from ..mechanics import mechanics
     ca = casadi()
     S = mechanics(model).symbolic
@@ -77,11 +76,7 @@ def routhian(model, p: float):
     A = Gxn / gnn
     Vp = V + p * p / (2 * gnn)
     R = 0.5 * ca.dot(v, h @ v) + p * ca.dot(A, v) - Vp
-    pos = _to_casadi([num(c) for X, Y in S.positions for c in (X, Y)], syms, args)
-    P = ca.reshape(ca.vertcat(*pos), 2, len(S.positions))
-    nud = (p - ca.dot(Gxn, v)) / gnn
-    return {"R": ca.Function("R", [x, v], [R]), "nu_dot": ca.Function("nu_dot", [x, v], [nud]),
-            "positions": ca.Function("positions", [x], [P]),
+    return {"R": ca.Function("R", [x, v], [R]),
             "masses": np.array([pm.mass for pm in model.masses], float)}
 
 
@@ -150,7 +145,6 @@ class Transcription:
         jopts = {"jit": True, "compiler": "shell", "jit_cleanup": True, "jit_options": {"flags": ["-O2"]}} \
             if jit else {}
         self.step = ca.Function("step", [xk, yk, Vk, uk], [ca.vertcat(*res), x1, y1], jopts)
-        self.b = b
         self._end: list = []
         self._end_cost = None
         self._stage_cost = None

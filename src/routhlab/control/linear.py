@@ -238,9 +238,7 @@ class LinearControl:
 
     def saturated(self, bounds=None) -> bool:
         """Whether :meth:`as_force` saturates (some input has a finite bound)."""
-        b = [float(dict(self.model.actuators).get(nm, np.inf)) for nm in self.inputs]
-        b += [float(v) for v in dict(bounds or {}).values()]
-        return bool(np.any(np.isfinite(b)))
+        return bool(np.any(np.isfinite(actuator_bounds(self.model, self.inputs, bounds, "saturated"))))
 
     def to_data(self) -> dict:
         pair = lambda s: [[float(np.real(v)), float(np.imag(v))] for v in s]  # noqa: E731
@@ -260,6 +258,23 @@ class LinearControl:
 
 
 _SATURATION: dict = {}
+
+
+def actuator_bounds(model, names, bounds, where: str) -> np.ndarray:
+    """The torque bound of each input: the model's (``model.actuators``; inf where none), replaced by
+    ``bounds`` {input: bound > 0} where given."""
+    b = np.array([float(dict(model.actuators).get(nm, np.inf)) for nm in names])
+    for k, v in dict(bounds or {}).items():
+        if k not in names:
+            raise ControlError(f"{where}(bounds={{{k!r}: ...}}): {k!r} is not one of the inputs {list(names)}")
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            v = float("nan")
+        if not v > 0:
+            raise ControlError(f"{where}(bounds={{{k!r}: {v!r}}}): a torque bound must be > 0 (infinite: no bound)")
+        b[list(names).index(k)] = v
+    return b
 
 
 def _saturation(G, gain, xe, bounds):
@@ -519,13 +534,7 @@ def feedback_from_data(model, data: dict, bounds=None, saturate: bool = True):
     lin = feedback(G @ gain[:, :n], reference=x, damping=G @ gain[:, n:])
     if not saturate:
         return lin
-    b = np.array([float(dict(model.actuators).get(nm, np.inf)) for nm in names])
-    for k, v in dict(bounds or {}).items():
-        if k not in names:
-            raise ControlError(f"feedback(bounds={{{k!r}: ...}}): {k!r} is not one of the inputs {names}")
-        if not float(v) > 0:
-            raise ControlError(f"feedback(bounds={{{k!r}: {v!r}}}): a torque bound must be > 0")
-        b[names.index(k)] = float(v)
+    b = actuator_bounds(model, names, bounds, "feedback")
     if not np.any(np.isfinite(b)):
         return lin
     key = (gain.tobytes(), x.tobytes(), b.tobytes(), G.tobytes())

@@ -119,29 +119,9 @@ def shape_loop(model, equilibrium, shape=("s1", "s2"), radius: float = 0.05, per
         x[qi], x[si] = q, s
         return x
 
-    nq = len(qi)
-    y_q0 = red.canonical_momentum(x0, np.zeros(model.n))[qi]             # at rest: y_q = pA_q
-
-    def rhs(t, z):
-        s, sd, sdd = s_of(t)
-        x = full(z[:nq], s)
-        xd = full(z[nq:], sd)
-        h = red.metric(x)
-        F = h @ red.accelerations(x, xd)               # the Lagrange–Routh forces, all coordinates
-        qdd = np.linalg.solve(h[np.ix_(qi, qi)], F[qi] - h[np.ix_(qi, si)] @ sdd)
-        return np.concatenate([z[nq:], qdd])
-
-    # the start: y_q continuous through the shape's impulsive start (ṡ(0) ≠ 0)
-    s, sd, _ = s_of(0.0)
-    h = red.metric(x0)
-    qd0 = np.linalg.solve(h[np.ix_(qi, qi)], y_q0 - red.canonical_momentum(x0, np.zeros(model.n))[qi]
-                          - h[np.ix_(qi, si)] @ sd)
     T = loops * period
-    sol = solve_ivp(rhs, (0.0, T), np.concatenate([x0[qi], qd0]), method="DOP853", rtol=rtol, atol=1e-14,
-                    dense_output=False, t_eval=np.linspace(0.0, T, 16 * loops + 1))
-    if not sol.success:
-        raise ControlError(f"shape_loop: the prescribed-shape motion failed ({sol.message})")
-    change = (sol.y[:nq, -1] - x0[qi]) / loops
+    t, X, _, _, _ = _prescribed_motion(model, red, x0, qi, si, s_of, T, np.linspace(0.0, T, 16 * loops + 1), rtol)
+    change = (X[-1, qi] - x0[qi]) / loops
 
     # the horizontal lift: dq/dθ = −𝒜(q, s(θ)) s'(θ), one loop
     def lift(th, q):
@@ -152,7 +132,7 @@ def shape_loop(model, equilibrium, shape=("s1", "s2"), radius: float = 0.05, per
     hol = solve_ivp(lift, (0.0, 2 * math.pi), x0[qi], method="DOP853", rtol=1e-12, atol=1e-15)
     _, Fc = connection_and_curvature(model, e.momentum, full(x0[qi], centre), shape)
     return ShapeLoop(tuple(model.coordinates[i] for i in qi), tuple(shape), float(radius), float(period), int(loops),
-                     change, hol.y[:, -1] - x0[qi], -math.pi * radius ** 2 * Fc, Fc, sol.t, sol.y[:nq].T)
+                     change, hol.y[:, -1] - x0[qi], -math.pi * radius ** 2 * Fc, Fc, t, X[:, qi])
 
 
 def _prescribed_motion(model, red, x0, qi, si, s_of, T, t_eval, rtol):

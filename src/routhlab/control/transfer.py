@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .linear import ControlError, _equilibrium, input_matrix
+from .linear import ControlError, _equilibrium, actuator_bounds, input_matrix
 
 __all__ = ["Plan", "Replay", "transfer", "load_plan", "TARGETS"]
 
@@ -311,17 +311,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         raise ControlError(f"transfer(orbits={orbits!r}): expected a positive number of orbits")
     if nodes is not None and not (isinstance(nodes, (int, np.integer)) and 4 <= nodes <= 100000):
         raise ControlError(f"transfer(nodes={nodes!r}): expected an integer number of steps from 4 to 100000")
-    bnd = np.array([float(model.actuators.get(nm, math.inf)) for nm in names])    # the model's, then these
-    for k, v in dict(bounds or {}).items():
-        if k not in names:
-            raise ControlError(f"transfer(bounds={{{k!r}: ...}}): {k!r} is not one of the inputs {list(names)}")
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            v = math.nan
-        if not v > 0:
-            raise ControlError(f"transfer(bounds={{{k!r}: {v!r}}}): a torque bound must be > 0 (infinite: no bound)")
-        bnd[names.index(k)] = v
+    bnd = actuator_bounds(model, names, bounds, "transfer")
     W = np.eye(len(names)) if weights is None else np.atleast_2d(np.asarray(weights, float))
     if W.shape != (len(names),) * 2 or not np.allclose(W, W.T) or np.min(np.linalg.eigvalsh(W)) <= 0:
         raise ControlError(f"transfer(weights=...): W must be a symmetric positive definite {len(names)}×{len(names)} "
@@ -365,13 +355,6 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
     mu = model.mu
 
     xs, vs_ = ca.SX.sym("x", model.n), ca.SX.sym("v", model.n)
-    P = fns["positions"](xs)
-    Pd = ca.reshape(ca.jacobian(ca.vec(P), xs) @ vs_, 2, -1)
-    mvec = ca.DM(fns["masses"])
-    yc, ydc = P @ mvec / M, Pd @ mvec / M
-    nud = fns["nu_dot"](xs, vs_)
-    vc = ca.vertcat(ydc[0] - nud * yc[1], ydc[1] + nud * yc[0])           # ẏ + ν̇ J y of the centre of mass
-    orbit_energy = ca.Function("orbit_energy", [xs, vs_], [M * (0.5 * ca.dot(vc, vc) - mu / ca.norm_2(yc))])
 
     idx_wheel = [model.coordinates.index(c) for c in wheels]
     E0 = _orbit_energy(model, x0, np.zeros(model.n), red.nu_dot(x0, np.zeros(model.n)))
