@@ -366,3 +366,36 @@ def test_pumping_resonances_and_the_averaged_rates(chains):
         control.pumping(m, e, coordinate="alpha")
     with pytest.raises(ControlError, match="orbits"):
         control.pumping(m, e, orbits=2)
+
+
+def test_bad_options_of_the_new_paths(energy_plan, chains, tmp_path):
+    """One bad input per new option: each a clear error, and a replay that fails says so."""
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    plan = energy_plan
+    with pytest.raises(ControlError, match="must divide the plan's node spacing"):
+        plan.replay(dt=plan.dt * 0.7)
+    with pytest.warns(RuntimeWarning, match="stopped early \\(newton failed"):
+        rep = plan.replay(max_newton=1)
+    assert rep.achieved == {} and not rep.trajectory.ok and len(rep.trajectory.time) >= 1
+    m, e = chains["bent"]
+    with pytest.raises(ControlError, match="amplitude"):
+        control.pumping(m, e, amplitude=0.0)
+    with pytest.raises(ControlError, match="frequency"):
+        control.pumping(m, e, frequency=-1.0)
+    chain = rl.load_model("examples/three_link_chain.toml")
+    e2 = [x for x in rl.relative_equilibria(chain, radius=1.0) if x.family == "E2"][0]
+    with pytest.raises(ControlError, match="loops"):
+        control.shape_loop(chain, e2, loops=0)
+    from routhlab.model import model_from_dict
+    with pytest.raises(rl.ModelError, match="hinges.motor must be a table"):
+        model_from_dict({"coordinates": ["r", "alpha"], "masses": [{"mass": 1.0}], "hinges": {"motor": 1.0}})
+    base = ["control", "transfer", "dumbbell", "--wheel", "0.01", "--radius", "1", "--equilibrium", "F1",
+            "--orbits", "4", "--inputs", "wheel", "--nodes", "200", "--no-reference"]
+    for target, msg in (("radius=big", "is not a number"), ("apse=0.1", "give one target"),
+                        ("radius", "NAME=VALUE")):
+        res = CliRunner().invoke(app, base + ["--target", target])
+        assert res.exit_code == 2 and msg in res.output, (target, res.output)
+    res = CliRunner().invoke(app, base + ["--target", "radius=1.0002", "--bound", "wheel=-1"])
+    assert res.exit_code == 2 and "torque bound must be > 0" in res.output

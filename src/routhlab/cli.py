@@ -667,6 +667,11 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
         Console(stderr=True).print(f"[bold red]not converged[/]: IPOPT {plan.status}; the plan is not a solution",
                                    highlight=False)
         raise typer.Exit(1)
+    for r_ in (rep, ref):
+        if r_ is not None and not r_.trajectory.ok:
+            Console(stderr=True).print(f"[bold red]replay failed[/] ({r_.method}): {r_.trajectory.status}: "
+                                       f"{r_.trajectory.message}", highlight=False)
+            raise typer.Exit(1)
 
 
 @control_app.command("lqr", context_settings=_EXTRA)

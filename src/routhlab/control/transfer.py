@@ -148,6 +148,10 @@ class Plan:
         qd = np.insert(tr.xdot, 1, tr.nu_dot, axis=1)
         pm = np.array([mech.momentum(a, b) for a, b in zip(q, qd)])
         merr = float(np.abs(pm - self.momentum).max() / abs(self.momentum))
+        if not tr.ok:       # never an empty "achieved" without a word: the run kept what it had
+            warnings.warn(f"replay({method!r}): the run stopped early ({tr.status}: {tr.message}); nothing was "
+                          f"achieved — Replay.trajectory holds the rows before the failure", RuntimeWarning,
+                          stacklevel=2)
         ach = _achieved(self, tr) if tr.ok else {}
         return Replay(tr.method, tr, ach, dev, merr)
 
