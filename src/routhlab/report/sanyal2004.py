@@ -228,7 +228,7 @@ def manoeuvre(energy: float = 1e-6, orbits: float = 2.0, after: float = 3.0) -> 
     row = {"model": "hinged_pair(length=0.05, hinge_mass=0.1, hinge_stiffness=0.01, hinge_rest_angle=2π/3)",
            "start": "E3", "target_energy": energy, "orbits": orbits, "nodes": N, "method": plan.method,
            "converged": plan.converged, "status": plan.status, "iterations": plan.iterations,
-           "solve_seconds": plan.solve_seconds, "cost": plan.cost, "max_torque": plan.max_input["hinge"],
+           "cost": plan.cost, "max_torque": plan.max_input["hinge"],
            "achieved_replay": rep.achieved["energy"], "achieved_reference": ref.achieved.get("energy", float("nan")),
            "body_rest_error_reference": ref.achieved.get("body_rest_error", float("nan")),
            "deviation_replay": rep.deviation, "deviation_reference": ref.deviation,
@@ -502,7 +502,7 @@ def _render(res) -> tuple[str, str]:
                   f"constraints, {r_['nodes']} steps, IPOPT through CasADi (docs/control.md).", "",
                   "| IPOPT | cost ∫u² dt | max torque | energy gained: plan's scheme | DOP853 replay | body at rest "
                   "(DOP853) | p drift (DOP853) |", "|---|---|---|---|---|---|---|",
-                  f"| {r_['status']}, {r_['iterations']} iterations, {r_['solve_seconds']:.1f} s | {r_['cost']:.4g} | "
+                  f"| {r_['status']}, {r_['iterations']} iterations | {r_['cost']:.4g} | "
                   f"{r_['max_torque']:.3g} | {r_['achieved_replay']:.10g} | {r_['achieved_reference']:.10g} | "
                   f"{r_['body_rest_error_reference']:.1e} | {r_['momentum_error_reference']:.1e} |", "",
                   f"Then {r_['after_orbits']:g} orbits without input ({r_['after_status']}): the mean semi-major axis of "
