@@ -1,12 +1,17 @@
 import os
-import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-# Every test session derives and compiles its kernels afresh in a private cache, so the
-# tests exercise code generation and never depend on what an earlier run left behind.
-_CACHE = tempfile.mkdtemp(prefix="routhlab-test-cache-")
+# One kernel cache for the whole suite, shared by its workers and kept between runs:
+# $ROUTHLAB_TEST_CACHE, else .cache/test-kernels in the checkout (ignored by git). It is sound to
+# keep because the cache key hashes every source file and library version the generated module
+# depends on, and each module is checked against its checksum before use (mechanics/codegen.py);
+# tests/test_codegen.py::test_a_fresh_cache_derives_and_compiles_from_scratch runs one model from
+# an empty private cache, so code generation itself is exercised on every run.
+_CACHE = os.environ.get("ROUTHLAB_TEST_CACHE") or str(Path(__file__).resolve().parents[1] / ".cache" / "test-kernels")
+Path(_CACHE).mkdir(parents=True, exist_ok=True)
 os.environ["ROUTHLAB_CACHE"] = _CACHE
 
 

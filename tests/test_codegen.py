@@ -43,6 +43,100 @@ print(repr(a.tolist()))
     np.testing.assert_array_equal(np.array(eval(out.stdout)), expected)
 
 
+def _imports_of(path: Path, package: Path) -> set[Path]:
+    """The routhlab files a module imports (relative and absolute ``routhlab.`` imports, also inside
+    functions), resolved to files."""
+    import ast
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = path.parent
+                for _ in range(node.level - 1):
+                    base = base.parent
+                parts = (node.module or "").split(".") if node.module else []
+            elif node.module and node.module.split(".")[0] == "routhlab":
+                base, parts = package, node.module.split(".")[1:]
+            else:
+                continue
+            target = base.joinpath(*parts)
+            cands = [target.with_suffix(".py"), target / "__init__.py"]
+            cands += [target / f"{a.name}.py" for a in node.names]
+            out |= {c.resolve() for c in cands if c.is_file()}
+    return out
+
+
+def test_cache_key_hashes_every_file_the_generator_reaches():
+    """Issue 18: the key once hashed the generic kernels only, so an edited scalarstep.py loaded stale
+    kernels. Every routhlab file reachable by imports from mechanics/codegen.py (and every kernel file
+    it compiles in) is among the hashed files."""
+    from routhlab.mechanics import codegen as cg
+    package = Path(cg.__file__).resolve().parents[1]
+    hashed = {f.resolve() for f in cg.generator_files()}
+    seen, todo = set(), [Path(cg.__file__).resolve()]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        if f.name != "__init__.py":      # package hubs re-export everything; what they reach is not generator
+            todo.extend(_imports_of(f, package) - seen)
+    seen |= {f.resolve() for f in cg.kernel_sources()}
+    missing = sorted(str(f.relative_to(package)) for f in seen - hashed if f.name != "__init__.py")
+    assert not missing, f"generator files outside the cache key: {missing}"
+    assert {"mechanics/scalarstep.py", "mechanics/symbolic.py", "model/core.py"} <= \
+        {f.relative_to(package).as_posix() for f in hashed}
+
+
+def _fresh_process(code: str, cache: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "ROUTHLAB_CACHE": str(cache)}, timeout=600)
+
+
+def test_a_fresh_cache_derives_and_compiles_from_scratch(tmp_path):
+    """The suite shares one warm kernel cache (conftest.py); here one model is derived, generated and
+    compiled in a new process from an empty private cache, and its run equals, bit for bit, the same
+    run from the shared cache."""
+    code = """
+import numpy as np, routhlab as rl
+from routhlab.mechanics import codegen as cg
+tr = rl.simulate(rl.models.hinged_pair(length=0.01, hinge_mass=0.1), [1.0, 0.4, 2.5], [0.0, 0.1, -0.1], nu_dot0=1.0,
+                 t_end=2.0, dt=0.05, method="midpoint")
+print(repr(np.concatenate([tr.x.ravel(), tr.xdot.ravel(), tr.nu]).tolist()))
+"""
+    out = _fresh_process(code, tmp_path)
+    assert out.returncode == 0, out.stderr
+    (mod,) = (tmp_path / "kernels").glob("routhlab_kernels_*.py")
+    assert list((tmp_path / "kernels" / "__pycache__").glob(f"{mod.stem}*.nbi"))
+    tr = rl.simulate(rl.models.hinged_pair(length=0.01, hinge_mass=0.1), [1.0, 0.4, 2.5], [0.0, 0.1, -0.1], nu_dot0=1.0,
+                     t_end=2.0, dt=0.05, method="midpoint")
+    np.testing.assert_array_equal(np.array(eval(out.stdout)), np.concatenate([tr.x.ravel(), tr.xdot.ravel(), tr.nu]))
+
+
+def test_an_edited_or_empty_cached_module_is_regenerated_not_used(tmp_path):
+    """Issue 17: a one-character edit of a cached kernel gave a different trajectory under exit 0. The
+    module's checksum line is checked before import: an edited, an empty and a truncated file are
+    each regenerated (and the result is the clean one)."""
+    code = """
+import routhlab as rl
+m = rl.mechanics(rl.models.point_mass())
+print(repr(m.accelerations([1.3, 0.0], [0.1, 0.9]).tolist()))
+"""
+    first = _fresh_process(code, tmp_path)
+    assert first.returncode == 0, first.stderr
+    (mod,) = (tmp_path / "kernels").glob("routhlab_kernels_*.py")
+    clean = mod.read_text()
+    i = clean.index("def potential(")
+    j = clean.index("return", i)
+    edited = clean[:j] + "return 2.0 * " + clean[j + len("return "):]     # V → 2V in the potential kernel
+    for bad in (edited, "", clean[: len(clean) // 2]):
+        mod.write_text(bad)
+        again = _fresh_process(code, tmp_path)
+        assert again.returncode == 0, again.stderr
+        assert again.stdout == first.stdout
+        assert mod.read_text() == clean
+
+
 def test_closed_forms_agree_with_kernels(rng):
     model = rl.models.hinged_pair(length=0.05, mass=1.3, mu=1.7, metric="paper", hinge_stiffness=0.01)
     mech = rl.mechanics(model)

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+import sympy as sp
 
 import routhlab as rl
 from routhlab.equilibria import EquilibriumError, relative_equilibria
@@ -30,7 +31,7 @@ def test_labels_found(at_radius):
 
 @pytest.mark.parametrize("label, rate", [("x1", 0.9925466031), ("x2", 1.0000375009), ("x3", 1.0075471500)])
 def test_nondimensional_rates_design_section_4(at_radius, label, rate):
-    """DESIGN §4 verified values (ε = 0.005, ρ = 1): ν' at the isolated equilibria."""
+    """Verified values (ε = 0.005, ρ = 1; an independent derivation, docs/audit.md): ν' at the isolated equilibria."""
     _, eqs = at_radius
     (e,) = eqs.by_family(label)
     assert e.orbital_rate == pytest.approx(rate, abs=1e-9)
@@ -82,9 +83,33 @@ def test_physical_x4_is_gyroscopically_stabilised(at_radius):
         np.testing.assert_allclose(np.sort(np.abs(spec.imag)), [0, 0, w, w, w, w], atol=1e-7)
         assert np.max(np.abs(spec.real)) < 1e-7
         assert "Proposition 1" in e.reason
-    else:  # with the printed metric (49): a real pair ±0.502 (DESIGN §4.3)
+    else:  # with the printed metric (49): a real pair ±0.502 (docs/audit.md, Prop. 1 row)
         assert e.verdict == "unstable"
-        assert np.max(e.spectrum.real) == pytest.approx(0.502, abs=5e-4)
+        assert np.max(e.spectrum.real) == pytest.approx(_x4_real_pair_from_the_printed_closed_forms(), rel=1e-12)
+
+
+def _x4_real_pair_from_the_printed_closed_forms():
+    """The real pair of x₄ (α = β = π/6, r = 1, ε = 0.005) from the paper's closed forms alone: h from
+    the printed reduced metric (66), B from the printed upper triangle of (68) made antisymmetric
+    (docs/audit.md), K the exact SymPy Hessian of the amended potential (69) with p from its
+    shape condition ∂V_p/∂α = 0 (the radial one then vanishes too, checked); the spectrum of
+    h s² + pB s + K. Measured against routhlab's spectrum: 4e-14 apart (rel 8e-14)."""
+    from test_paper_formulas import paper_66, paper_68
+    r, a, b, P = sp.symbols("r a b p")
+    l = sp.Rational(1, 200)
+    f = 2 * (r**2 + l**2 + l * r * sp.cos(a) + l * r * sp.cos(b))
+    Vp = (-1 / sp.sqrt(r**2 + l**2 + 2 * r * l * sp.cos(a)) - 1 / sp.sqrt(r**2 + l**2 + 2 * r * l * sp.cos(b))
+          + P**2 / (2 * f))                                                  # (69), μ = m = 1
+    at = {r: 1, a: sp.pi / 6, b: sp.pi / 6}
+    (p2,) = [v for v in sp.solve(sp.diff(Vp, a).subs(at), P**2) if v.is_positive]
+    pe = sp.sqrt(p2)
+    assert abs(sp.N(sp.diff(Vp, r).subs(at).subs(P, pe), 30)) < 1e-25
+    K = np.array(sp.N(sp.hessian(Vp, (r, a, b)).subs(at).subs(P, pe), 30).tolist(), dtype=float)
+    h = paper_66(1.0, math.pi / 6, math.pi / 6, m=1.0, l=EPS)
+    B = np.triu(paper_68(1.0, math.pi / 6, math.pi / 6, l=EPS), 1)
+    B = B - B.T
+    A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(h, K), -float(pe) * np.linalg.solve(h, B)]])
+    return float(np.max(np.linalg.eigvals(A).real))
 
 
 def test_verdicts_of_isolated_equilibria(at_radius):
@@ -101,7 +126,7 @@ def test_verdicts_of_isolated_equilibria(at_radius):
 
 
 def test_family_ends_at_branch_points(at_radius):
-    """The x4 and x5 families run between x1 and x3, where they cross (DESIGN §4.5)."""
+    """The x4 and x5 families run between x1 and x3, where they cross (docs/audit.md, the x1/x3 row)."""
     _, eqs = at_radius
     for label in ("x4", "x5"):
         f = eqs.family(label)
@@ -123,13 +148,35 @@ def test_locked_taut_pair_is_the_rigid_dumbbell():
     lk = x2.locked
     assert lk.verdict == "nonlinearly stable"
     freqs = np.sort(np.abs(lk.spectrum.imag)) / lk.orbital_rate
-    np.testing.assert_allclose(freqs, [1, 1, math.sqrt(3), math.sqrt(3)], rtol=1e-3)  # to O(ε²) = 2.5e-5·6
+    # the limit ε → 0 is (1, √3); at ε = 0.005 they differ by −6ε² and +1.7ε² (measured −1.50e-4, 4.2e-5) ...
+    np.testing.assert_allclose(freqs, [1, 1, math.sqrt(3), math.sqrt(3)], rtol=2e-4)
+    # ... and equal, to rounding, the rigid dumbbell's reduced linearisation derived by hand (below)
+    np.testing.assert_allclose(freqs, np.repeat(_radial_dumbbell_frequencies(EPS), 2), rtol=1e-11)
     # the same as the dumbbell builder (masses l apart on each side of the hinge)
     db = relative_equilibria(rl.models.dumbbell(length=2 * EPS, masses=1.0), radius=1.0)
     radial = [e for e in db if abs(math.sin(e.x[1])) < 1e-9]
     assert radial and radial[0].verdict == "nonlinearly stable"
     np.testing.assert_allclose(np.sort(np.abs(radial[0].spectrum.imag)), np.sort(np.abs(lk.spectrum.imag)),
                                rtol=1e-9)
+
+
+def _radial_dumbbell_frequencies(l):
+    """(κ, ω_pitch)/ν' of two unit masses at r ± l (μ = 1, r = 1) derived by hand: with θ the pitch from
+    the radial, g_νν = I = 2(r² + l²), g_θν = g_θθ = 2l², g_rν = g_rθ = 0; so h = diag(2, 2l² − (2l²)²/I),
+    A = (0, 2l²/I), B_rθ = ∂A_θ/∂r, K = ∇²V_p with V_p = −Σ 1/|yᵢ| + p²/2I (SymPy, exact), p from
+    ∂V_p/∂r = 0; the spectrum of h s² + pB s + K. (B couples the two: without it κ would be 0.999875.)"""
+    r, th, P = sp.symbols("r theta p", positive=True)
+    l = sp.nsimplify(l)
+    I = 2 * (r**2 + l**2)
+    Vp = -1 / sp.sqrt(r**2 + l**2 + 2 * r * l * sp.cos(th)) - 1 / sp.sqrt(r**2 + l**2 - 2 * r * l * sp.cos(th)) + P**2 / (2 * I)
+    at = {r: 1, th: 0}
+    pe = sp.sqrt(sp.solve(sp.diff(Vp, r).subs(at), P**2)[0])
+    h = np.diag([2.0, float((2 * l**2 - 4 * l**4 / I).subs(at))])
+    b = float(sp.diff(2 * l**2 / I, r).subs(at))
+    K = np.array(sp.N(sp.hessian(Vp, (r, th)).subs({**at, P: pe}), 30).tolist(), dtype=float)
+    B = np.array([[0.0, b], [-b, 0.0]])
+    M = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(h, K), -float(pe) * np.linalg.solve(h, B)]])
+    return np.sort(np.abs(np.linalg.eigvals(M).imag))[::2] / float(pe / I.subs(at))
 
 
 def test_rigid_dumbbell_classic():

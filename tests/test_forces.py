@@ -103,6 +103,11 @@ def test_internal_torques_keep_the_momentum_exact():
     assert np.abs(ref.momentum - ref.momentum[0]).max() <= 1e-11 * abs(ref.momentum[0])
     tr = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.01, method="midpoint", force=f)
     assert np.abs(tr.momentum - tr.attrs["p"]).max() <= 4e-15 * abs(tr.attrs["p"])
+    # p recomputed here from the saved (x, ẋ, ν̇) by Mechanics.momentum, not the trajectory's own field
+    mech = rl.mechanics(HINGE)
+    pm = np.array([mech.momentum(np.insert(x, 1, nu), np.insert(xd, 1, ndot))
+                   for x, nu, xd, ndot in zip(tr.x, tr.nu, tr.xdot, tr.nu_dot)])
+    assert np.abs(pm - tr.attrs["p"]).max() <= 1e-14 * abs(tr.attrs["p"])
     # the reduced and unreduced forced midpoint rules agree (Routh reduction of the same forced scheme)
     np.testing.assert_allclose(tu.x, tr.x, atol=1e-10)
     np.testing.assert_allclose(tu.work, tr.work, atol=1e-12)

@@ -130,8 +130,17 @@ def test_exact_momentum():
     # p is a parameter of the reduced flow; tr.momentum recomputes g_νν ν̇ + g_xν·ẋ from the saved
     # (x, y) through ẋ = h⁻¹(y − pA) and the reconstruction: p to rounding (measured ≤ 2 ulp)
     assert np.abs(tr.momentum - tr.attrs["p"]).max() <= 4e-15 * abs(tr.attrs["p"])
+    # ... and independently of the trajectory's own field: p = M(q)[ν]·q̇ by Mechanics.momentum from the
+    # saved x, ẋ, ν̇ (a reduced scheme whose ẋ or ν̇ were off would fail here; measured 4.4e-16, 3.3e-16)
+    mech = rl.mechanics(m)
+
+    def recomputed(t):
+        return np.array([mech.momentum(np.insert(x, 1, nu), np.insert(xd, 1, ndot))
+                         for x, nu, xd, ndot in zip(t.x, t.nu, t.xdot, t.nu_dot)])
+    p = tr.attrs["p"]
+    assert np.abs(recomputed(tr) - p).max() <= 2e-15 * abs(p)
     tu = simulate(m, x0, xd0, nu_dot0=nd, t_end=10.0, dt=0.01, method="unreduced_midpoint")
-    assert np.abs(tu.momentum - tu.momentum[0]).max() <= 4e-15 * abs(tu.momentum[0])
+    assert np.abs(recomputed(tu) - p).max() <= 2e-15 * abs(p)    # the unreduced scheme conserves π_ν exactly
     # the reduced and unreduced midpoint rules agree (discrete Routh reduction of the same scheme)
     np.testing.assert_allclose(tu.x, tr.x, atol=1e-10)
     np.testing.assert_allclose(tu.nu, tr.nu, atol=1e-10)

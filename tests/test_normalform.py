@@ -12,7 +12,9 @@ import routhlab as rl
 from routhlab.normalform import NormalFormError, Poly, compose_linear, normal_form, ring
 from routhlab.normalform.expansion import canonical_equilibrium, hamiltonian_series, hessian_from_series
 from routhlab.normalform.core import equilibrium_normal_form
+from routhlab.normalform.birkhoff import birkhoff
 from routhlab.normalform.linear import J_matrix, linear_normal_form
+from routhlab.normalform.poly import QI
 from routhlab.normalform.stability import centre_potential, corollary1
 
 
@@ -204,6 +206,115 @@ def test_actions_drift_scales_with_order():
     assert abs(slopes[4] - 3) < 0.5 and abs(slopes[6] - 5) < 0.5
 
 
+# ----------------------------------------------------------------------------- the generator itself
+def _exact(c):
+    """A Fraction or QI coefficient as a SymPy number (exact)."""
+    if isinstance(c, QI):
+        return sp.Rational(c.re.numerator, c.re.denominator) + sp.I * sp.Rational(c.im.numerator, c.im.denominator)
+    return sp.Rational(c.numerator, c.denominator) if isinstance(c, F) else sp.nsimplify(c)
+
+
+def test_nilpotent_homological_solve_against_an_independent_sympy_normalisation():
+    """A hyperbolic pair (λ = 2) and a nilpotent pair (N₂ = ½η₂²), cubic and quartic terms that the
+    nilpotent part chains (η₂ ∂/∂ξ₂ reaches ξ₂³ → ξ₂²η₂ → …): every generator χ₃, χ₄, χ₅ and Z
+    equal, coefficient by coefficient and exactly, a normalisation written here from scratch in
+    SymPy — at each degree the linear system {H₂, χ} = −(non-resonant part) solved with χ
+    supported on the non-resonant monomials, then H ← exp(L_χ)H with SymPy's own bracket. This
+    pins the nilpotent Neumann series (a sign flip there leaves |H∘T − Z| small)."""
+    import itertools
+    N = 5
+    R = ring(4, N)
+    X = sp.symbols("xi1 xi2 eta1 eta2")
+    x1, x2, y1, y2 = X
+    H2 = 2 * x1 * y1 + sp.Rational(1, 2) * y2**2
+    H = sp.expand(H2 + x1 * x2**2 + 3 * y1 * x2 * y2 - sp.Rational(2, 3) * x1**2 * x2 + x2**3 + x1 * y1 * x2
+                  + sp.Rational(1, 5) * y1 * x2**2 + sp.Rational(1, 7) * x1 * x2**3 + y1**2 * x2**2
+                  + x1 * y1 * x2 * y2 - x2**4)
+    terms = {tuple(m): F(int(c.p), int(c.q)) for m, c in sp.Poly(H, *X).terms()}
+    res = birkhoff(Poly.from_terms(R, terms, object), (QI(2), QI(0)), ("hyperbolic", "nilpotent"), signs=(1, 1))
+
+    def br(f, g):
+        return sp.expand(sum(sp.diff(f, X[j]) * sp.diff(g, X[2 + j]) - sp.diff(f, X[2 + j]) * sp.diff(g, X[j])
+                             for j in range(2)))
+
+    def part(f, keep):
+        return sp.expand(sum(c * sp.prod([v**e for v, e in zip(X, m)])
+                             for m, c in sp.Poly(f, *X).terms() if keep(m))) if f != 0 else sp.Integer(0)
+
+    def mu(m):                                    # λ(b − a) on the hyperbolic pair; the nilpotent λ is 0
+        return 2 * (m[2] - m[0])
+
+    cur, gens = H, []
+    for s in range(3, N + 1):
+        mons = [m for m in itertools.product(range(s + 1), repeat=4) if sum(m) == s and mu(m) != 0]
+        cs = sp.symbols(f"c0:{len(mons)}")
+        chi = sum(c * sp.prod([v**e for v, e in zip(X, m)]) for c, m in zip(cs, mons))
+        eq = sp.Poly(part(cur, lambda m: sum(m) == s) + br(H2, chi), *X)
+        chi = sp.expand(chi.subs(sp.solve([c for m, c in eq.terms() if mu(m) != 0], cs, dict=True)[0]))
+        gens.append(chi)
+        out, term, k = cur, cur, 1                # exp(L_χ) cur, truncated at degree N
+        while True:
+            term = part(br(term, chi) / k, lambda m: sum(m) <= N)
+            if term == 0:
+                break
+            out, k = out + term, k + 1
+        cur = sp.expand(out)
+
+    def same(poly, expr):
+        mine = {tuple(m): c for m, c in sp.Poly(expr, *X).terms()} if expr != 0 else {}
+        theirs = {e: _exact(c) for e, c in poly.terms().items()}
+        assert set(mine) == set(theirs)
+        assert all(sp.simplify(mine[e] - theirs[e]) == 0 for e in mine)
+    for g, want in zip(res.generators, gens):
+        same(g, want)
+    same(res.Z, cur)
+    # the nilpotent chain is exercised: a generator with ξ₂-degree 3 and one reached from it by η₂∂/∂ξ₂
+    assert any(e[1] == 3 for e in res.generators[1].terms()) and any(e[3] >= 1 for e in res.generators[0].terms())
+
+
+def _non_resonant_size(res):
+    """max |coefficient| of Z over monomials with divisor μ = λ·(b − a) ≠ 0, degrees 3…N (recomputed here
+    from the exponents and λ, not with birkhoff's own resonance mask)."""
+    R = res.Z.ring
+    n = R.nv // 2
+    lam = np.array([complex(l) if k in ("elliptic", "hyperbolic") else 0.0 for l, k in zip(res.lam, res.kinds)])
+    worst = 0.0
+    for d in range(3, R.order + 1):
+        if res.Z.parts[d] is None:
+            continue
+        mu = (R.exps[d][:, n:] - R.exps[d][:, :n]) @ lam
+        worst = max(worst, float(np.abs(np.asarray(res.Z.parts[d], complex)[np.abs(mu) > 1e-9 * np.abs(lam).max()]).max(initial=0)))
+    return worst
+
+
+def test_z_is_in_normal_form_and_generators_solve_the_homological_equation_at_x1_x3():
+    """The paper's x₁ and x₃ (printed metric; elliptic + two nilpotent pairs, the nilpotent branch):
+    Z has no non-resonant monomial (measured 1.7e-16 and 3.7e-16 of H's largest coefficient, 2e8;
+    the sign-flipped Neumann term gives 1e5) and the order-4 remainder at radius 1e-4 is ≈ 9.5e-12
+    (5.6e-3 with the flip). Each χₛ solves its homological equation term by term: replaying the
+    Lie series, {H₂, χₛ} + Hₛ⁽ˢ⁻¹⁾ keeps only resonant monomials and χₛ has none."""
+    from routhlab.report.propositions import props_7_8
+    for row in props_7_8():
+        nf = row["result"].normal_form
+        res = nf.result
+        scale = max(float(np.abs(np.asarray(res.H.parts[d], complex)).max())
+                    for d in range(2, res.H.ring.order + 1) if res.H.parts[d] is not None)
+        assert _non_resonant_size(res) <= 3e-15 * scale, row["label"]
+        assert nf.remainder(1e-4) <= 5e-11, row["label"]
+        R, n = res.H.ring, res.n
+        lam = np.array([complex(l) if k != "nilpotent" else 0.0 for l, k in zip(res.lam, res.kinds)])
+        H2 = res.H.homogeneous(2)
+        cur = res.H
+        for s, chi in zip(range(3, R.order + 1), res.generators):
+            mu = (R.exps[s][:, n:] - R.exps[s][:, :n]) @ lam
+            nonres = np.abs(mu) > 1e-9 * np.abs(lam).max()
+            lhs = np.asarray(H2.bracket(chi).parts[s], complex) + np.asarray(cur.parts[s], complex)
+            size = max(float(np.abs(np.asarray(cur.parts[s], complex)).max()), 1e-300)
+            assert np.abs(lhs[nonres]).max() <= 1e-13 * size, (row["label"], s)
+            assert np.abs(np.asarray(chi.parts[s], complex)[~nonres]).max(initial=0) == 0.0
+            cur = cur.lie_series(chi)
+
+
 # ----------------------------------------------------------------------------- expansion
 def test_taylor_expansion_against_compiled_kernels():
     model = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
@@ -243,19 +354,29 @@ def test_props_7_8_derived():
 
 
 def test_centre_potential_against_direct_minimisation():
-    """V_c(c) = min over the eliminated direction of V_p (compiled kernel), at x₁, paper metric."""
-    from scipy.optimize import minimize_scalar
+    """V_c(c) = min over the eliminated direction (r) of V_p, at x₁, paper metric. The reference is the
+    printed amended potential (69) minimised in 40-digit mpmath (in double, V_p(r*) − V₀ ≈ 7e-13 loses
+    ten digits to cancellation). Measured: 1.9e-9 and 6.6e-10 relative — the order-6 truncation."""
+    import mpmath as mp
     model = rl.models.hinged_pair(length=0.005, metric="paper")
     e = [q for q in rl.relative_equilibria(model, radius=1.0) if q.family == "x1"][0]
     c = centre_potential(model, e.x, e.momentum, 6)
-    red = rl.mechanics(model).reduce(e.momentum)
-    V0 = red.amended_potential(e.x)
-    for cc in ([0.02, 0.0], [0.015, -0.005]):
-        x = e.x + c.basis @ np.array(cc)
-        # r is the eliminated coordinate here: V_c is V_p at the critical r
-        res = minimize_scalar(lambda r: red.amended_potential(np.array([r, x[1], x[2]])),
-                              bracket=(0.999, 1.0, 1.001), tol=1e-14)
-        assert c.series(np.array(cc)) == pytest.approx(res.fun - V0, rel=2e-3)
+    with mp.workdps(40):
+        l, p = mp.mpf(1) / 200, mp.mpf(e.momentum)
+
+        def Vp(r, a, b):                                   # (69), μ = m = 1
+            return (-1 / mp.sqrt(r**2 + l**2 + 2 * r * l * mp.cos(a)) - 1 / mp.sqrt(r**2 + l**2 + 2 * r * l * mp.cos(b))
+                    + p**2 / (4 * (r**2 + l**2 + l * r * mp.cos(a) + l * r * mp.cos(b))))
+
+        def minimum(a, b):
+            r = mp.findroot(lambda r: mp.diff(lambda rr: Vp(rr, a, b), r), mp.mpf(e.x[0]))
+            return Vp(r, a, b)
+        V0 = minimum(mp.mpf(e.x[1]), mp.mpf(e.x[2]))
+        for cc in ([0.02, 0.0], [0.015, -0.005]):
+            d = c.basis @ np.array(cc)
+            assert d[0] == 0.0                              # r is the eliminated coordinate here
+            ref = float(minimum(mp.mpf(e.x[1]) + mp.mpf(d[1]), mp.mpf(e.x[2]) + mp.mpf(d[2])) - V0)
+            assert c.series(np.array(cc)) == pytest.approx(ref, rel=1e-8)
 
 
 def test_hinge_mass_limit_is_stable_with_vanishing_frequency():

@@ -1,7 +1,7 @@
 """The hinged pair's printed formulas (paper §5–6) against routhlab's derivation.
 
 References are the paper's equations, typed in from the text (provenance: equation number).
-Where the paper is wrong (DESIGN §4), the printed form is a strict xfail and the corrected
+Where the paper is wrong (docs/audit.md), the printed form is a strict xfail and the corrected
 form passes.
 """
 
@@ -119,9 +119,9 @@ def test_lagrangian_metric_is_hessian_of_46(lag, rng):
 
 
 @pytest.mark.parametrize("printed", [
-    pytest.param(True, marks=pytest.mark.xfail(strict=True, reason="paper eq. (49) carries 2ml² on the α̇², β̇² "
+    pytest.param(True, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason="paper eq. (49) carries 2ml² on the α̇², β̇² "
                                                 "entries; the Hessian of its own kinetic energy (46) gives ml² "
-                                                "(DESIGN §4.1)")),
+                                                "(docs/audit.md, the (49) row)")),
     False])
 def test_factor_two_of_49(printed, lag, rng):
     """Eq. (49) as printed against the Hessian of (46): fails; the derived metric passes."""
@@ -199,8 +199,8 @@ def test_68_upper_triangle_matches(pap, rng):
         np.testing.assert_allclose(B[iu], paper_68(q[0], q[2], q[3])[iu], rtol=1e-10, atol=1e-16)
 
 
-@pytest.mark.xfail(strict=True, reason="printed eq. (68) has B₂₁ = B₁₂ and B₃₁ = B₁₃ but B₃₂ = −B₂₃: "
-                                       "no single sign convention makes it a curvature (DESIGN §4.6)")
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="printed eq. (68) has B₂₁ = B₁₂ and B₃₁ = B₁₃ but B₃₂ = −B₂₃: "
+                                       "no single sign convention makes it a curvature (docs/audit.md, the (68) row)")
 def test_68_printed_is_antisymmetric(rng):
     q, _ = random_hinged_state(rng, L)
     Bp = paper_68(q[0], q[2], q[3])
@@ -234,15 +234,15 @@ def printed_prop3(r, l=L, m=MASS, mu=MU):
 
 
 def corrected_prop3(r, l=L, m=MASS, mu=MU):
-    """K_ββ corrected (DESIGN §4.4): μmrl/(r−l)³ − μm(r²+l²)l/(r²−l²)²."""
+    """K_ββ corrected (docs/audit.md, the Prop. 3 row): μmrl/(r−l)³ − μm(r²+l²)l/(r²−l²)²."""
     K = printed_prop3(r, l, m, mu)
     K[2, 2] = mu * m * r * l / (r - l) ** 3 - mu * m * (r**2 + l**2) * l / (r**2 - l**2) ** 2
     return K
 
 
 @pytest.mark.parametrize("printed", [
-    pytest.param(True, marks=pytest.mark.xfail(strict=True, reason="Proposition 3 prints K_ββ = K_αα at x₂; "
-                                                "they agree to leading order in l/r only (DESIGN §4.4)")),
+    pytest.param(True, marks=pytest.mark.xfail(strict=True, raises=AssertionError, reason="Proposition 3 prints K_ββ = K_αα at x₂; "
+                                                "they agree to leading order in l/r only (docs/audit.md, the Prop. 3 row)")),
     False])
 def test_hessian_at_x2(printed, lag):
     r = 1.0

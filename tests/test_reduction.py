@@ -1,4 +1,4 @@
-"""Routh reduction against the unreduced Euler–Lagrange equations (DESIGN §3: the arbiter).
+"""Routh reduction against the unreduced Euler–Lagrange equations (docs/mechanics.md, Conventions: the arbiter).
 
 The Lagrange–Routh accelerations at p = p(q, q̇) must equal the x-part of the full
 accelerations; this also fixes the sign convention of B (a flipped B fails at 1e-3).

@@ -15,11 +15,11 @@ def lag():
 
 
 def test_det_M_closed_form(lag, rng):
-    """det M = m⁴l⁴r² sin²(α+β) for the physical hinged pair (DESIGN §4.2)."""
+    """det M = m⁴l⁴r² sin²(α+β) for the physical hinged pair (docs/audit.md, the det M row)."""
     for _ in range(10):
         r, a, b = rng.uniform(0.8, 1.5), rng.uniform(-3, 3), rng.uniform(-3, 3)
         d = np.linalg.det(lag.inertia([r, 0.0, a, b]))
-        assert d == pytest.approx(MASS**4 * L**4 * r**2 * np.sin(a + b) ** 2, rel=1e-7, abs=1e-22)
+        assert d == pytest.approx(MASS**4 * L**4 * r**2 * np.sin(a + b) ** 2, rel=1e-13, abs=1e-22)  # measured 1.4e-14
 
 
 def test_collinear_configuration_is_explained(lag):

@@ -3,7 +3,7 @@ mode and input by input), LQR, the closed loop as a force for the variational in
 
 The linearisation at x_e with inputs is the gyroscopic system
 
-    h δẍ + pB δẋ + K δx = G u        (h, B, K = ∇²V_p at x_e; DESIGN §3)
+    h δẍ + pB δẋ + K δx = G u        (h, B, K = ∇²V_p at x_e; docs/mechanics.md, Conventions)
 
 and its first-order form ż = A z + B_u u with z = (δx, δẋ),
 A = [[0, I], [−h⁻¹K, −h⁻¹pB]], B_u = [[0], [h⁻¹G]]. A column of G is the generalised force of one

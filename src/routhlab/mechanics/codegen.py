@@ -13,10 +13,13 @@ For each model structure one Python module of Numba kernels is written into the 
   (:func:`source_location`); a template file (``integrators/kernels/driver.py``: the Newton
   driver and the loop) once per scheme page, its ``SCHEME`` renamed (no run-time dispatch).
 
-The cache key hashes every file that determines the module (this generator, the symbolic
-derivation, the scalar emitters, the kernel files): an edit or an upgrade never loads a stale
-module. Numba's own cache (``cache=True``) stores the machine code beside it, so a second
-process neither derives nor compiles. Files are written atomically (temporary file + rename).
+The cache key hashes every file that can determine the module (all of ``mechanics/``,
+``model/`` and the kernel files) and the versions of SymPy, Numba and NumPy: an edit or an
+upgrade never loads a stale module. The module's first line is the SHA-256 of the rest, checked
+before every import: an empty, truncated or edited file is regenerated (with Numba's machine
+code for it), never used. Numba's own cache (``cache=True``) stores the machine code beside it,
+so a second process neither derives nor compiles. Files are written atomically (temporary file +
+rename) with the umask's permissions.
 
 Reduced quantities are assembled numerically from exact primitives rather than derived as
 closed rational functions: the result is the same to rounding, derivation stays cheap for long
@@ -49,10 +52,15 @@ CODEGEN_VERSION = "29"
 _PACKAGE = Path(__file__).resolve().parent.parent
 #: the generic kernel folders, compiled into every model's module in this order
 KERNEL_DIRS = ("mechanics/kernels", "integrators/kernels")
-#: the files besides the kernels that determine the generated source
-_GENERATOR_FILES = ("mechanics/codegen.py", "mechanics/scalarstep.py", "mechanics/symbolic.py",
-                    "mechanics/printing.py", "model/core.py")
+#: the folders whose every file may determine the generated source: the generator, the symbolic
+#: derivation, the printers and scalar emitters (mechanics/), the model (model/), the kernel files.
+#: Hashed whole — over-inclusive on purpose: an unrelated edit costs one recompilation, a missed one
+#: would load a stale module (tests/test_codegen.py checks every module the generator imports is here)
+_GENERATOR_DIRS = ("mechanics", "model", "integrators/kernels")
+#: the libraries whose versions change the generated text (SymPy's CSE and printers) or the code (Numba)
+_GENERATOR_LIBRARIES = ("sympy", "numba", "numpy")
 _MARKER = "# ==== routhlab kernel source: "
+_CHECKSUM = "# routhlab kernel checksum sha256: "
 
 
 def kernel_sources(dirs=KERNEL_DIRS) -> list[Path]:
@@ -60,13 +68,57 @@ def kernel_sources(dirs=KERNEL_DIRS) -> list[Path]:
     return [f for d in dirs for f in sorted((_PACKAGE / d).glob("*.py")) if f.name != "__init__.py"]
 
 
+def generator_files() -> list[Path]:
+    """Every file hashed into the cache key."""
+    return sorted({f for d in _GENERATOR_DIRS for f in (_PACKAGE / d).rglob("*.py")})
+
+
 @lru_cache(maxsize=1)
 def _source_hash() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
     h = hashlib.sha256()
-    for f in [_PACKAGE / g for g in _GENERATOR_FILES] + kernel_sources():
+    for f in generator_files():
         h.update(f.relative_to(_PACKAGE).as_posix().encode())
         h.update(f.read_bytes())
-    return h.hexdigest()[:10]
+    for lib in _GENERATOR_LIBRARIES:
+        try:
+            h.update(f"{lib}=={version(lib)}".encode())
+        except PackageNotFoundError:        # pragma: no cover - a core dependency
+            h.update(lib.encode())
+    return h.hexdigest()[:12]
+
+
+def _checksum(body: str) -> str:
+    return hashlib.sha256(body.encode()).hexdigest()
+
+
+def _verified(path: Path) -> bool:
+    """True when the cached module's first line carries the checksum of the rest (an empty,
+    truncated or edited file is not)."""
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError):
+        return False
+    first, _, body = text.partition("\n")
+    return first == _CHECKSUM + _checksum(body)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename (never half a file), with the
+    permissions a plain ``open`` would give (mkstemp's 0600 widened to 0666 & ~umask)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def source_location(path, line: int) -> tuple[str, int]:
@@ -322,18 +374,14 @@ def kernel_module(model: Model, symbolic=None) -> ModuleType:
         return sys.modules[modname]
     d = cache_dir() / "kernels"
     path = d / f"{modname}.py"
-    if not path.is_file():
+    if not _verified(path):
+        # absent, or empty / truncated / edited (its checksum line does not match): (re)generate, and
+        # drop Numba's machine code for the old text so that nothing compiled from it is reused
+        for stale in (d / "__pycache__").glob(f"{modname}.*"):
+            stale.unlink(missing_ok=True)
         src = generate_source(model, symbolic)
-        d.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(src)
-        os.replace(tmp, path)
-        meta = d / f"{modname}.json"
-        fd, tmp = tempfile.mkstemp(dir=d, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(model.to_data(), f, indent=1, default=repr)
-        os.replace(tmp, meta)
+        write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
+        write_atomic(d / f"{modname}.json", json.dumps(model.to_data(), indent=1, default=repr))
     spec = importlib.util.spec_from_file_location(modname, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[modname] = mod

@@ -251,7 +251,7 @@ class Mechanics:
 class Reduced:
     """The reduced system on x = (r, attitude, shape…) at fixed momentum p (paper §3).
 
-    Conventions (DESIGN §3): A = g_xν/g_νν, h = g_xx − g_xν g_xνᵀ/g_νν,
+    Conventions (docs/mechanics.md, Conventions): A = g_xν/g_νν, h = g_xx − g_xν g_xνᵀ/g_νν,
     V_p = V + p²/(2g_νν), B_ij = ∂A_i/∂x_j − ∂A_j/∂x_i, and
     d/dt(∂R̃/∂ẋ) − ∂R̃/∂x = −pBẋ with R̃ = ½ẋᵀhẋ − V_p.
     """
@@ -293,7 +293,7 @@ class Reduced:
         return self._basic("connection", x)[1]
 
     def curvature(self, x) -> np.ndarray:
-        """Curvature B(x), antisymmetric (paper eq. 68; see DESIGN §4.6 on its print)."""
+        """Curvature B(x), antisymmetric (paper eq. 68; see docs/audit.md on its print)."""
         return self._geometry("curvature", x)[3]
 
     def amended_potential(self, x) -> float:

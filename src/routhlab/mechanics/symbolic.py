@@ -242,7 +242,7 @@ def _simplifier(full: bool):
 
 
 def derive(model: Model) -> Symbolic:
-    """Derive the symbolic mechanics of ``model`` (metric blocks of DESIGN §2 and V), in
+    """Derive the symbolic mechanics of ``model`` (metric blocks and V), in
     one symbol per parameter slot (``model.slots()``)."""
     names = model.coordinates
     # SymPy's printers turn "alpha" into α and a "dot" suffix into an accent (α̇, \dot{\alpha}).

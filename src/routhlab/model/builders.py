@@ -59,7 +59,7 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     length, mass: link lengths l and tip masses m (a number, or a pair for unequal links).
     mu: gravitational parameter μ.
     metric: ``"lagrangian"`` — the kinetic energy (46), physical; ``"paper"`` — the inertia
-        matrix as printed in (49), i.e. (46) plus ½·m·l²·(α̇² + β̇²) (DESIGN §4.1).
+        matrix as printed in (49), i.e. (46) plus ½·m·l²·(α̇² + β̇²) (docs/audit.md, the (49) row).
     hinge_mass: a point mass at the hinge (regularises the collinear chart singularity).
     hinge_stiffness, hinge_rest_angle: torsional spring ½k(α + β − rest)² on the opening
         angle α + β between the links (rest π: straight).

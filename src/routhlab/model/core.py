@@ -197,7 +197,7 @@ class Model:
     mu: gravitational parameter μ > 0.
     coordinate_inertia: extra kinetic energy ½·I·ẋ_j² per named coordinate. Physical models
         leave it empty; it reproduces the paper's printed inertia matrix (49), which carries
-        ml² more on α̇² and β̇² than its kinetic energy (46) (DESIGN §4.1).
+        ml² more on α̇² and β̇² than its kinetic energy (46) (docs/audit.md, the (49) row).
     parameters: the builder's arguments, for display, continuation and file round trips.
     """
 

@@ -303,7 +303,7 @@ def _exact_diagonal(H, n) -> bool:
 
 def equilibrium_normal_form(model, x_e, p: float, order: int = 4, tol: float = 1e-5,
                             resonance_tol: float = 1e-9) -> NormalForm:
-    """Normal form of the reduced Hamiltonian H(x, y) (canonical, DESIGN §3) about x_e at momentum p."""
+    """Normal form of the reduced Hamiltonian H(x, y) (canonical, docs/mechanics.md) about x_e at momentum p."""
     from .expansion import canonical_equilibrium, gradient_from_series, hamiltonian_series, hessian_from_series
     from ..mechanics import mechanics
     if not isinstance(order, int) or order < 2:

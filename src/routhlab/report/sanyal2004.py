@@ -55,7 +55,7 @@ def _printed_49(r, a, b, m=1.0, l=EPS):
 
 
 def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Erratum]:
-    """The DESIGN §4 findings, each decided by a computation on the given hinged-pair length.
+    """The findings of docs/audit.md, each decided by a computation on the given hinged-pair length.
     ``metric_model`` (a hinged-pair model) replaces the physical model in the metric check, so
     that a model for which the printed metric is right yields an entry that agrees.
     ``normal_forms``: the rows of ``props_7_8(length)`` when the caller has them already."""

@@ -4,7 +4,7 @@ The linearisation at x_e is the gyroscopic system h δẍ + pB δẋ + K δx = 0
 (paper eq. 21). Its spectrum comes from the generalised eigenproblem of the first-order form
 (singular h gives infinite eigenvalues, reported as such). The verdict does **not** use the
 paper's Proposition 1 ("K has a negative eigenvalue ⇒ unstable"), which is false with
-gyroscopic terms (DESIGN §4.3).
+gyroscopic terms (docs/audit.md, the Prop. 1 row).
 
 Verdicts, in the order they are decided:
 
