@@ -116,7 +116,7 @@ def test_killed_worker_loses_nothing(tmp_path):
         cluster.close()
     ds = result["ds"]
     assert killed_at < ds.attrs["chunks"]                      # the kill happened mid-sweep
-    with pytest.raises(ProcessLookupError):
+    with pytest.raises(ProcessLookupError, match="No such process"):
         os.kill(pids[0], 0)
     assert sorted(ds["point"].values.tolist()) == list(range(24))
     same(ref, ds)
@@ -147,7 +147,7 @@ def test_interrupted_sweep_resumes_identically(tmp_path):
     # resuming into a different sweep is refused, with the reason
     bad = subprocess.run([c if c != "hinge_mass=0.01:0.1:8" else "hinge_mass=0.01:0.1:9" for c in cmd]
                          + ["--out", str(out), "--resume"], capture_output=True, text=True, timeout=600)
-    assert bad.returncode != 0 and "different sweep" in bad.stderr + bad.stdout
+    assert bad.returncode == 2 and "different sweep" in bad.stderr + bad.stdout
 
 
 def test_paper_corner_reproduces_equilibria_verdicts(tmp_path):
@@ -187,8 +187,8 @@ def test_cli_sweep_errors_are_explained(tmp_path):
     from routhlab.cli import app
     base = ["sweep", "hinged-pair", "--out", str(tmp_path / "a.nc"), "--scheduler", "serial"]
     r = CliRunner().invoke(app, base + ["--param", "hinge_mass=0:1", "--task", "equilibria"])
-    assert r.exit_code != 0 and "NAME=START:STOP:COUNT" in r.output
+    assert r.exit_code == 2 and "NAME=START:STOP:COUNT" in r.output
     r = CliRunner().invoke(app, base + ["--param", "hinge_mass=0:1:2", "--task", "chaos"])
-    assert r.exit_code != 0 and "choose equilibria or ensemble" in r.output
+    assert r.exit_code == 2 and "choose equilibria or ensemble" in r.output
     r = CliRunner().invoke(app, base + ["--param", "hinge_mass=0:1:2", "--mode", "fast"])
-    assert r.exit_code != 0 and "continuation or full" in r.output
+    assert r.exit_code == 2 and "continuation or full" in r.output

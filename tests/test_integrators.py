@@ -244,7 +244,7 @@ def test_singular_metric_on_the_path_stops_with_status_and_keeps_the_past(tmp_pa
     assert 0 < len(tr.time) < 201 and np.all(np.isfinite(tr.x))
     back = load_trajectory(f)
     assert back.status == tr.status and len(back.time) == len(tr.time)
-    with pytest.raises(rl.integrators.SimulationError):
+    with pytest.raises(rl.integrators.SimulationError, match=r"(singular metric|newton failed) at step \d+, t="):
         simulate(m, [1.0, 0.0, np.pi - 0.02], [0.0, 0.0, 0.05], nu_dot0=1.0, t_end=2.0, dt=0.01,
                  method="midpoint", raise_on_failure=True)
 

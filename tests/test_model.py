@@ -48,7 +48,7 @@ def test_models_are_immutable_and_hash_by_content():
     b = rl.models.hinged_pair(length=0.005)
     c = rl.models.hinged_pair(length=0.005, metric="paper")
     assert a.key == b.key != c.key
-    with pytest.raises(AttributeError):
+    with pytest.raises(AttributeError, match="cannot assign to field 'mu'"):
         a.mu = 2.0
     assert a.q_names == ("r", "nu", "alpha", "beta")
 

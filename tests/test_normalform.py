@@ -424,7 +424,7 @@ def test_cli_normal_form_json():
         assert k in doc
     assert doc["verdict"] == "unstable (suggested)" and doc["degree_of_resonance"] == 2
     bad = CliRunner().invoke(app, ["normal-form", "hinged-pair", "--radius", "1", "--equilibrium", "x9"])
-    assert bad.exit_code != 0 and "no such equilibrium" in bad.output
+    assert bad.exit_code == 2 and "no such equilibrium" in bad.output
 
 
 def test_linear_normalisation_errors_name_the_case():

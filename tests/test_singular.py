@@ -43,7 +43,7 @@ def test_reduced_metric_singular_at_collinear(lag):
     red = lag.reduce(2.0)
     with pytest.raises(SingularConfigurationError, match=r"reduced metric h is singular.*carries no kinetic energy"):
         red.accelerations(x, np.array([0.0, 0.01, -0.01]))
-    with pytest.raises(SingularConfigurationError):
+    with pytest.raises(SingularConfigurationError, match=r"reduced metric h is singular"):
         red.hamiltonian(x, np.zeros(3))
     (d,) = red.singular_directions(x)
     ref = np.array([0.0, r + L, r - L]) / np.hypot(r + L, r - L)
