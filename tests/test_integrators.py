@@ -146,17 +146,19 @@ def test_exact_momentum():
     np.testing.assert_allclose(tu.nu, tr.nu, atol=1e-10)
 
 
-@pytest.mark.parametrize("model, method, dt", [(PAPER, "composition4", 0.1), (HINGE, "midpoint", 0.02),
-                                              (PAPER, "gauss8", 2 * np.pi / 4)],
+# bound: about 4× the measured max |E − E₀|/|E₀| over the 10⁴ orbits (8.0e-14, 3.0e-15, 3.9e-13: the
+# oscillation of each scheme's modified energy about the true one, not a drift)
+@pytest.mark.parametrize("model, method, dt, bound", [(PAPER, "composition4", 0.1, 3e-13), (HINGE, "midpoint", 0.02, 1.2e-14),
+                                                     (PAPER, "gauss8", 2 * np.pi / 4, 1.5e-12)],
                          ids=["paper-composition4", "hinge_mass-midpoint", "paper-gauss8"])
-def test_energy_bounded_over_ten_thousand_orbits(model, method, dt):
+def test_energy_bounded_over_ten_thousand_orbits(model, method, dt, bound):
     steps_per_orbit = int(round(2 * np.pi / dt))
     orbits = 10_000
     tr = simulate(model, [1, 0, np.pi], [0, 0.01, -0.01], nu_dot0=1.0000375, t_end=orbits * steps_per_orbit * dt,
                   dt=dt, method=method, save_every=steps_per_orbit)
     assert tr.ok, tr.message
     e = tr.energy - tr.energy[0]
-    assert np.abs(e).max() < 1e-10 * abs(tr.energy[0])
+    assert np.abs(e).max() < bound * abs(tr.energy[0])
     A = np.column_stack([np.ones_like(tr.time), tr.time])
     coef, res, *_ = np.linalg.lstsq(A, e, rcond=None)
     sigma = np.sqrt(res[0] / (len(e) - 2) / np.sum((tr.time - tr.time.mean()) ** 2))
