@@ -126,3 +126,31 @@ def test_analyze_command(tmp_path):
     assert res.exit_code == 0, res.output
     doc = json.loads((tmp_path / "analysis.json").read_text())
     assert {e["verdict"] for e in doc["equilibria"]} == {"nonlinearly stable", "unstable"}
+
+
+def test_simulate_bad_steps_and_outputs_fail_first_in_one_line(tmp_path):
+    """Issue 17: --dt 0 | nan | 1e-320 and --t-end inf ended in a traceback from the progress bar;
+    an --out that is a directory, under a file or unwritable was discovered after the computation."""
+    import os
+    base = ["simulate", "point-mass", "--x0", "1", "--xdot0", "0", "--nu-dot0", "1"]
+    (tmp_path / "afile").write_text("x")
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    os.chmod(ro, 0o500)
+    cases = [(["--t-end", "1", "--dt", "0", "--out", str(tmp_path / "a.nc")], "--dt 0.0: must be a finite number > 0"),
+             (["--t-end", "1", "--dt", "nan", "--out", str(tmp_path / "a.nc")], "--dt nan: must be a finite number"),
+             (["--t-end", "inf", "--dt", "0.1", "--out", str(tmp_path / "a.nc")], "--t-end inf: must be a finite"),
+             (["--t-end", "1", "--dt", "1e-320", "--out", str(tmp_path / "a.nc")], "choose a larger --dt"),
+             (["--t-end", "1", "--dt", "0.1", "--out", str(tmp_path)], "is a directory"),
+             (["--t-end", "1", "--dt", "0.1", "--out", str(tmp_path / "afile" / "a.nc")], "is a file, not a folder"),
+             (["--t-end", "1", "--dt", "0.1", "--out", ""], "give a file name")]
+    if os.geteuid() != 0:       # root writes anywhere
+        cases.append((["--t-end", "1", "--dt", "0.1", "--out", str(ro / "a.nc")], "is not writable"))
+    for args, message in cases:
+        res = runner.invoke(app, base + args)
+        assert res.exit_code == 2, (args, res.output)
+        assert message in " ".join(res.output.split()), (args, res.output)
+        assert "Traceback" not in res.output
+    res = runner.invoke(app, base + ["--t-end", "2", "--dt", "0.1", "--out", str(tmp_path / "ok.nc"),
+                                     "--energy-limit", "0.5", "--tol", "1e-14"])
+    assert res.exit_code == 0, res.output

@@ -58,12 +58,13 @@ def reference(name):
 def test_declared_order(problem, method, dts):
     m, x0, xd0, nd = PROBLEMS[problem]
     ref = reference(problem)
-    zr = np.concatenate([ref.x[-1], ref.xdot[-1]])
+    # the reconstructed true anomaly and its rate too (a wrong ν update survived a mutation run: issue 18)
+    zr = np.concatenate([ref.x[-1], ref.xdot[-1], [ref.nu[-1], ref.nu_dot[-1]]])
     errs = []
     for dt in dts:
         tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=T, dt=dt, method=method)
         assert tr.ok, tr.message
-        errs.append(np.max(np.abs(np.concatenate([tr.x[-1], tr.xdot[-1]]) - zr)))
+        errs.append(np.max(np.abs(np.concatenate([tr.x[-1], tr.xdot[-1], [tr.nu[-1], tr.nu_dot[-1]]]) - zr)))
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
     assert abs(slope - get_method(method).order) <= 0.15, (errs, slope)
 
@@ -293,7 +294,7 @@ def test_resume_and_method_errors(tmp_path):
     m, x0, xd0, nd = PROBLEMS["paper"]
     f = tmp_path / "r.nc"
     simulate(m, x0, xd0, nu_dot0=nd, t_end=0.5, dt=0.01, method="midpoint", out=f)
-    with pytest.raises(ValueError, match=r"was run with method=midpoint, dt=0.01, save_every=1; resume with the same"):
+    with pytest.raises(ValueError, match=r"was run with method='midpoint', this call gives method='composition4'"):
         simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="composition4", out=f, resume=True)
     with pytest.raises(ValueError, match=r"holds a run of another model"):
         simulate(HINGE, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", out=f, resume=True)
@@ -309,6 +310,112 @@ def test_resume_and_method_errors(tmp_path):
         simulate_ensemble(m, [x0], [xd0[:2]], nu_dot0=nd, t_end=1.0, dt=0.1)
     with pytest.raises(ValueError, match=r"exactly one of nu_dot0= or momentum="):
         simulate_ensemble(m, [x0], [xd0], t_end=1.0, dt=0.1)
+
+
+def test_resume_refuses_every_change_of_the_run_definition(tmp_path):
+    """Issue 17: a different dt was integrated at the old dt under "ok", changed initial conditions,
+    momentum or tol were ignored. Now each is refused with its name and both values; t_end may grow
+    (and the grown run equals the uninterrupted one bitwise) but not shrink."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "r.nc"
+    kw = dict(nu_dot0=nd, dt=0.01, method="midpoint", out=f)
+    simulate(m, x0, xd0, t_end=0.5, **kw)
+    changes = {"dt": dict(dt=0.02), "x0": dict(x0=[1.0, 0.0, np.pi - 0.1]), "xdot0": dict(xdot0=[0, 0.3, -0.25]),
+               "nu_dot0": dict(nu_dot0=1.0), "tol": dict(tol=1e-12), "save_every": dict(save_every=2),
+               "nu0": dict(nu0=0.5), "max_newton": dict(max_newton=10), "energy_limit": dict(energy_limit=1.0)}
+    for name, change in changes.items():
+        args = {"x0": x0, "xdot0": xd0, "t_end": 1.0, **kw, **change}
+        with pytest.raises(ValueError, match=rf"was run with {name}=.*this call gives {name}=.*only t_end may grow"):
+            simulate(m, resume=True, **{k: v for k, v in args.items()})
+    with pytest.raises(ValueError, match=r"was run with nu_dot0=.*this call gives nu_dot0=None"):
+        simulate(m, x0, xd0, momentum=2.0, t_end=1.0, dt=0.01, method="midpoint", out=f, resume=True)
+    with pytest.raises(ValueError, match=r"already holds 50 steps .* beyond this t_end = 0.3"):
+        simulate(m, x0, xd0, t_end=0.3, resume=True, **kw)
+    grown = simulate(m, x0, xd0, t_end=1.0, resume=True, **kw)
+    full = simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint")
+    np.testing.assert_array_equal(grown.x, full.x)
+    np.testing.assert_array_equal(grown.time, full.time)
+
+
+def test_extending_a_run_off_its_save_grid_keeps_true_times_and_the_final_state(tmp_path):
+    """Issue 17: 11 steps saved every 3, extended to 20: rows labelled 12, 15, 18, 21·dt held steps
+    13, 16, 19, 22 and the first run's final state (step 11) was never saved. Every row's time is
+    now its step, the last state of a run is always a row, and the extension continues from it."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "g.nc"
+    kw = dict(nu_dot0=nd, dt=0.01, method="midpoint", out=f, save_every=3)
+    first = simulate(m, x0, xd0, t_end=0.11, **kw)
+    np.testing.assert_allclose(first.time / 0.01, [0, 3, 6, 9, 11], atol=1e-9)
+    ext = simulate(m, x0, xd0, t_end=0.2, resume=True, **kw)
+    np.testing.assert_allclose(ext.time / 0.01, [0, 3, 6, 9, 11, 14, 17, 20], atol=1e-9)
+    every = simulate(m, x0, xd0, nu_dot0=nd, t_end=0.2, dt=0.01, method="midpoint")     # every step saved
+    for i, step in enumerate([0, 3, 6, 9, 11, 14, 17, 20]):
+        np.testing.assert_array_equal(ext.x[i], every.x[step])
+
+
+def test_a_fall_into_the_centre_is_not_ok():
+    """Issue 17: `routhlab simulate point-mass --x0 1 --xdot0 -0.1 --nu-dot0 0 --t-end 3 --dt 0.001`
+    exited 0 with 1982 of 3001 rows at r ≤ 0 and E from −0.995 to +1010. Each scheme now stops before
+    the centre — the energy check (the step cannot resolve the fall, the message says a mass is near
+    the centre) or the collision check — with every saved row at r > 0 and the energy right."""
+    pm = rl.models.point_mass()
+    for method in ("midpoint", "discrete_routh", "unreduced_midpoint", "gauss8"):
+        tr = simulate(pm, [1.0], [-0.1], nu_dot0=0.0, t_end=3.0, dt=0.001, method=method)
+        assert tr.status in ("energy error", "collision", "newton failed"), (method, tr.status)
+        assert tr.x[:, 0].min() > 0 and len(tr.time) < 1200
+        assert np.abs(tr.energy - tr.energy[0]).max() <= 0.1 * 1.0       # within the limit, of the scale |V₀| = 1
+        if tr.status != "collision":
+            assert "from the centre" in tr.message, tr.message
+    # with the energy check off, the collision check stops it where a mass reaches the centre
+    tr = simulate(pm, [1.0], [-0.1], nu_dot0=0.0, t_end=3.0, dt=0.001, method="midpoint", energy_limit=np.inf)
+    assert tr.status == "collision" and ("the chart's r > 0 ends" in tr.message or "from the centre" in tr.message)
+    assert tr.x[:, 0].min() > 0
+    # a step far too large for the orbit (issue 17: dt=10 took E from −1 to +269 under ok)
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=100.0, dt=10.0, method="discrete_routh")
+    assert tr.status == "energy error" and "the step dt=10 does not resolve the motion" in tr.message
+    assert len(tr.time) == 1            # only the start is kept: the first step is already off by 0.35 of |E₀|
+
+
+def test_non_finite_and_bent_inputs_are_refused():
+    """Issue 17: nu0=nan gave an all-NaN ν under ok, nu0=inf and momentum=1e300 were accepted,
+    save_every=1.5 was truncated."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    kw = dict(t_end=0.1, dt=0.01)
+    for bad, msg in ((dict(nu0=np.nan), r"nu0=nan"), (dict(nu0=np.inf), r"nu0=inf"),
+                     (dict(save_every=1.5), r"save_every=1.5\): save_every must be a whole number"),
+                     (dict(tol=-1.0), r"tol=-1.0"), (dict(max_newton=0), r"max_newton=0"),
+                     (dict(energy_limit=0.0), r"energy_limit=0.0")):
+        with pytest.raises(ValueError, match=msg):
+            simulate(m, x0, xd0, nu_dot0=nd, **kw, **bad)
+    with pytest.raises(ValueError, match=r"momentum=1e\+300\): the initial state has .* not finite"):
+        simulate(m, x0, xd0, momentum=1e300, **kw)
+    with pytest.raises(ValueError, match=r"nu_dot0=inf\): nu_dot0 must be finite"):
+        simulate(m, x0, xd0, nu_dot0=np.inf, **kw)
+
+
+def test_a_second_writer_of_the_same_out_is_refused(tmp_path):
+    """Issue 17: two runs with the same --out silently replaced each other. The first holds
+    <out>.lock; a second is refused with a message naming the holder; a lock left by a killed
+    process is taken over (kill + resume keeps working, test_interrupt_and_resume_are_bitwise_identical)."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "l.nc"
+    holder = subprocess.Popen([sys.executable, "-c", "import time, sys; print('up', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        holder.stdout.readline()
+        import socket
+        (tmp_path / "l.nc.lock").write_text(f"{holder.pid} {socket.gethostname()}")
+        with pytest.raises(ValueError, match=rf"another run \(process {holder.pid} .*is writing this file"):
+            simulate(m, x0, xd0, nu_dot0=nd, t_end=0.1, dt=0.01, out=f)
+        assert not f.exists()
+    finally:
+        holder.kill()
+        holder.wait()
+    (tmp_path / "l.nc.1234.tmp").write_text("stale")          # a temporary file left by a killed writer
+    tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=0.1, dt=0.01, out=f)   # the holder is gone: taken over
+    assert tr.ok and f.exists() and not (tmp_path / "l.nc.lock").exists()
+    assert not (tmp_path / "l.nc.1234.tmp").exists()
 
 
 def test_gauss12_energy_error_stays_at_rounding_over_a_hundred_thousand_orbits():

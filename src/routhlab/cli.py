@@ -362,12 +362,29 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
              feedback: Path = typer.Option(None, "--feedback",
                                            help="closed loop: a JSON written by `routhlab control lqr --json`"),
              control: Path = typer.Option(None, "--control",
-                                          help="open loop: a plan written by `routhlab control transfer --out`")):
-    """Integrate the reduced dynamics and write a netCDF trajectory."""
+                                          help="open loop: a plan written by `routhlab control transfer --out`"),
+             tol: float = typer.Option(1e-15, "--tol", help="Newton tolerance (residual scaled per component)"),
+             energy_limit: float = typer.Option(0.1, "--energy-limit",
+                                                help="stop with status 'energy error' when |E − E₀ − W| exceeds this "
+                                                     "fraction of max(|E₀|, |V₀|) (inf: off)"),
+             collision_radius: float = typer.Option(None, "--collision-radius",
+                                                    help="stop with status 'collision' when a mass comes this close to "
+                                                         "the centre (default: 1e-3 of its smallest starting distance)")):
+    """Integrate the reduced dynamics and write a netCDF trajectory.
+
+    Example: routhlab simulate hinged-pair:hinge_mass=0.1 --x0 1,0,3.1416 --xdot0 0,0.01,-0.01
+    --nu-dot0 1 --t-end 62.83 --dt 0.01 --method gauss8 --out run.nc
+    """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from .integrators import simulate as run
 
+    for name, v in (("--dt", dt), ("--t-end", t_end)):
+        if not (math.isfinite(v) and (v > 0 if name == "--dt" else v >= 0)):
+            _fail(f"{name} {v}: must be a finite number {'> 0' if name == '--dt' else '>= 0'}")
+    if not t_end / dt < 1e12:
+        _fail(f"--t-end {t_end} --dt {dt}: {t_end / dt:.3g} steps; choose a larger --dt or a shorter --t-end")
+    _check_out("--out", out, resume)
     m = _model(ctx, model)
     if (nu_dot0 is None) == (momentum is None) and not resume:
         _fail("give exactly one of --nu-dot0 or --momentum")
@@ -394,7 +411,8 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         try:
             traj = run(m, _floats("x0", x0), _floats("xdot0", xdot0), nu_dot0=nu_dot0,
                        momentum=momentum if nu_dot0 is None else None, t_end=t_end, dt=dt, method=method,
-                       save_every=save_every, out=out, resume=resume, force=force,
+                       save_every=save_every, out=out, resume=resume, force=force, tol=tol,
+                       energy_limit=energy_limit, collision_radius=collision_radius,
                        progress=lambda done, total: bar.update(task, completed=done))
         except (ModelError, ValueError) as exc:
             _fail(str(exc))
@@ -410,6 +428,25 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                     f"{what} {drift:.3e}", highlight=False)
     if traj.status != "ok":
         raise typer.Exit(1)
+
+
+def _check_out(option: str, out: Path, resume: bool = False) -> None:
+    """Refuse an output path that cannot be written, before any computation."""
+    import os
+    if str(out).strip() in ("", "."):
+        _fail(f"{option} {str(out)!r}: give a file name")
+    if out.is_dir():
+        _fail(f"{option} {out}: is a directory; give a file name inside it")
+    parent = out.parent
+    for anc in [parent, *parent.parents]:
+        if anc.exists():
+            if not anc.is_dir():
+                _fail(f"{option} {out}: {anc} is a file, not a folder")
+            if not os.access(anc, os.W_OK | os.X_OK):
+                _fail(f"{option} {out}: the folder {anc} is not writable")
+            break
+    if out.exists() and not os.access(out, os.W_OK):
+        _fail(f"{option} {out}: the file exists and is not writable")
 
 
 @app.command()

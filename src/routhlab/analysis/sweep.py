@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..integrity import CorruptFileError, stamp, verify
 from ..model import Model
 from ..model.builders import BUILDERS, builder_of
 from ..paper import LABELS
@@ -119,7 +120,8 @@ def run_chunk(definition: dict, k: int, points: list[dict], root: str) -> str:
     path = _chunk_path(Path(root), k)
     fd, tmp = tempfile.mkstemp(dir=root, suffix=".tmp")
     os.close(fd)
-    ds.to_netcdf(tmp, engine="scipy")
+    stamp(ds).to_netcdf(tmp, engine="scipy")
+    _umask_mode(tmp)
     os.replace(tmp, path)
     return path.name
 
@@ -154,7 +156,10 @@ def _complete(path: Path, sweep_id: str) -> bool:
     import xarray as xr
     try:
         with xr.open_dataset(path, engine="scipy") as ds:
-            return int(ds.attrs.get("complete", 0)) == 1 and ds.attrs.get("sweep_id") == sweep_id
+            if not (int(ds.attrs.get("complete", 0)) == 1 and ds.attrs.get("sweep_id") == sweep_id):
+                return False
+            verify(ds.load(), path)     # a damaged chunk is not complete: --resume computes it again
+            return True
     except Exception:
         return False
 
@@ -251,15 +256,24 @@ def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atl
                      "paper_labels": json.dumps(LABELS)})
     fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", suffix=".tmp")
     os.close(fd)
-    ds.to_netcdf(tmp, engine="scipy")
+    stamp(ds).to_netcdf(tmp, engine="scipy")
+    _umask_mode(tmp)
     os.replace(tmp, out)
     return ds
+
+
+def _umask_mode(path) -> None:
+    """The permissions a plain open() would give (mkstemp makes 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
 
 
 def _atomic_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
+    _umask_mode(tmp)
     os.replace(tmp, path)
 
 
@@ -271,7 +285,12 @@ def merge(root: Path, definition: dict, total: int):
         with xr.open_dataset(f, engine="scipy") as ds:
             if ds.attrs.get("sweep_id") != definition["id"]:
                 continue
-            parts.append(ds.load())
+            ds = ds.load()
+        try:
+            verify(ds, f)
+        except CorruptFileError as exc:
+            raise SweepError(f"merge: {exc}") from None
+        parts.append(ds)
     if not parts:
         raise SweepError(f"merge: no chunk of sweep {definition['id']} in {root}")
     ds = xr.concat(parts, dim="point", data_vars="all", coords="minimal", join="outer", combine_attrs="drop")
@@ -291,6 +310,7 @@ def load_atlas(path: str | Path):
     import xarray as xr
     with xr.open_dataset(path, engine="scipy") as ds:
         ds = ds.load()
+    verify(ds, path)
     for v in list(ds.data_vars):
         if ds[v].dtype.kind == "S":
             ds[v] = ds[v].astype(str)

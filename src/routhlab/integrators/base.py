@@ -18,7 +18,9 @@ import numpy as np
 __all__ = ["Method", "Coefficients", "STATUS"]
 
 #: Status codes of the compiled loops.
-STATUS = {0: "ok", 1: "newton failed", 2: "singular metric", 3: "non-finite state"}
+STATUS = {0: "ok", 1: "newton failed", 2: "singular metric", 3: "non-finite state",
+          # set by simulate's checks of every chunk's saved rows (not by the loops)
+          4: "collision", 5: "energy error"}
 
 
 class Coefficients(NamedTuple):

@@ -10,6 +10,7 @@ leaves every finished chunk and a checkpoint of the exact integrator state on di
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -61,7 +62,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
              t_end: float, dt: float, method="midpoint", force: Force | None = None, save_every: int = 1,
              nu0: float = 0.0, tol: float = 1e-15, max_newton: int = 30, out: str | Path | None = None,
              resume: bool = False, chunk_steps: int | None = None, raise_on_failure: bool = False,
-             progress=None) -> Trajectory:
+             progress=None, collision_radius: float | None = None, energy_limit: float = 0.1) -> Trajectory:
     """Integrate the reduced (or, for the unreduced methods, the full) dynamics.
 
     Arguments
@@ -80,9 +81,20 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     out: netCDF file written chunk by chunk; resume: continue the run stored in ``out``.
     raise_on_failure: raise :class:`SimulationError` instead of returning a failed status.
     progress: a callable (done_steps, total_steps) called after each chunk.
+    collision_radius: a saved state with a mass this close to the centre (or r ≤ 0) stops the
+        run with status ``"collision"`` (default: 1e-3 of the smallest starting distance).
+    energy_limit: a saved state whose energy balance |E − E₀ − W| is off by more than this
+        fraction of the energy scale max(|E₀|, |V₀|) stops the run with status
+        ``"energy error"`` (the step does not resolve the motion; default 0.1 — a coarse but
+        stable symplectic run stays well inside it: discrete_routh at 24 steps per orbit of an
+        e = 0.4 Kepler ellipse is off by 0.084 of E, i.e. 0.04 of the scale — while a step that
+        jumps the dynamics (dt=10: E from −1 to +269) is stopped; ``inf``: off).
 
-    Returns a :class:`Trajectory`; a failed Newton solve or a singular metric stops the run
-    with its status, step, time and residual, keeping everything computed before.
+    Returns a :class:`Trajectory`; a failed Newton solve, a singular metric, a collision or an
+    energy error stops the run with its status, step, time and reason, keeping everything
+    computed before. ``resume=True`` checks that every argument that defines the run (x0,
+    xdot0, nu_dot0 or momentum, nu0, method, dt, save_every, tol, max_newton, force, the two
+    limits) is the stored one: only ``t_end`` may grow.
     """
     if not isinstance(model, Model):
         raise ModelError(f"simulate(model=...): expected a routhlab Model (got {type(model).__name__})")
@@ -96,23 +108,50 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
         raise ValueError(f"simulate(dt={dt!r}): dt must be > 0")
     if not (t_end >= 0 and math.isfinite(t_end)):
         raise ValueError(f"simulate(t_end={t_end!r}): t_end must be >= 0")
+    if isinstance(save_every, bool) or not float(save_every).is_integer() or int(save_every) < 1:
+        raise ValueError(f"simulate(save_every={save_every!r}): save_every must be a whole number >= 1")
     save_every = int(save_every)
-    if save_every < 1:
-        raise ValueError(f"simulate(save_every={save_every!r}): save_every must be >= 1")
+    if isinstance(max_newton, bool) or not float(max_newton).is_integer() or int(max_newton) < 1:
+        raise ValueError(f"simulate(max_newton={max_newton!r}): max_newton must be a whole number >= 1")
+    max_newton = int(max_newton)
+    tol = float(tol)
+    if not (tol > 0 and math.isfinite(tol)):
+        raise ValueError(f"simulate(tol={tol!r}): tol must be a finite number > 0")
+    nu0 = float(nu0)
+    if not math.isfinite(nu0):
+        raise ValueError(f"simulate(nu0={nu0!r}): nu0 (the true anomaly at t = 0) must be finite")
+    energy_limit = float(energy_limit)
+    if not energy_limit > 0:
+        raise ValueError(f"simulate(energy_limit={energy_limit!r}): energy_limit must be > 0 (inf: no check)")
     nsteps = int(round(t_end / dt))
     if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end):
         raise ValueError(f"simulate(t_end={t_end}, dt={dt}): t_end must be a whole number of steps "
                          f"(t_end/dt = {t_end / dt:.6g})")
-    if resume:
-        if out is None or not (Path(out).is_file() or Trajectory.parts_dir(out).is_dir()):
-            raise ValueError(f"simulate(resume=True): needs an existing out= file (got {out!r})")
-        return _resume(mech, m, Path(out), nsteps, save_every, tol, max_newton, force, chunk_steps, progress,
-                       raise_on_failure)
     x0 = _vec("x0", x0, n, model.coordinates)
     xd0 = _vec("xdot0", xdot0, n, model.coordinates)
     if (nu_dot0 is None) == (momentum is None):
         raise ValueError("simulate: give exactly one of nu_dot0= or momentum=")
+    given = ("nu_dot0", nu_dot0) if nu_dot0 is not None else ("momentum", momentum)
+    if not math.isfinite(float(given[1])):
+        raise ValueError(f"simulate({given[0]}={given[1]!r}): {given[0]} must be finite")
     mech.check_configuration("simulate(x0=...)", x0)
+    rad0 = np.empty(mech.kernels.NMASS)
+    mech.kernels.radii2(np.ascontiguousarray(x0), mech.P, rad0)
+    rad0 = np.sqrt(np.maximum(rad0, 0.0))
+    if collision_radius is None:
+        collision_radius = 1e-3 * float(rad0.min())
+    collision_radius = float(collision_radius)
+    if not (collision_radius >= 0 and collision_radius < rad0.min()):
+        raise ValueError(f"simulate(collision_radius={collision_radius!r}): must be >= 0 and below the smallest "
+                         f"starting distance of a mass from the centre ({rad0.min():.6g})")
+    definition = {"x0": x0.tolist(), "xdot0": xd0.tolist(), given[0]: float(given[1]), "nu0": nu0,
+                  "method": m.name, "dt": dt, "save_every": save_every, "tol": tol, "max_newton": max_newton,
+                  "collision_radius": collision_radius, "energy_limit": energy_limit}
+    if resume:
+        if out is None or not (Path(out).is_file() or Trajectory.parts_dir(out).is_dir()):
+            raise ValueError(f"simulate(resume=True): needs an existing out= file (got {out!r})")
+        with _locked(out):
+            return _resume(mech, m, Path(out), nsteps, definition, force, chunk_steps, progress, raise_on_failure)
     y0 = np.empty(n)
     if nu_dot0 is not None:   # p by eq. (47), in the kernel simulate_ensemble uses (bitwise the same runs)
         p, _ = mech.kernels.reduced_initial(x0, xd0, mech.P, float(nu_dot0), 0.0, True, y0)
@@ -121,11 +160,26 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     p = float(p)
     red = mech.reduce(p)
     nud0 = red.nu_dot(x0, xd0)
+    e0 = red.energy(x0, xd0) if math.isfinite(p) else math.nan
+    if not (math.isfinite(p) and math.isfinite(nud0) and math.isfinite(e0)):
+        raise ValueError(f"simulate({given[0]}={given[1]!r}): the initial state has momentum p={p:.6g}, "
+                         f"nu_dot0={nud0:.6g}, energy {e0:.6g} — not finite; give a momentum or rate of the "
+                         "size of the orbit's (p ≈ M r² ω)")
     meta = dict(model=model, method=m, dt=dt, p=p, save_every=save_every, nsteps=nsteps, tol=tol,
-                max_newton=max_newton, force=force)
-    if out is not None:     # a fresh run: no parts of an older one
+                max_newton=max_newton, force=force, definition=definition,
+                energy_scale=max(abs(e0), abs(mech.potential(np.insert(x0, 1, 0.0)))), start_radius=float(rad0.min()))
+    if out is None:
+        return _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, None, chunk_steps,
+                      progress, raise_on_failure)
+    with _locked(out):
         import shutil
-        shutil.rmtree(Trajectory.parts_dir(out), ignore_errors=True)
+        shutil.rmtree(Trajectory.parts_dir(out), ignore_errors=True)     # a fresh run: no parts of an older one
+        return _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, out, chunk_steps,
+                      progress, raise_on_failure)
+
+
+def _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, out, chunk_steps, progress,
+           raise_on_failure):
     if m.kind == "reference":
         from .reference import integrate_reference
 
@@ -150,8 +204,8 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
     k = kernels_for(mech, meta["force"])
     n = mech.model.n
     nsteps, save_every, dt = meta["nsteps"], meta["save_every"], meta["dt"]
-    if chunk_steps is None:
-        chunk_steps = nsteps if out is None else max(save_every, (200_000 // save_every) * save_every)
+    if chunk_steps is None:     # chunks also without a file: the checks of the saved rows stop a bad run early
+        chunk_steps = max(save_every, (200_000 // save_every) * save_every)
     chunk_steps = max(save_every, (int(chunk_steps) // save_every) * save_every)
     pieces = [] if previous is None else [previous]
     integrate = m.entry(k, forced=meta["force"] is not None)
@@ -161,7 +215,7 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
     nx = n if m.kind == "reduced" else n + 1
     xk, yk = ("x", "y") if m.kind == "reduced" else ("q", "pi")
     nu = state.get("nu", np.zeros(1))
-    status, fail_step, residual = 0, None, 0.0
+    status, fail_step, residual, reason = 0, None, 0.0, ""
     first = previous is None
     fresh_file = previous is None       # a fresh run writes the run file itself after its first chunk
     while done < nsteps or first:
@@ -174,10 +228,24 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
         chunk = {xk: X[:written], yk: Y[:written], "work": W[:written]}
         if m.kind == "reduced":
             chunk["nu"] = NU[:written]
-        chunk["time"] = (done // save_every + np.arange(written)) * (save_every * dt)
+        # row j of the chunk is step done + j·save_every (a resumed run may start off the first run's grid)
+        chunk["time"] = (done + save_every * np.arange(written)) * dt
+        if st == 0 and done + steps == nsteps and steps % save_every:
+            # the run's last state is always a row (t_end), also when nsteps is not a multiple of save_every
+            chunk = {key: np.concatenate([v, [state[key if key != "work" else "acc"][0]]
+                                          if np.ndim(v) == 1 else state[key][None, :]])
+                     if key != "time" else np.append(v, nsteps * dt) for key, v in chunk.items()}
         if not first:  # row 0 of a chunk repeats the last saved state
             chunk = {key: v[1:] for key, v in chunk.items()}
         piece = Trajectory.derive(mech, meta, chunk)
+        bad = _check_rows(mech, meta, piece)
+        if bad is not None:         # a collision or an energy error: keep the rows before it, stop there
+            j, status, reason = bad
+            piece = _cut(piece, j)
+            fail_step = int(round(float(chunk["time"][j]) / dt))
+            done = fail_step
+            pieces.append(piece)
+            break
         pieces.append(piece)
         first = False
         if st != 0:
@@ -197,8 +265,10 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
             progress(done, nsteps)
         if steps == 0:
             break
+    if status == 1:
+        status, reason = _explain_newton_failure(mech, m, meta, state)
     traj = _traj(mech, m, meta, pieces, done, {key: np.array(v, copy=True) for key, v in state.items()}, status,
-                 fail_step, residual)
+                 fail_step, residual, reason=reason)
     if out is not None:
         traj.write_merged(out, parts)
     if status != 0 and raise_on_failure:
@@ -206,7 +276,108 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
     return traj
 
 
-def _traj(mech, m, meta, pieces, done, checkpoint, status, fail_step, residual, partial=False) -> Trajectory:
+def _cut(piece: dict, j: int) -> dict:
+    """The first j rows of a derived piece."""
+    out = {key: (v[:j] if key != "rows" else {r: a[:j] for r, a in v.items()}) for key, v in piece.items()}
+    return out
+
+
+def _check_rows(mech, meta, piece):
+    """(row, status, reason) of the first saved row with a mass at the centre (or r ≤ 0: the chart
+    ends there), or with an energy balance off by more than energy_limit; None if all are fine."""
+    X = piece["x"]
+    if not len(X):
+        return None
+    d = meta.get("definition", {})
+    rc = d.get("collision_radius", 0.0)
+    bad = np.zeros(len(X), dtype=bool)
+    body = {}
+    k = mech.kernels
+    extent = mech.model.extent
+    near = np.nonzero((X[:, 0] <= rc + extent) | ~np.isfinite(X[:, 0]))[0]     # only these can have a mass near 0
+    out = np.empty(k.NMASS)
+    for i in near:
+        if not X[i, 0] > 0:
+            bad[i], body[i] = True, ("the reference point", float(X[i, 0]))
+            continue
+        k.radii2(np.ascontiguousarray(X[i]), mech.P, out)
+        j = int(np.argmin(out))
+        if out[j] <= rc * rc:
+            bad[i], body[i] = True, (mech.model.masses[j].name or f"mass {j}", float(np.sqrt(max(out[j], 0.0))))
+    limit = d.get("energy_limit", math.inf)
+    scale = meta.get("energy_scale")
+    e_bad = np.zeros(len(X), dtype=bool)
+    if math.isfinite(limit) and scale:
+        E, W = piece["energy"], piece["work"]
+        e0 = meta.setdefault("energy_start", float(E[0] - W[0]))
+        err = np.abs(E - W - e0) / scale
+        e_bad = ~(err <= limit)
+    first_c = int(np.argmax(bad)) if bad.any() else None
+    first_e = int(np.argmax(e_bad)) if e_bad.any() else None
+    if first_c is None and first_e is None:
+        return None
+    if first_c is not None and (first_e is None or first_c <= first_e):
+        who, r = body[first_c]
+        what = f"r = {r:.3g} ≤ 0 (the chart's r > 0 ends)" if who == "the reference point" else \
+            f"{who} at {r:.3g} from the centre (collision_radius {rc:.3g})"
+        return first_c, 4, (f"{what}; the motion passes through or into the centre of attraction, which the "
+                            "model cannot continue")
+    err = float(np.abs(piece["energy"][first_e] - piece["work"][first_e] - meta["energy_start"]) / scale)
+    cond = _scaled_condition(mech, meta, X[max(first_e - 1, 0)])         # at the last good row
+    if cond > SINGULAR_CONDITION:          # the energy broke down at a (nearly) singular chart: say that, not "reduce dt"
+        return first_e, 2, (f"the metric is nearly singular here (Jacobi-scaled condition number {cond:.2g}) and "
+                            f"the energy balance is off by {err:.3g} of the energy scale; "
+                            "massless links nearly collinear or a similar singular chart — regularise the model "
+                            "(hinge_mass, link_mass) or treat the configuration as locked (or reduce dt)")
+    near_centre = _near_centre(mech, meta, X[max(first_e - 1, 0)])
+    return first_e, 5, (f"|E − E₀ − W| = {err:.3g} of the energy scale "
+                        f"{scale:.3g} > energy_limit {limit:g}; the step dt={meta['dt']:g} does not resolve the motion "
+                        f"(reduce dt, or use a higher-order method; energy_limit=inf turns the check off){near_centre}")
+
+
+#: a failure (Newton, energy) where the unit-diagonal reduced metric has a larger condition number is
+#: reported as a singular chart: the physical hinged pair reaches it at |sin(α+β)| ≈ 0.06
+SINGULAR_CONDITION = 1e3
+
+
+def _scaled_condition(mech, meta, x) -> float:
+    """The condition number of the reduced metric h(x) scaled to a unit diagonal (D^-½ h D^-½):
+    ≈ 1/sin²(α+β) for the massless hinged pair; inf where h is singular or not finite."""
+    try:
+        G = mech.reduce(meta["p"]).metric(np.asarray(x, float))
+        d = 1.0 / np.sqrt(np.abs(np.diag(G)))
+        c = float(np.linalg.cond(G * d[:, None] * d[None, :]))
+        return c if math.isfinite(c) else math.inf
+    except Exception:       # an exactly singular or non-finite metric
+        return math.inf
+
+
+def _explain_newton_failure(mech, m, meta, state):
+    """A Newton failure at a nearly singular metric is reported as what it is: the status
+    "singular metric" with the metric's (Jacobi-scaled) condition number and the remedy."""
+    x = state["x"] if m.kind == "reduced" else np.delete(np.asarray(state["q"], float), 1)
+    cond = _scaled_condition(mech, meta, x)
+    if cond > SINGULAR_CONDITION:
+        return 2, (f"the metric is nearly singular here (Jacobi-scaled condition number {cond:.2g}): massless "
+                   "links nearly collinear or a similar singular chart; regularise the model (hinge_mass, "
+                   "link_mass) or treat the configuration as locked (or reduce dt)")
+    near = _near_centre(mech, meta, x)
+    return 1, (f"Newton's iteration did not converge; reduce dt or use a higher-order method{near}" if near else "")
+
+
+def _near_centre(mech, meta, x) -> str:
+    """A phrase for a failure close to the centre of attraction ("" when every mass is at more than
+    half its starting distance)."""
+    out = np.empty(mech.kernels.NMASS)
+    mech.kernels.radii2(np.ascontiguousarray(x, dtype=float), mech.P, out)
+    r_near, r_start = float(np.sqrt(max(out.min(), 0.0))), meta.get("start_radius", math.inf)
+    if not r_near < 0.5 * r_start:
+        return ""
+    return (f" — a mass is at {r_near:.3g} from the centre (it started at {r_start:.3g}): a close approach or a "
+            "fall into the centre that the step cannot resolve")
+
+
+def _traj(mech, m, meta, pieces, done, checkpoint, status, fail_step, residual, partial=False, reason="") -> Trajectory:
     dt = meta["dt"]
     if partial:
         msg = (f"partial: {done} of {meta['nsteps']} steps done (t = {done * dt:.6g}); continue with "
@@ -214,25 +385,94 @@ def _traj(mech, m, meta, pieces, done, checkpoint, status, fail_step, residual, 
         return Trajectory.build(mech, m, meta, pieces, "partial", msg, done, checkpoint)
     if status == 0:
         msg = f"completed {done} steps (t = {done * dt:.6g})"
+    elif reason:
+        msg = f"{STATUS[status]} at step {fail_step}, t={fail_step * dt:.6g}: {reason}. Everything before is kept ({done} steps)."
     else:
         t = fail_step * dt
         hint = {1: "reduce dt or use a higher-order method",
-                2: "the metric is singular here (massless links collinear): regularise the model "
-                   "(hinge_mass, link_mass) or treat the configuration as locked",
+                2: ("the metric is singular here (massless links collinear): regularise the model "
+                    "(hinge_mass, link_mass) or treat the configuration as locked"),
                 3: "the state became non-finite"}[status]
         msg = (f"{STATUS[status]} at step {fail_step}, t={t:.6g}, |residual|={residual:.1e}; {hint}. "
                f"Everything before is kept ({done} steps).")
     return Trajectory.build(mech, m, meta, pieces, STATUS[status], msg, done, checkpoint)
 
 
-def _resume(mech, m, path, nsteps, save_every, tol, max_newton, force, chunk_steps, progress, raise_on_failure):
-    prev = load_trajectory(path)
+class _locked:
+    """``<out>.lock`` held while a run writes ``out`` (a second writer is refused; a lock left by a
+    process that no longer runs — killed — is taken over), and stale temporary files of ``out``
+    removed."""
+
+    def __init__(self, out):
+        self.path = Path(str(out) + ".lock")
+        self.out = Path(out)
+
+    def __enter__(self):
+        import os
+        import socket
+        me = f"{os.getpid()} {socket.gethostname()}"
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+            except FileExistsError:
+                try:
+                    pid, host = self.path.read_text().split()
+                except (OSError, ValueError):
+                    pid, host = "0", ""
+                alive = True
+                if host == socket.gethostname():
+                    try:
+                        os.kill(int(pid), 0)
+                    except ProcessLookupError:
+                        alive = False
+                    except (PermissionError, ValueError):
+                        pass
+                if alive and pid != str(os.getpid()):
+                    raise ValueError(f"simulate(out={str(self.out)!r}): another run (process {pid} on {host or '?'}) "
+                                     f"is writing this file (lock {self.path}); wait for it, choose another out=, or "
+                                     "remove the lock if that process is gone")
+                self.path.unlink(missing_ok=True)       # left by a process that is gone
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(me)
+            break
+        for stale in self.out.parent.glob(self.out.name + ".*.tmp"):
+            stale.unlink(missing_ok=True)
+        return self
+
+    def __exit__(self, *exc):
+        self.path.unlink(missing_ok=True)
+        return False
+
+
+#: what a resumed run must share with the stored one (t_end may grow)
+_DEFINITION = ("x0", "xdot0", "nu_dot0", "momentum", "nu0", "method", "dt", "save_every", "tol", "max_newton",
+               "collision_radius", "energy_limit")
+
+
+def _resume(mech, m, path, nsteps, definition, force, chunk_steps, progress, raise_on_failure):
+    try:
+        prev = load_trajectory(path)
+    except Exception as exc:        # not a run file: random bytes, another program's netCDF, a cut file
+        raise ValueError(f"simulate(resume=True): cannot read {path} as a routhlab run file "
+                         f"({type(exc).__name__}: {exc}); start a new run without --resume") from None
     a = prev.attrs
+    if "model_key" not in a or "steps_done" not in a:
+        raise ValueError(f"simulate(resume=True): {path} is not a routhlab run file (no run attributes)")
     if a["model_key"] != mech.model.key:
         raise ValueError(f"simulate(resume=True): {path} holds a run of another model (key {a['model_key']})")
-    if a["method"] != m.name or float(a["dt"]) != prev.dt or int(a["save_every"]) != save_every:
-        raise ValueError(f"simulate(resume=True): {path} was run with method={a['method']}, dt={a['dt']}, "
-                         f"save_every={a['save_every']}; resume with the same settings")
+    if not prev.checkpoint:
+        raise ValueError(f"simulate(resume=True): {path} has no integrator checkpoint (a 'reference' run, or written "
+                         "by to_netcdf): it cannot continue; start a new run")
+    stored = json.loads(a["definition"]) if "definition" in a else \
+        {"method": a["method"], "dt": float(a["dt"]), "save_every": int(a["save_every"]), "tol": float(a["tol"])}
+    for key in _DEFINITION:
+        if key in stored or key in definition:
+            if stored.get(key) != definition.get(key):
+                raise ValueError(f"simulate(resume=True): {path} was run with {key}={stored.get(key)!r}, this call "
+                                 f"gives {key}={definition.get(key)!r}; a resumed run must be the same run (only "
+                                 "t_end may grow) — give the stored value or start a new run")
     from .forces import describe
     if a.get("force", "{}") != describe(force):
         raise ValueError(f"simulate(resume=True): {path} was run with force={a.get('force', '{}')}; "
@@ -240,11 +480,18 @@ def _resume(mech, m, path, nsteps, save_every, tol, max_newton, force, chunk_ste
     if prev.status not in ("ok", "partial"):
         raise ValueError(f"simulate(resume=True): the stored run ended with status {prev.status!r}; it cannot continue")
     done = int(a["steps_done"])
-    meta = dict(model=mech.model, method=m, dt=prev.dt, p=float(a["p"]), save_every=save_every, nsteps=nsteps,
-                tol=tol, max_newton=max_newton, force=force)
+    if done > nsteps:
+        raise ValueError(f"simulate(resume=True): {path} already holds {done} steps (t = {done * prev.dt:.6g}), beyond "
+                         f"this t_end = {nsteps * prev.dt:.6g}; give a t_end at or after the stored end")
+    meta = dict(model=mech.model, method=m, dt=prev.dt, p=float(a["p"]), save_every=definition["save_every"],
+                nsteps=nsteps, tol=definition["tol"], max_newton=definition["max_newton"], force=force,
+                definition=definition)
+    for key in ("energy_scale", "energy_start", "start_radius"):
+        if key in a:
+            meta[key] = float(a[key])
     state = {k: np.array(v, dtype=float) for k, v in prev.checkpoint.items()}
     state.setdefault("acc", np.zeros(1))
-    if done >= nsteps:
+    if done == nsteps:
         return prev
     piece = {"time": prev.time, "x": prev.x, "xdot": prev.xdot, "nu": prev.nu, "nu_dot": prev.nu_dot,
              "energy": prev.energy, "momentum": prev.momentum, "work": prev.work, "force": prev.force,

@@ -112,6 +112,11 @@ class Trajectory:
             "symplectic": int(method.symplectic), "tol": meta.get("tol", 0.0),
             "force": describe(meta.get("force")),
         }
+        if "definition" in meta:        # what a resumed run must repeat (simulate._DEFINITION)
+            attrs["definition"] = json.dumps(meta["definition"])
+        for key in ("energy_scale", "energy_start", "start_radius"):
+            if key in meta:
+                attrs[key] = float(meta[key])
         return cls(cat["time"], cat["x"], cat["xdot"], cat["nu"], cat["nu_dot"], cat["energy"], cat["momentum"],
                    status, message, method.name, meta["dt"], tuple(model.coordinates), attrs, checkpoint, rows,
                    cat["work"], cat["force"])
@@ -165,10 +170,13 @@ class Trajectory:
         arrays.update({f"checkpoint_{k}": np.atleast_1d(v) for k, v in self.checkpoint.items()})
         arrays["attrs"] = np.array(json.dumps({**self.attrs, "method": self.method, "coordinates": list(self.coordinates)},
                                               default=float))
+        from ..integrity import array_checksum
+        arrays["sha256"] = np.array(array_checksum(arrays))
         fd, tmp = tempfile.mkstemp(dir=d, suffix=".npz.tmp")
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez(f, **arrays)
+            _umask_mode(tmp)
             os.replace(tmp, d / f"part-{index:06d}.npz")
         finally:
             if os.path.exists(tmp):
@@ -188,22 +196,35 @@ class Trajectory:
 
 
 def _write(ds, path: Path) -> None:
+    from ..integrity import stamp
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".nc.tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, engine="scipy")
+        stamp(ds).to_netcdf(tmp, engine="scipy")
+        _umask_mode(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
 
 
+def _umask_mode(path) -> None:
+    """The permissions a plain open() would give (mkstemp makes 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
+
+
 def _read(path) -> Trajectory:
     import xarray as xr
 
+    from ..integrity import verify
+
     with xr.open_dataset(path, engine="scipy") as ds:
         ds = ds.load()
+    verify(ds, path)
     attrs = dict(ds.attrs)
     rows = {"time": ds["time"].values}
     if "state_y" in ds:
@@ -220,8 +241,18 @@ def _read(path) -> Trajectory:
 
 
 def _read_part(path) -> Trajectory:
-    with np.load(path) as z:
-        a = {k: z[k] for k in z.files}
+    from ..integrity import CorruptFileError, array_checksum
+
+    try:
+        with np.load(path) as z:
+            a = {k: z[k] for k in z.files}
+    except Exception as exc:        # a damaged zip (its own CRC), a cut file
+        raise CorruptFileError(f"{path}: cannot be read ({type(exc).__name__}: {exc}); the part is damaged — start "
+                               "the run again") from None
+    want = a.pop("sha256", None)
+    if want is not None and array_checksum(a) != str(want):
+        raise CorruptFileError(f"{path}: its contents do not match the checksum written with them; the part is "
+                               "damaged — start the run again")
     attrs = json.loads(str(a.pop("attrs")))
     rows = {k[len("rows_"):]: v for k, v in a.items() if k.startswith("rows_")}
     ck = {k[len("checkpoint_"):]: v for k, v in a.items() if k.startswith("checkpoint_")}

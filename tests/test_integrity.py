@@ -1,0 +1,94 @@
+"""Integrity of what routhlab writes and reads back (issue 17): damaged run files, parts and
+sweep chunks are refused or recomputed — never resumed or merged as data — and files follow the
+umask."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+
+import routhlab as rl
+from routhlab.analysis.sweep import SweepError, load_atlas, merge, sweep
+from routhlab.integrators import simulate
+from routhlab.integrators.trajectory import load_trajectory
+from routhlab.integrity import CorruptFileError
+
+PAPER = rl.models.hinged_pair(length=0.005, metric="paper")
+X0, XD0, ND = [1, 0, np.pi], [0, 0.3, -0.2], 1.0000375
+
+
+def _damage(path, rng, fraction=0.75, n=64):
+    """Random bytes in the data section (the last quarter) of a file, its size and header intact."""
+    b = bytearray(path.read_bytes())
+    at = int(len(b) * fraction)
+    b[at:at + n] = rng.integers(0, 256, min(n, len(b) - at), dtype=np.uint8).tobytes()
+    path.write_bytes(bytes(b))
+
+
+def test_a_damaged_run_file_is_refused_not_resumed(tmp_path, rng):
+    """Random bytes inside a partial run file were resumed "ok" with NaN in the data."""
+    f = tmp_path / "p.nc"
+    kw = dict(nu_dot0=ND, dt=0.01, method="midpoint", out=f)
+    simulate(rl.models.hinged_pair(length=0.005, metric="paper"), X0, XD0, t_end=0.5, **kw)
+    assert load_trajectory(f).ok
+    _damage(f, rng)
+    with pytest.raises(CorruptFileError, match=r"do not match the checksum"):
+        load_trajectory(f)
+    with pytest.raises(ValueError, match=r"cannot read .* as a routhlab run file .*CorruptFileError"):
+        simulate(PAPER, X0, XD0, t_end=1.0, resume=True, **kw)
+
+
+def test_a_damaged_part_is_refused(tmp_path, rng):
+    f = tmp_path / "q.nc"
+    from routhlab.integrators.trajectory import Trajectory
+    tr = simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=0.2, dt=0.01)
+    tr.write_part(f, 1)
+    (part,) = Trajectory.parts_dir(f).glob("part-*.npz")
+    _damage(part, rng, fraction=0.5)
+    with pytest.raises(CorruptFileError, match=r"damaged"):
+        load_trajectory(f)
+
+
+def test_a_damaged_sweep_chunk_is_recomputed_on_resume_and_refused_by_merge(tmp_path, rng):
+    """Random bytes in a sweep chunk with an intact header were merged, garbage up to 1e307 under ok."""
+    m = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+    grid = ["hinge_mass=0.05:0.1:4"]
+    out = tmp_path / "a.nc"
+    ref = sweep(m, grid, "equilibria", out, scheduler="serial", radius=1.0, chunk_size=2)
+    root = out.with_name(out.name + ".chunks")
+    chunks = sorted(root.glob("chunk-*.nc"))
+    assert len(chunks) == 2
+    _damage(chunks[0], rng)
+    definition = json.loads((root / "sweep.json").read_text())
+    with pytest.raises(SweepError, match=r"do not match the checksum"):
+        merge(root, definition, 4)
+    again = sweep(m, grid, "equilibria", out, scheduler="serial", radius=1.0, chunk_size=2, resume=True)
+    assert again.attrs["chunks_run"] == 1
+    np.testing.assert_array_equal(again["orbital_rate"].values, ref["orbital_rate"].values)
+
+
+def test_a_damaged_atlas_is_refused(tmp_path, rng):
+    m = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+    out = tmp_path / "b.nc"
+    sweep(m, ["hinge_mass=0.05:0.1:2"], "equilibria", out, scheduler="serial", radius=1.0)
+    load_atlas(out)
+    _damage(out, rng)
+    with pytest.raises(CorruptFileError, match=r"do not match the checksum"):
+        load_atlas(out)
+
+
+def test_files_follow_the_umask(tmp_path):
+    """report.html, .nc and .png were 0600 (mkstemp + rename); cache and results shared between users
+    could not be read."""
+    old = os.umask(0o022)
+    try:
+        f = tmp_path / "u.nc"
+        simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=0.05, dt=0.01, out=f)
+        assert f.stat().st_mode & 0o777 == 0o644
+        out = tmp_path / "s.nc"
+        sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ["hinge_mass=0.05:0.1:2"], "equilibria", out,
+              scheduler="serial", radius=1.0)
+        assert out.stat().st_mode & 0o777 == 0o644
+    finally:
+        os.umask(old)
