@@ -92,3 +92,45 @@ def test_files_follow_the_umask(tmp_path):
         assert out.stat().st_mode & 0o777 == 0o644
     finally:
         os.umask(old)
+
+
+def test_one_bad_grid_point_fails_alone(tmp_path):
+    """Issue 17: a grid point where the model cannot be built aborted the whole sweep (the model was
+    built outside the per-point error handling). It is recorded with its reason, the others computed."""
+    m = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+    ds = sweep(m, ["hinge_mass=-0.1,0.1"], "equilibria", tmp_path / "bad.nc", scheduler="serial", radius=1.0)
+    status = dict(zip(ds["param_hinge_mass"].values.tolist(), ds["status"].values.tolist()))
+    assert status[0.1] == "ok" and status[-0.1].startswith("error: ") and "hinge_mass" in status[-0.1]
+    assert int(ds["n_equilibria"].values[list(ds["param_hinge_mass"].values).index(0.1)]) > 0
+
+
+def test_cli_rejects_bent_counts_with_one_line(tmp_path):
+    """Issue 17: --samples -1, --members 0, --steps 0, --workers -1 (hung), --orbits -1 (returned ok),
+    normal-form --order 100 (no cap) were accepted."""
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    r = CliRunner()
+    cases = [["equilibria", "hinged-pair", "--radius", "1", "--samples", "-1"],
+             ["normal-form", "hinged-pair:metric=paper", "--radius", "1", "--equilibrium", "x3", "--order", "100"],
+             ["sweep", "hinged-pair", "--param", "hinge_mass=0.01:0.1:2", "--out", str(tmp_path / "a.nc"),
+              "--task", "ensemble", "--members", "0"],
+             ["sweep", "hinged-pair", "--param", "hinge_mass=0.01:0.1:2", "--out", str(tmp_path / "a.nc"),
+              "--task", "ensemble", "--orbits", "-1"],
+             ["sweep", "hinged-pair", "--param", "hinge_mass=0.01:0.1:2", "--out", str(tmp_path / "a.nc"),
+              "--workers", "-1"]]
+    for args in cases:
+        res = r.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+        assert "Invalid value for" in res.output and "Traceback" not in res.output, (args, res.output)
+
+
+def test_plot_of_a_bad_or_empty_file_is_one_line(tmp_path):
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    (tmp_path / "junk.nc").write_bytes(os.urandom(100))
+    (tmp_path / "empty.nc").write_bytes(b"")
+    for f in ("junk.nc", "empty.nc"):
+        res = CliRunner().invoke(app, ["plot", str(tmp_path / f)])
+        assert res.exit_code == 2 and "not a routhlab run or atlas file" in " ".join(res.output.split()), res.output

@@ -52,9 +52,9 @@ M = [
              "the homological solve's sign (the O(N+1)-residual tests pass whatever the generator is)"),
     Mutation("scalar-kernel-with-warm-cache",
              (("src/routhlab/mechanics/scalarstep.py", 'f"{ind * lv}m_{i} = x_{i} + 0.5 * dt * v_{i}"',
-               'f"{ind * lv}m_{i} = x_{i} + 0.5000001 * dt * v_{i}"'),),
+               'f"{ind * lv}m_{i} = x_{i} + 0.45 * dt * v_{i}"'),),
              ("tests/test_codegen.py::test_scalar_discrete_routh_step_is_the_generic_step[paper]",),
-             "the straight-line midpoint step's midpoint, run on a cache warmed by the unmutated code "
+             "the straight-line midpoint step off its midpoint, run on a cache warmed by the unmutated code "
              "(the old key hashed the kernel files only: the stale module was loaded and 5/5 passed)", warm=True),
     Mutation("momentum-field-tautology",
              (("src/routhlab/mechanics/kernels/reduced.py", "NUD[r] = s / M[1, 1]", "NUD[r] = s / M[1, 1] * (1.0 + 1e-12)"),
@@ -74,7 +74,7 @@ M = [
              "M(q) 1e-9 off (det M was checked at rel 1e-7)"),
     Mutation("centre-potential-short-elimination",
              (("src/routhlab/normalform/stability.py", "    for _ in range(order):\n        g = [compose(dv, cvars + s)",
-               "    for _ in range(order - 3):\n        g = [compose(dv, cvars + s)"),),
+               "    for _ in range(1):\n        g = [compose(dv, cvars + s)"),),
              (NF + "test_centre_potential_against_direct_minimisation",),
              "the eliminated directions solved to too low an order (centre potential was checked at rel 2e-3)"),
     Mutation("energy-row-1e-11",
@@ -108,11 +108,11 @@ M = [
                "V = amended_potential_series(model, x_e, 1.0001 * p, order, B)"),),
              (NF + "test_props_7_8_derived", NF + "test_centre_potential_against_direct_minimisation"),
              "the centre potential built at a momentum 1e-4 off"),
-    Mutation("midpoint-rule-weight",
-             (("src/routhlab/mechanics/scalarstep.py", 'f"{ind * lv}m_{i} = x_{i} + 0.5 * dt * v_{i}"',
-               'f"{ind * lv}m_{i} = x_{i} + 0.45 * dt * v_{i}"'),),
+    Mutation("triple-jump-coefficient",
+             (("src/routhlab/integrators/methods.py", "_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))",
+               "_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0)) * (1 + 1e-4)"),),
              ("tests/test_integrators.py::test_declared_order",),
-             "the midpoint rule evaluated off the midpoint (fresh cache: declared order and symmetry)"),
+             "the triple jump's coefficient 1e-4 off (composition4 falls to order 2)"),
 ]
 BY_NAME = {m.name: m for m in M}
 

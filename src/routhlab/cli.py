@@ -191,7 +191,7 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
                radius: float = typer.Option(None, "--radius", help="orbit radius of the base point"),
                momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
                lock: str = typer.Option(None, "--lock", help="at a singular chart, also analyse with this hinge locked"),
-               samples: int = typer.Option(3, "--samples", help="members shown per family"),
+               samples: int = typer.Option(3, "--samples", min=1, help="members shown per family"),
                as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
     """Every relative equilibrium with its spectrum and stability verdict."""
     import numpy as np
@@ -249,7 +249,7 @@ def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="buil
                  momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
                  equilibrium: str = typer.Option(..., "--equilibrium", help="family label (x1…x5 for the hinged pair)"),
                  index: int = typer.Option(0, "--index", help="which member when the label has several"),
-                 order: int = typer.Option(4, "--order", help="normalisation order N (≥ 2)"),
+                 order: int = typer.Option(4, "--order", min=2, max=10, help="normalisation order N (2 … 10; the work grows like the number of monomials of degree ≤ N in 2n variables)"),
                  as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
     """Birkhoff(–Gustavson) normal form at one relative equilibrium: Z, resonances, verdict."""
     from .equilibria import EquilibriumError, relative_equilibria
@@ -300,7 +300,7 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
               stop: float = typer.Option(..., "--to", help="end value"),
               radius: float = typer.Option(None, "--radius", help="orbit radius (default 1 unless --param radius)"),
               momentum: float = typer.Option(None, "--momentum", help="momentum instead of radius"),
-              steps: int = typer.Option(200, "--steps", help="nominal number of points"),
+              steps: int = typer.Option(200, "--steps", min=1, help="nominal number of points"),
               equilibrium: str = typer.Option(None, "--equilibrium", help="follow only this label"),
               out: Path = typer.Option(None, "--out", help="CSV file of every point"),
               as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
@@ -465,16 +465,31 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     if not run_file.is_file():
         _fail(f"plot: no such file {run_file}")
     import xarray as xr
-    with xr.open_dataset(run_file, engine="scipy") as probe:
-        kind = probe.attrs.get("routhlab_kind", "")
+    try:
+        with xr.open_dataset(run_file, engine="scipy") as probe:
+            kind = probe.attrs.get("routhlab_kind", "")
+    except Exception as exc:        # not netCDF, empty, cut
+        _fail(f"plot {run_file}: not a routhlab run or atlas file ({type(exc).__name__}: {exc})")
     if kind.startswith("atlas"):
         from .analysis import load_atlas
         from .analysis.plots import plot_any
         target = out or run_file.with_suffix(".png")
-        plot_any(load_atlas(run_file), target, label=label)
+        try:
+            atlas = load_atlas(run_file)
+        except ValueError as exc:
+            _fail(f"plot {run_file}: {exc}")
+        labels = json.loads(atlas.attrs.get("paper_labels", "[]"))
+        if kind == "atlas-equilibria" and labels and label not in labels:
+            _fail(f"plot --label {label}: not an equilibrium of this atlas; choose one of {', '.join(labels)}")
+        plot_any(atlas, target, label=label)
         Console().print(f"wrote {target}")
         return
-    tr = load_trajectory(run_file)
+    try:
+        tr = load_trajectory(run_file)
+    except (ValueError, KeyError) as exc:
+        _fail(f"plot {run_file}: not a routhlab run file ({type(exc).__name__}: {exc})")
+    if not len(tr.time):
+        _fail(f"plot {run_file}: the run holds no saved state")
     fig, axes = plt.subplots(len(tr.coordinates) + 3, 1, figsize=(8, 2.0 * (len(tr.coordinates) + 3)), sharex=True)
     for i, c in enumerate(tr.coordinates):
         axes[i].plot(tr.time, tr.x[:, i])
@@ -501,13 +516,13 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
           radius: float = typer.Option(None, "--radius", help="orbit radius (unless swept; default 1)"),
           momentum: float = typer.Option(None, "--momentum", help="momentum instead of a radius"),
           scheduler: str = typer.Option(None, "--scheduler", help="tcp://HOST:PORT of a Dask cluster, or 'serial'"),
-          workers: int = typer.Option(None, "--workers", help="LocalCluster worker processes (default: cores)"),
+          workers: int = typer.Option(None, "--workers", min=1, help="LocalCluster worker processes (default: cores)"),
           chunk_size: int = typer.Option(None, "--chunk-size", help="grid points per chunk"),
           resume: bool = typer.Option(False, "--resume", help="skip the chunks already written"),
           mode: str = typer.Option("continuation", "--mode", help="equilibria: continuation | full"),
           equilibrium: str = typer.Option(DEFAULT_EQUILIBRIUM, "--equilibrium", help="ensemble: the equilibrium perturbed"),
-          members: int = typer.Option(64, "--members", help="ensemble: perturbations per grid point"),
-          orbits: float = typer.Option(100, "--orbits", help="ensemble: orbits integrated"),
+          members: int = typer.Option(64, "--members", min=1, help="ensemble: perturbations per grid point"),
+          orbits: float = typer.Option(100, "--orbits", min=0.0, help="ensemble: orbits integrated"),
           amplitude: float = typer.Option(1e-3, "--amplitude", help="ensemble: perturbation size (scaled)"),
           method: str = typer.Option("midpoint", "--method", help="ensemble: integrator"),
           seed: int = typer.Option(0, "--seed", help="ensemble: random seed")):
@@ -570,7 +585,7 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
 def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
             out: Path = typer.Option(..., "--out", help="directory for report.md, analysis.json and figures"),
             radius: float = typer.Option(1.0, "--radius"),
-            orbits: float = typer.Option(2.0, "--orbits", help="length of each simulation near a stable equilibrium")):
+            orbits: float = typer.Option(2.0, "--orbits", min=0.0, help="length of each simulation near a stable equilibrium")):
     """The paper's study for any model: equilibria, verdicts, simulations near the stable ones."""
     from .equilibria import EquilibriumError
     from .report import analyze as run

@@ -35,6 +35,11 @@ def build_model(spec: dict, point: dict):
     return BUILDERS[spec["builder"]](**{k: v for k, v in kwargs.items() if k in sig})
 
 
+def _size(spec: dict) -> int:
+    """The number of reduced coordinates of the sweep's model (its base parameters)."""
+    return build_model(spec, {}).n
+
+
 def _problem(point: dict, opts: dict):
     if "radius" in point:
         return "radius", float(point["radius"])
@@ -87,11 +92,11 @@ def equilibria_chunk(spec: dict, points: list[dict], opts: dict) -> dict:
     refresh = int(opts.get("refresh", 32))
     mode = opts.get("mode", "continuation")
     for k, pt in enumerate(points):
-        model = build_model(spec, pt)
-        n = model.n
         problem, value = _problem(pt, opts)
         eqs, status = None, "ok"
         try:
+            model = build_model(spec, pt)       # a point where the model cannot be built fails alone
+            n = model.n
             if mode == "continuation" and prev and k % refresh:
                 eqs = _continue(model, problem, value, prev)
             if eqs is None:
@@ -100,11 +105,11 @@ def equilibria_chunk(spec: dict, points: list[dict], opts: dict) -> dict:
                 eqs = list(found)
         except (EquilibriumError, ModelError, ValueError) as exc:
             eqs, status = [], f"error: {exc}"[:200]
-        recs = [_record(e, n) for e in eqs][:MAX_EQ]
+        recs = [_record(e, model.n) for e in eqs][:MAX_EQ]
         rows.append((recs, status))
         prev = recs if recs and status == "ok" else None
     K = len(points)
-    n = n or 1
+    n = n or _size(spec)
     out = {
         "n_equilibria": np.array([len(r) for r, _ in rows], np.int16),
         "status": np.array([s for _, s in rows], dtype=object),
@@ -168,13 +173,13 @@ def ensemble_chunk(spec: dict, points: list[dict], opts: dict) -> dict:
     summary = {"x_e": [], "status": []}
     n = None
     for i, pt in enumerate(points):
-        model = build_model(spec, pt)
-        n = model.n
         problem, value = _problem(pt, opts)
         try:
+            model = build_model(spec, pt)       # a point where the model cannot be built fails alone
+            n = model.n
             eqs = relative_equilibria(model, starts=int(opts.get("starts", 16)), samples=1, **{problem: value})
         except (EquilibriumError, ModelError, ValueError) as exc:
-            summary["x_e"].append(np.full(n, np.nan))
+            summary["x_e"].append(np.full(n if n is not None else _size(spec), np.nan))
             summary["status"].append(f"error: {exc}"[:200])
             continue
         cand = [e for e in eqs if e.family == label]
