@@ -194,7 +194,8 @@ def _generic_step(mech, method, state, p, dt):
     m = get_method(method)
     zero = forces.feedback(np.zeros((n, n)))
     x, y, nu, work = state
-    st, step, res, rows = m.entry(mech.kernels)(m.coefficients, x, y, nu, np.zeros(1), mech.P, p, 0, dt, 1, 1,
+    # the forced entry (a mutation run found the unforced one here: it takes the scalar kernel itself)
+    st, step, res, rows = m.entry(mech.kernels, forced=True)(m.coefficients, x, y, nu, np.zeros(1), mech.P, p, 0, dt, 1, 1,
                                                 np.empty((2, n)), np.empty((2, n)), np.empty(2), np.empty(2), 1e-15, 30,
                                                 work, zero.data(1))
     return st, step, res
@@ -231,7 +232,10 @@ def test_scalar_discrete_routh_step_is_the_generic_step(which):
         sd = _generic_step(mech, "midpoint", d, p, 1e-2)
         assert sc[0] == sd[0] == 0 and 1 <= sc[1] <= 6
     for u, w in list(zip(a, b)) + list(zip(c, d)):
-        assert np.max(np.abs(u - w)) <= 1e-9 * max(np.max(np.abs(w)), 1e-300)   # rounding (no pivoting)
+        # rounding (no pivoting), component by component: the shape angles and rates are 1e-2 … 1e-5 of r
+        # and y_r, so a bound on the largest component alone let a midpoint evaluated at 0.45·dt pass
+        # (measured ≤ 2.2e-10: the two codes stop Newton at different iterates inside tol)
+        assert np.max(np.abs(u - w) / (np.abs(w) + 1e-300)) <= 1e-9, np.max(np.abs(u - w) / (np.abs(w) + 1e-300))
     # the terms at one point (Gauss–Legendre stages): scalar kernel = generic (momentum, R_x,
     # the sizes of their terms, ν rate)
     rng = np.random.default_rng(5)

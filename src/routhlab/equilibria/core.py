@@ -318,11 +318,20 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
         raise ModelError(f"relative_equilibria(model=...): expected a routhlab Model (got {type(model).__name__})")
     if (radius is None) == (momentum is None):
         raise ValueError("relative_equilibria: give exactly one of radius=R or momentum=p")
+    for name, v, lo in (("starts", starts, 1), ("samples", samples, 0)):
+        if isinstance(v, bool) or not float(v).is_integer() or int(v) < lo:
+            raise ValueError(f"relative_equilibria({name}={v!r}): {name} must be a whole number >= {lo}")
+    starts, samples = int(starts), int(samples)
     mech = mechanics(model)
     if lock is not None:
         model.lock_angle(lock)
     if radius is not None:
         R = _real("radius", radius)
+        if not R < 1e100 * max(model.extent, 1.0):
+            raise EquilibriumError(
+                f"relative_equilibria(radius={radius!r}): the radius is {R / max(model.extent, 1.0):.3g} times the "
+                "model's extent (or unit length); beyond 1e100 the orbital terms (r³) overflow — use a smaller radius (the "
+                "dynamics depend on extent/radius only through tidal terms that vanish far below rounding anyway)")
         if not R > model.extent:
             raise EquilibriumError(
                 f"relative_equilibria(radius={radius!r}): no circular orbit exists at this radius: it is inside the "

@@ -120,6 +120,10 @@ class Mechanics:
         in the ConfigurationError raised otherwise."""
         if not x[0] > 0:
             raise ConfigurationError(f"{fn}: the orbit radius r must be > 0 (got r={float(x[0])!r})")
+        if not x[0] < 1e100 * max(self.model.extent, 1.0):
+            raise ConfigurationError(f"{fn}: the orbit radius r={float(x[0])!r} is too large to compute with (r², r³ "
+                                     "overflow beyond ~1e100 times the model's size); use a radius of the orbit's "
+                                     "order in the model's units")
         rad2 = np.empty(self.kernels.NMASS)
         self.kernels.radii2(x, self.P, rad2)
         scale = x[0] ** 2 + self.model.extent ** 2

@@ -230,6 +230,14 @@ class Model:
                 raise ModelError(f"Model(coordinates): {c!r} is not a valid coordinate name")
         if not self.masses:
             raise ModelError("Model(masses) must hold at least one PointMass")
+        # sizes whose products (m l² r², μ m / r, ...) stay finite in double precision
+        for what, v in ([(f"mass of {pm.name or i}", pm.mass) for i, pm in enumerate(self.masses)]
+                        + [(f"length in the path of {pm.name or i}", s.length) for i, pm in enumerate(self.masses)
+                           for s in pm.path] + [("mu", self.mu)]):
+            if not (1e-100 <= abs(float(v)) <= 1e100):
+                raise ModelError(f"Model: the {what} is {float(v):g}, outside 1e-100 … 1e100 where products of "
+                                 "masses, lengths and μ overflow or underflow; use units in which they are of "
+                                 "order one (Model.scaled gives the paper's nondimensional form)")
         angle_coords = set(coords[1:])
 
         def check_angle(angle: Angle, where: str) -> None:

@@ -83,9 +83,14 @@ def model_from_dict(data: dict, source: str = "<dict>") -> Model:
                 raise ModelFileError(f"{source}: builder.name must be one of {sorted(BUILDERS)} (got {name!r})")
             fn = BUILDERS[name]
             params = inspect.signature(fn).parameters
-            for key in opts:
+            for key, value in opts.items():
                 if key not in params:
                     raise ModelFileError(f"{source}: unknown key builder.{key} for {name}; expected one of {sorted(params)}")
+                default = params[key].default
+                numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+                if numeric and isinstance(value, str):
+                    raise ModelFileError(f"{source}: builder.{key} = {value!r} is text; a number is written without "
+                                         f"quotes ({key} = {value})")
             return fn(**opts)
         for key in ("coordinates", "masses"):
             if key not in data:
@@ -141,7 +146,12 @@ def load_model(path: str | Path) -> Model:
     if not p.is_file():
         raise ModelFileError(f"load_model(path={str(path)!r}): no such file")
     try:
-        data = tomllib.loads(p.read_text())
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ModelFileError(f"{p}: not a text file in UTF-8 ({exc.reason} at byte {exc.start}); a model file is "
+                             "TOML text (see examples/*.toml)") from None
     except tomllib.TOMLDecodeError as exc:
         raise ModelFileError(f"{p}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ModelFileError(f"{p}: cannot be read ({exc.strerror})") from None
     return model_from_dict(data, str(p))
