@@ -4,13 +4,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-# One kernel cache for the whole suite, shared by its workers and kept between runs:
-# $ROUTHLAB_TEST_CACHE, else .cache/test-kernels in the checkout (ignored by git). It is sound to
-# keep because the cache key hashes every source file and library version the generated module
-# depends on, and each module is checked against its checksum before use (mechanics/codegen.py);
-# tests/test_codegen.py::test_a_fresh_cache_derives_and_compiles_from_scratch runs one model from
-# an empty private cache, so code generation itself is exercised on every run.
-_CACHE = os.environ.get("ROUTHLAB_TEST_CACHE") or str(Path(__file__).resolve().parents[1] / ".cache" / "test-kernels")
+# One kernel cache for the whole suite, shared by its workers and kept between runs and between
+# clones: $ROUTHLAB_TEST_CACHE, else $XDG_CACHE_HOME/routhlab/test-kernels (~/.cache/...), apart
+# from the cache of routhlab's users. It is sound to keep because the cache key hashes every source
+# file and library version the generated module depends on, and each module is checked against
+# its checksum before use (mechanics/codegen.py); test_codegen.py::
+# test_a_fresh_cache_derives_and_compiles_from_scratch runs one model from an empty private cache,
+# so code generation itself is exercised on every run.
+_CACHE = os.environ.get("ROUTHLAB_TEST_CACHE") or str(
+    Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "routhlab" / "test-kernels")
 Path(_CACHE).mkdir(parents=True, exist_ok=True)
 os.environ["ROUTHLAB_CACHE"] = _CACHE
 

@@ -120,6 +120,13 @@ def test_killed_worker_loses_nothing(tmp_path):
         os.kill(pids[0], 0)
     assert sorted(ds["point"].values.tolist()) == list(range(24))
     same(ref, ds)
+    # a chunk's temporary file is gone once the sweep is back: removed at its end, or — when a duplicate
+    # run of a chunk on the killed worker's replacement was cut off by the cluster's shutdown (seen
+    # under load) — at the start of the next sweep on this output
+    if list(root.glob("*.tmp")):
+        again = sweep(m, grid, "equilibria", tmp_path / "atlas.nc", scheduler="serial", radius=1.0, mode="full",
+                      starts=64, chunk_size=2, resume=True)
+        assert again.attrs["chunks_run"] == 0
     assert not list(root.glob("*.tmp"))
 
 

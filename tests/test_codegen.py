@@ -19,7 +19,9 @@ def test_kernels_are_cached_on_disk_and_reused_without_sympy(cache_root):
     mech = rl.mechanics(model)
     kdir = Path(cache_root) / "kernels"
     assert cache_dir() == Path(cache_root)
-    files = list(kdir.glob(f"routhlab_kernels_{model.structure_key}*.py"))
+    from routhlab.mechanics.codegen import _module_key
+    # the cache is kept between runs: modules of older sources of this structure may sit beside it
+    files = list(kdir.glob(f"routhlab_kernels_{_module_key(model).replace('-', '_')}.py"))
     assert len(files) == 1
     assert not list(kdir.glob("*.tmp"))
     assert list((kdir / "__pycache__").glob(f"{files[0].stem}*.nbi")), "numba machine-code cache missing"

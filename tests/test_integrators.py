@@ -54,19 +54,29 @@ def reference(name):
     return _REF[name]
 
 
+# |ν(T) − ν(0) − ∫ν̇ (trapezoid over saved rows)| / ∫ν̇ at the finest step of each ORDER_PLAN entry:
+# measured ≤ 8.6e-6 (the trapezoid rule on the saved rows, midpoint on hinge_mass); a 0.1 % ν update: 1e-3
+NU_QUADRATURE_BOUND = 3e-5
+
+
 @pytest.mark.parametrize("problem, method, dts", ORDER_PLAN)
 def test_declared_order(problem, method, dts):
     m, x0, xd0, nd = PROBLEMS[problem]
     ref = reference(problem)
-    # the reconstructed true anomaly and its rate too (a wrong ν update survived a mutation run: issue 18)
-    zr = np.concatenate([ref.x[-1], ref.xdot[-1], [ref.nu[-1], ref.nu_dot[-1]]])
+    zr = np.concatenate([ref.x[-1], ref.xdot[-1]])
     errs = []
     for dt in dts:
         tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=T, dt=dt, method=method)
         assert tr.ok, tr.message
-        errs.append(np.max(np.abs(np.concatenate([tr.x[-1], tr.xdot[-1], [tr.nu[-1], tr.nu_dot[-1]]]) - zr)))
+        errs.append(np.max(np.abs(np.concatenate([tr.x[-1], tr.xdot[-1]]) - zr)))
+    order = get_method(method).order
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
-    assert abs(slope - get_method(method).order) <= 0.15, (errs, slope)
+    assert abs(slope - order) <= 0.15, (errs, slope)
+    # the reconstructed true anomaly is the quadrature of its rate (a ν update 0.1 % off hid behind the
+    # larger x error of the first-order scheme: a mutation run, issue 18): ν(T) − ν(0) against the
+    # trapezoidal rule over every saved ν̇ of the finest run, to O(dt²) of the rate's variation
+    quad = np.trapezoid(tr.nu_dot, tr.time)
+    assert abs(tr.nu[-1] - tr.nu[0] - quad) <= NU_QUADRATURE_BOUND * abs(quad), (tr.nu[-1] - tr.nu[0], quad)
 
 
 def _one_step(mech, method, z, p, dt):

@@ -134,3 +134,29 @@ def test_plot_of_a_bad_or_empty_file_is_one_line(tmp_path):
     for f in ("junk.nc", "empty.nc"):
         res = CliRunner().invoke(app, ["plot", str(tmp_path / f)])
         assert res.exit_code == 2 and "not a routhlab run or atlas file" in " ".join(res.output.split()), res.output
+
+
+def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path):
+    """Issue 17: a sweep of 10⁹ points took 7 GB in 30 s; an unanswering --scheduler hung; two sweeps
+    with the same --out deleted each other's chunks."""
+    import socket
+    import subprocess
+    import sys
+    m = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+    with pytest.raises(SweepError, match=r"1000000000 values; a sweep holds at most 1000000"):
+        sweep(m, ["hinge_mass=0.01:0.1:1000000000"], "equilibria", tmp_path / "a.nc", scheduler="serial")
+    with pytest.raises(SweepError, match=r"the grid has 2000000 points \(1000 × 2000\)"):
+        sweep(m, ["hinge_mass=0.01:0.1:1000", "length=0.001:0.01:2000"], "equilibria", tmp_path / "a.nc")
+    with pytest.raises(SweepError, match=r"no Dask scheduler answers there"):
+        sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc", scheduler="tcp://127.0.0.1:9", radius=1.0)
+    holder = subprocess.Popen([sys.executable, "-c", "import time; print('up', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        holder.stdout.readline()
+        (tmp_path / "c.nc.lock").write_text(f"{holder.pid} {socket.gethostname()}")
+        with pytest.raises(ValueError, match=rf"sweep\(out=.*another run \(process {holder.pid}"):
+            sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "c.nc", scheduler="serial", radius=1.0)
+    finally:
+        holder.kill()
+        holder.wait()
+

@@ -4,7 +4,6 @@ reference, the plan's file, and every bad request a clear error."""
 
 import json
 import math
-import warnings
 
 import numpy as np
 import pytest

@@ -417,7 +417,10 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         except (ModelError, ValueError) as exc:
             _fail(str(exc))
         except KeyboardInterrupt:
-            con.print(f"interrupted: {out} holds every finished chunk; continue with --resume")
+            if Path(out).is_file():
+                con.print(f"interrupted: {out} holds every finished chunk; continue with --resume")
+            else:
+                con.print(f"interrupted before the first chunk was finished: nothing was written to {out}")
             raise typer.Exit(130)
     e = traj.energy
     forced = traj.force is not None and len(e)

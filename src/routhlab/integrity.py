@@ -3,6 +3,8 @@ and atlases): a SHA-256 over every variable (name, shape, values) and every attr
 the attribute ``sha256`` and verified before the data are used — a damaged or edited file is
 refused with :class:`CorruptFileError` instead of being resumed or merged as if it were data.
 
+:class:`output_lock` keeps a second writer off a file being written (``<out>.lock``).
+
 Values are hashed in a form that survives the round trip through netCDF-3 (integers as int64,
 floats as float64, text as UTF-8), so the checksum of what was written equals that of what is
 read. Files without the attribute (written by older versions) are accepted unverified.
@@ -11,10 +13,11 @@ read. Files without the attribute (written by older versions) are accepted unver
 from __future__ import annotations
 
 import hashlib
+from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum"]
+__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum", "output_lock"]
 
 KEY = "sha256"
 
@@ -78,3 +81,52 @@ def verify(ds, path) -> None:
         raise CorruptFileError(f"{path}: its contents do not match the checksum written with them (the file was "
                                "damaged or edited after it was written); it is not used — recompute it (a sweep "
                                "chunk is recomputed by --resume; a run file: start the run again)")
+
+
+class output_lock:
+    """``<out>.lock`` held while a run writes ``out`` (a second writer is refused; a lock left by a
+    process that no longer runs — killed — is taken over), and stale temporary files of ``out``
+    removed."""
+
+    def __init__(self, out, who: str = "simulate"):
+        self.path = Path(str(out) + ".lock")
+        self.out = Path(out)
+        self.who = who
+
+    def __enter__(self):
+        import os
+        import socket
+        me = f"{os.getpid()} {socket.gethostname()}"
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
+            except FileExistsError:
+                try:
+                    pid, host = self.path.read_text().split()
+                except (OSError, ValueError):
+                    pid, host = "0", ""
+                alive = True
+                if host == socket.gethostname():
+                    try:
+                        os.kill(int(pid), 0)
+                    except ProcessLookupError:
+                        alive = False
+                    except (PermissionError, ValueError):
+                        pass
+                if alive and pid != str(os.getpid()):
+                    raise ValueError(f"{self.who}(out={str(self.out)!r}): another run (process {pid} on {host or '?'}) "
+                                     f"is writing this file (lock {self.path}); wait for it, choose another out=, or "
+                                     "remove the lock if that process is gone")
+                self.path.unlink(missing_ok=True)       # left by a process that is gone
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(me)
+            break
+        for stale in self.out.parent.glob(self.out.name + ".*.tmp"):
+            stale.unlink(missing_ok=True)
+        return self
+
+    def __exit__(self, *exc):
+        self.path.unlink(missing_ok=True)
+        return False

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..integrity import CorruptFileError, stamp, verify
+from ..integrity import CorruptFileError, output_lock, stamp, verify
 from ..model import Model
 from ..model.builders import BUILDERS, builder_of
 from ..paper import LABELS
@@ -56,8 +56,11 @@ class Param:
                 if len(parts) not in (3, 4):
                     raise ValueError
                 a, b, c = float(parts[0]), float(parts[1]), int(parts[2])
-                if c < 1:
+                if c < 1 or not (math.isfinite(a) and math.isfinite(b)):
                     raise ValueError
+                if c > MAX_POINTS:
+                    raise SweepError(f"--param {text!r}: {c} values; a sweep holds at most {MAX_POINTS} grid points "
+                                     "(each a solve of its own) — split it into several sweeps")
                 if len(parts) == 4 and parts[3] == "log":
                     if a <= 0 or b <= 0:
                         raise SweepError(f"--param {text!r}: a log grid needs positive ends")
@@ -87,6 +90,10 @@ def _spec(model: Model) -> dict:
             return v
         return float(v)
     return {"builder": model.name, "parameters": {k: plain(v) for k, v in dict(model.parameters).items()}}
+
+
+#: the largest grid a sweep takes (10⁹ points took 7 GB in 30 s before any work)
+MAX_POINTS = 1_000_000
 
 
 def grid_points(params: list[Param]) -> list[dict]:
@@ -167,6 +174,14 @@ def _complete(path: Path, sweep_id: str) -> bool:
 def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atlas.nc", *,
           chunk_size: int | None = None, scheduler: str | None = None, workers: int | None = None,
           resume: bool = False, progress=None, **options):
+    with output_lock(out, "sweep"):     # one sweep per --out: a second is refused (two used to delete each other's chunks)
+        return _sweep(model, params, task, out, chunk_size=chunk_size, scheduler=scheduler, workers=workers,
+                      resume=resume, progress=progress, **options)
+
+
+def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atlas.nc", *,
+           chunk_size: int | None = None, scheduler: str | None = None, workers: int | None = None,
+           resume: bool = False, progress=None, **options):
     """Run ``task`` over the grid of ``params`` (Param objects or ``NAME=START:STOP:COUNT``).
 
     Writes ``out`` (the merged atlas, netCDF) and its chunks in ``out`` + ``.chunks/``; returns
@@ -188,8 +203,13 @@ def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atl
     for p in params:
         if p.name not in allowed:
             raise SweepError(f"--param {p.name}: not a parameter of {model.name}; choose from {allowed}")
+    total = math.prod(len(p.values) for p in params)
+    if total > MAX_POINTS:
+        raise SweepError(f"sweep: the grid has {total} points ({' × '.join(str(len(p.values)) for p in params)}); at "
+                         f"most {MAX_POINTS} — about {total / 20:.3g} s of work at 50 ms a point; split the sweep")
+    if workers is not None and not (isinstance(workers, int) and workers >= 1):
+        raise SweepError(f"sweep(workers={workers!r}): must be a whole number >= 1")
     pts = grid_points(params)
-    total = len(pts)
     nworkers = workers or os.cpu_count() or 1
     if chunk_size is None:   # independent of the worker count, so that --resume elsewhere finds the same chunks
         chunk_size = max(1, min(200, math.ceil(total / 16))) if task == "equilibria" else 1
@@ -199,6 +219,8 @@ def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atl
     out = Path(out)
     root = Path(str(out) + ".chunks")
     root.mkdir(parents=True, exist_ok=True)
+    for f in root.glob("*.tmp"):        # left by a writer killed mid-chunk (this sweep holds the output lock)
+        f.unlink(missing_ok=True)
     meta = root / "sweep.json"
     if meta.exists():
         old = json.loads(meta.read_text())
@@ -232,7 +254,12 @@ def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atl
                                    dashboard_address=":0", silence_logs=40)
             client = Client(cluster)
         else:
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there within 20 s "
+                                 f"({type(exc).__name__}: {exc}); start one (dask scheduler) or use --scheduler "
+                                 "serial / leave it out for a local cluster") from None
         try:
             dist_def = dict(definition)
             dist_def["options"] = dict(definition["options"]) | {"threads": 1}
@@ -324,3 +351,6 @@ def grid_of(ds, var: str):
     shape = tuple(len(v) for v in axes.values())
     a = ds[var].values
     return axes, a.reshape(shape + a.shape[1:])
+
+
+sweep.__doc__ = _sweep.__doc__

@@ -63,4 +63,7 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
     PI = np.array([mech.inertia(q) @ qd for q, qd in zip(Q, QD)]).reshape(-1, n + 1)
     meta = dict(dt=dt, p=p, save_every=save_every, nsteps=nsteps, force=force)
     cat = {"time": times[: len(Q)], "q": Q, "pi": PI, "work": Z[:, -1]}
-    return Trajectory.from_states(mech, Reference, meta, cat, status, msg or f"DOP853 rtol={rtol:g}", nsteps, {})
+    done = nsteps if status == "ok" else max(len(Q) - 1, 0) * save_every      # the last saved row's step
+    if status != "ok":
+        msg = f"{msg} (at t={done * dt:.6g}, after {done} of {nsteps} steps' worth; every row before is kept)"
+    return Trajectory.from_states(mech, Reference, meta, cat, status, msg or f"DOP853 rtol={rtol:g}", done, {})

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..integrity import output_lock
 from ..mechanics.core import mechanics
 from ..model.core import Model, ModelError
 from .base import STATUS, Method
@@ -150,7 +151,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if resume:
         if out is None or not (Path(out).is_file() or Trajectory.parts_dir(out).is_dir()):
             raise ValueError(f"simulate(resume=True): needs an existing out= file (got {out!r})")
-        with _locked(out):
+        with output_lock(out, "simulate"):
             return _resume(mech, m, Path(out), nsteps, definition, force, chunk_steps, progress, raise_on_failure)
     y0 = np.empty(n)
     if nu_dot0 is not None:   # p by eq. (47), in the kernel simulate_ensemble uses (bitwise the same runs)
@@ -171,7 +172,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if out is None:
         return _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, None, chunk_steps,
                       progress, raise_on_failure)
-    with _locked(out):
+    with output_lock(out, "simulate"):
         import shutil
         shutil.rmtree(Trajectory.parts_dir(out), ignore_errors=True)     # a fresh run: no parts of an older one
         return _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, out, chunk_steps,
@@ -396,54 +397,6 @@ def _traj(mech, m, meta, pieces, done, checkpoint, status, fail_step, residual, 
         msg = (f"{STATUS[status]} at step {fail_step}, t={t:.6g}, |residual|={residual:.1e}; {hint}. "
                f"Everything before is kept ({done} steps).")
     return Trajectory.build(mech, m, meta, pieces, STATUS[status], msg, done, checkpoint)
-
-
-class _locked:
-    """``<out>.lock`` held while a run writes ``out`` (a second writer is refused; a lock left by a
-    process that no longer runs — killed — is taken over), and stale temporary files of ``out``
-    removed."""
-
-    def __init__(self, out):
-        self.path = Path(str(out) + ".lock")
-        self.out = Path(out)
-
-    def __enter__(self):
-        import os
-        import socket
-        me = f"{os.getpid()} {socket.gethostname()}"
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        for _ in range(2):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
-            except FileExistsError:
-                try:
-                    pid, host = self.path.read_text().split()
-                except (OSError, ValueError):
-                    pid, host = "0", ""
-                alive = True
-                if host == socket.gethostname():
-                    try:
-                        os.kill(int(pid), 0)
-                    except ProcessLookupError:
-                        alive = False
-                    except (PermissionError, ValueError):
-                        pass
-                if alive and pid != str(os.getpid()):
-                    raise ValueError(f"simulate(out={str(self.out)!r}): another run (process {pid} on {host or '?'}) "
-                                     f"is writing this file (lock {self.path}); wait for it, choose another out=, or "
-                                     "remove the lock if that process is gone")
-                self.path.unlink(missing_ok=True)       # left by a process that is gone
-                continue
-            with os.fdopen(fd, "w") as f:
-                f.write(me)
-            break
-        for stale in self.out.parent.glob(self.out.name + ".*.tmp"):
-            stale.unlink(missing_ok=True)
-        return self
-
-    def __exit__(self, *exc):
-        self.path.unlink(missing_ok=True)
-        return False
 
 
 #: what a resumed run must share with the stored one (t_end may grow)

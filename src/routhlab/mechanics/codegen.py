@@ -366,13 +366,36 @@ def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/
     return mod
 
 
+_FALLBACK: list = []
+
+
+def _usable(d: Path, modname: str) -> Path:
+    """``d`` if the module can be read from it or written into it; otherwise (the cache is a file,
+    read-only, not creatable) a private temporary cache for this process, with a warning."""
+    if _verified(d / f"{modname}.py"):
+        return d
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=d, prefix=".probe-", delete=True)
+        probe.close()
+        return d
+    except OSError as exc:
+        if not _FALLBACK:
+            import warnings
+            _FALLBACK.append(Path(tempfile.mkdtemp(prefix="routhlab-kernels-")))
+            warnings.warn(f"routhlab: cannot use the kernel cache {d} ({exc.strerror or exc}); compiling into "
+                          f"{_FALLBACK[0]} for this process only — set ROUTHLAB_CACHE to a writable folder to keep "
+                          "compiled kernels", RuntimeWarning, stacklevel=3)
+        return _FALLBACK[0]
+
+
 def kernel_module(model: Model, symbolic=None) -> ModuleType:
     """Import (generating first if needed) the compiled-kernel module of ``model``."""
     key = _module_key(model)
     modname = f"routhlab_kernels_{key.replace('-', '_')}"
     if modname in sys.modules:
         return sys.modules[modname]
-    d = cache_dir() / "kernels"
+    d = _usable(cache_dir() / "kernels", modname)
     path = d / f"{modname}.py"
     if not _verified(path):
         # absent, or empty / truncated / edited (its checksum line does not match): (re)generate, and
