@@ -19,9 +19,19 @@ import routhlab as rl
 from routhlab.cli import app
 from routhlab.model import ModelError, load_model
 
-FUZZ = settings(max_examples=60, deadline=None, derandomize=True,
+#: examples per property: 60 in the suite; ROUTHLAB_FUZZ_EXAMPLES for a longer campaign, with
+#: ROUTHLAB_FUZZ_TALLY=<file> appending one JSON line per case (property, outcome) for a tally
+FUZZ = settings(max_examples=int(os.environ.get("ROUTHLAB_FUZZ_EXAMPLES", 60)), deadline=None, derandomize=True,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 runner = CliRunner()
+
+
+def _tally(prop: str, outcome: str) -> None:
+    path = os.environ.get("ROUTHLAB_FUZZ_TALLY")
+    if path:
+        import json
+        with open(path, "a") as f:
+            f.write(json.dumps({"property": prop, "outcome": outcome}) + "\n")
 
 #: numbers a hostile user types: ordinary, zero, negative, tiny, huge, non-finite
 NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
@@ -30,9 +40,11 @@ NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
 VALUES = st.one_of(NUMBERS, st.text(max_size=6), st.booleans(), st.none(), st.lists(NUMBERS, max_size=3))
 
 
-def _one_line_error(res):
+def _one_line_error(res, prop="cli"):
     """A CLI result that is either success, a failed run (1) or a usage error (2) — never an
     unhandled exception."""
+    _tally(prop, "traceback" if not (res.exception is None or isinstance(res.exception, SystemExit))
+           else {0: "ok", 1: "failed run, explained", 2: "one-line error"}.get(res.exit_code, f"exit {res.exit_code}"))
     assert res.exception is None or isinstance(res.exception, SystemExit), repr(res.exception)
     assert res.exit_code in (0, 1, 2), (res.exit_code, res.output)
     assert "Traceback" not in res.output
@@ -50,8 +62,13 @@ def test_builders_return_a_model_or_a_model_error(builder, kwargs):
     try:
         m = fn(**kw)
     except ModelError as exc:
+        _tally("builders", "one-line error")
         assert str(exc) and "\n" not in str(exc).strip()
         return
+    except Exception:
+        _tally("builders", "traceback")
+        raise
+    _tally("builders", "ok")
     assert isinstance(m, rl.Model)
     assert all(math.isfinite(p.mass) and p.mass > 0 for p in m.masses)
     assert math.isfinite(m.total_mass) and m.total_mass > 0
@@ -73,8 +90,13 @@ def test_toml_files_give_a_model_or_a_model_file_error(tmp_path_factory, text, b
     try:
         m = load_model(f)
     except ModelError as exc:       # ModelFileError is a ModelError
+        _tally("toml", "one-line error")
         assert str(f) in str(exc) or "model" in str(exc).lower()
         return
+    except Exception:
+        _tally("toml", "traceback")
+        raise
+    _tally("toml", "ok")
     assert isinstance(m, rl.Model)
 
 
@@ -97,7 +119,7 @@ def test_cli_simulate_ends_in_a_result_or_one_line(tmp_path_factory, dt, t_end, 
         return      # a legitimately long run; its cost is the user's choice (not a fault)
     res = runner.invoke(app, ["simulate", "point-mass", "--x0", x0, "--xdot0", xdot0, "--nu-dot0", nu_dot0,
                               "--t-end", t_end, "--dt", dt, "--save-every", save_every, "--out", str(out)])
-    _one_line_error(res)
+    _one_line_error(res, "cli simulate")
     if res.exit_code == 0:          # "ok": a finite run in the file
         tr = rl.integrators.load_trajectory(out)
         assert tr.ok and np.all(np.isfinite(tr.x)) and np.all(np.isfinite(tr.energy))
@@ -137,7 +159,7 @@ def test_resume_from_a_bad_file_is_one_line_and_the_file_survives(tmp_path_facto
     if kind == "reference":
         args = args + ["--method", "reference"]
     res = runner.invoke(app, args + ["--resume"])
-    _one_line_error(res)
+    _one_line_error(res, "resume")
     if kind != "flipped" or res.exit_code != 0:     # a flipped bit in padding can leave the data intact
         assert res.exit_code == 2, res.output
         assert f.read_bytes() == before

@@ -160,3 +160,14 @@ def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path):
         holder.kill()
         holder.wait()
 
+
+
+def test_normal_form_at_a_singular_chart_explains_the_chart():
+    """Issue 17: normal-form at the physical x₂ said "too close to a degenerate case" (or "Singular
+    matrix") where equilibria explains the chart."""
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    res = CliRunner().invoke(app, ["normal-form", "hinged-pair", "--radius", "1", "--equilibrium", "x2"])
+    text = " ".join(res.output.split())
+    assert res.exit_code == 2 and "the reduced metric h is singular here" in text and "lock the hinge" in text

@@ -310,6 +310,14 @@ def equilibrium_normal_form(model, x_e, p: float, order: int = 4, tol: float = 1
         raise NormalFormError(f"equilibrium_normal_form(order={order!r}): the order must be an integer ≥ 2")
     x_e = np.asarray(x_e, float)
     n = model.n
+    dirs = mechanics(model).reduce(p).singular_directions(x_e)
+    if dirs:        # the Hamiltonian H(x, y) needs h⁻¹: explain the chart as relative_equilibria does
+        d = dirs[0]
+        raise NormalFormError(
+            f"equilibrium_normal_form(x_e={x_e.tolist()}): the reduced metric h is singular here (null direction "
+            f"{np.round(d.vector, 6).tolist()}: {d.text}); the reduced Hamiltonian is not defined, so there is "
+            "no normal form — regularise the model (hinge_mass, link_mass) or lock the hinge "
+            "(relative_equilibria(..., lock='hinge') gives the rigid model there)")
     H2 = hamiltonian_series(model, x_e, p, 2)
     g = gradient_from_series(H2).real
     S = hessian_from_series(H2).real
