@@ -88,7 +88,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
         fraction of the energy scale max(|E₀|, |V₀|) stops the run with status
         ``"energy error"`` (the step does not resolve the motion; default 0.1 — a coarse but
         stable symplectic run stays well inside it: discrete_routh at 24 steps per orbit of an
-        e = 0.4 Kepler ellipse is off by 0.084 of E, i.e. 0.04 of the scale — while a step that
+        e = 0.4 Kepler ellipse is off by 0.084 of E, i.e. 0.025 of the scale |V₀| — while a step that
         jumps the dynamics (dt=10: E from −1 to +269) is stopped; ``inf``: off).
 
     Returns a :class:`Trajectory`; a failed Newton solve, a singular metric, a collision or an
