@@ -154,3 +154,9 @@ def test_simulate_bad_steps_and_outputs_fail_first_in_one_line(tmp_path):
     res = runner.invoke(app, base + ["--t-end", "2", "--dt", "0.1", "--out", str(tmp_path / "ok.nc"),
                                      "--energy-limit", "0.5", "--tol", "1e-14"])
     assert res.exit_code == 0, res.output
+
+
+def test_version():
+    from routhlab import __version__
+    res = runner.invoke(app, ["--version"])
+    assert res.exit_code == 0 and res.output.strip() == f"routhlab {__version__}"

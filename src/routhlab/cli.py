@@ -24,6 +24,19 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
 _EXTRA = {"allow_extra_args": True, "ignore_unknown_options": True}
 
 
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+        typer.echo(f"routhlab {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="print routhlab's version and exit")) -> None:
+    """routhlab: planar multibody spacecraft in central gravity."""
+
+
 class UsageError(Exception):
     pass
 
