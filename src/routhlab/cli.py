@@ -122,7 +122,10 @@ def _model(ctx: typer.Context, spec: str) -> Model:
 
 @app.command(context_settings=_EXTRA)
 def show(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file")):
-    """What the model is: coordinates, parts, parameters."""
+    """What the model is: coordinates, parts, parameters.
+
+    Example: routhlab show hinged-pair --hinge-mass 0.1   (or a file: routhlab show examples/three_link_chain.toml)
+    """
     m = _model(ctx, model)
     con = Console()
     con.print(f"[bold]{m.name}[/]  μ = {m.mu:g}   reduced coordinates x = ({', '.join(m.coordinates)}),"
@@ -160,7 +163,10 @@ def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
              latex: bool = typer.Option(False, "--latex", help="print LaTeX"),
              as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
              simplify: bool = typer.Option(True, "--simplify/--no-simplify", help="simplify the closed forms")):
-    """Closed forms: M, V, p, g_νν, and the Routh-reduced h, A, B, V_p."""
+    """Closed forms: M, V, p, g_νν, and the Routh-reduced h, A, B, V_p.
+
+    Example: routhlab formulas hinged-pair --metric paper --latex
+    """
     import sympy as sp
 
     from .mechanics.symbolic import derive
@@ -206,7 +212,10 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
                lock: str = typer.Option(None, "--lock", help="at a singular chart, also analyse with this hinge locked"),
                samples: int = typer.Option(3, "--samples", min=1, help="members shown per family"),
                as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
-    """Every relative equilibrium with its spectrum and stability verdict."""
+    """Every relative equilibrium with its spectrum and stability verdict.
+
+    Example: routhlab equilibria hinged-pair --hinge-mass 0.1 --radius 1
+    """
     import numpy as np
 
     from .equilibria import EquilibriumError, relative_equilibria
@@ -264,7 +273,10 @@ def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="buil
                  index: int = typer.Option(0, "--index", help="which member when the label has several"),
                  order: int = typer.Option(4, "--order", min=2, max=10, help="normalisation order N (2 … 10; the work grows like the number of monomials of degree ≤ N in 2n variables)"),
                  as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
-    """Birkhoff(–Gustavson) normal form at one relative equilibrium: Z, resonances, verdict."""
+    """Birkhoff(–Gustavson) normal form at one relative equilibrium: Z, resonances, verdict.
+
+    Example: routhlab normal-form hinged-pair --metric paper --radius 1 --equilibrium x3 --order 4
+    """
     from .equilibria import EquilibriumError, relative_equilibria
     from .normalform import NormalFormError
     from .normalform.stability import nonlinear_stability
@@ -317,7 +329,10 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
               equilibrium: str = typer.Option(None, "--equilibrium", help="follow only this label"),
               out: Path = typer.Option(None, "--out", help="CSV file of every point"),
               as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
-    """Follow relative equilibria in a parameter; report folds, branch points, verdict changes."""
+    """Follow relative equilibria in a parameter; report folds, branch points, verdict changes.
+
+    Example: routhlab continue hinged-pair --hinge-mass 0.1 --param hinge_mass --from 0.1 --to 0.01 --out x.csv
+    """
     from .equilibria import EquilibriumError
     from .equilibria.continuation import continue_equilibria, write_csv
 
@@ -385,7 +400,7 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                                                          "the centre (default: 1e-3 of its smallest starting distance)")):
     """Integrate the reduced dynamics and write a netCDF trajectory.
 
-    Example: routhlab simulate hinged-pair:hinge_mass=0.1 --x0 1,0,3.1416 --xdot0 0,0.01,-0.01
+    Example: routhlab simulate hinged-pair --hinge-mass 0.1 --x0 1,0,3.1416 --xdot0 0,0.01,-0.01
     --nu-dot0 1 --t-end 62.83 --dt 0.01 --method gauss8 --out run.nc
     """
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -470,7 +485,10 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
          out: Path = typer.Option(None, "--out", help="image file (default: next to the run, .png)"),
          label: str = typer.Option("x1", "--label", help="atlases: the equilibrium whose verdicts are mapped")):
     """A run: states, energy and momentum error against time. An atlas: verdict map (two
-    parameters), bifurcation diagram (one), or ensemble histograms."""
+    parameters), bifurcation diagram (one), or ensemble histograms.
+
+    Example: routhlab plot run.nc --out run.png
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -542,7 +560,10 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
           amplitude: float = typer.Option(1e-3, "--amplitude", help="ensemble: perturbation size (scaled)"),
           method: str = typer.Option("midpoint", "--method", help="ensemble: integrator"),
           seed: int = typer.Option(0, "--seed", help="ensemble: random seed")):
-    """A parameter sweep on Dask: stability atlas (equilibria) or Monte-Carlo ensembles."""
+    """A parameter sweep on Dask: stability atlas (equilibria) or Monte-Carlo ensembles.
+
+    Example: routhlab sweep hinged-pair --param hinge_mass=0.01:0.1:8 --param length=0.004:0.006:4 --out atlas.nc
+    """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from .analysis import SweepError, sweep as run_sweep
@@ -581,7 +602,10 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
 def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
               out: Path = typer.Option(..., "--out", help="directory for report.md, report.html and data/"),
               quick: bool = typer.Option(False, "--quick", help="shorter simulations (same tables)")):
-    """Re-derive the paper's results with routhlab, side by side with what it printed."""
+    """Re-derive the paper's results with routhlab, side by side with what it printed.
+
+    Example: routhlab reproduce sanyal2004 --out results/ --quick
+    """
     import time
 
     if paper != "sanyal2004":
@@ -602,7 +626,10 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
             out: Path = typer.Option(..., "--out", help="directory for report.md, analysis.json and figures"),
             radius: float = typer.Option(1.0, "--radius"),
             orbits: float = typer.Option(2.0, "--orbits", min=0.0, help="length of each simulation near a stable equilibrium")):
-    """The paper's study for any model: equilibria, verdicts, simulations near the stable ones."""
+    """The paper's study for any model: equilibria, verdicts, simulations near the stable ones.
+
+    Example: routhlab analyze examples/three_link_chain.toml --out chain-study/
+    """
     from .equilibria import EquilibriumError
     from .report import analyze as run
 
@@ -685,7 +712,11 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                      out: Path = typer.Option(None, "--out", help="the plan as netCDF (for simulate --control)"),
                      as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
     """The minimum-∫|u|² manoeuvre to a target orbit by shape and attitude change (DMOC on IPOPT),
-    replayed by the forced simulation. Exit 1 when IPOPT does not converge (its status named)."""
+    replayed by the forced simulation. Exit 1 when IPOPT does not converge (its status named).
+
+    Example: routhlab control transfer dumbbell --wheel 0.01 --radius 1 --equilibrium F1
+    --target radius=1.0002 --orbits 4 --inputs wheel --out plan.nc
+    """
     import warnings
 
     from .control import ControlError, transfer
@@ -751,7 +782,10 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
                 index: int = typer.Option(0, "--index", help="which member when the label has several"),
                 inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges, comma-separated (default: all)"),
                 as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
-    """Controllability (mode by mode) and the LQR feedback at one relative equilibrium."""
+    """Controllability (mode by mode) and the LQR feedback at one relative equilibrium.
+
+    Example: routhlab control lqr hinged-pair --metric paper --radius 1 --equilibrium x4 --at alpha=pi/6
+    """
     from .control import ControlError, controllability, lqr
 
     m = _model(ctx, model)
