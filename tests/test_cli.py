@@ -160,3 +160,20 @@ def test_version():
     from routhlab import __version__
     res = runner.invoke(app, ["--version"])
     assert res.exit_code == 0 and res.output.strip() == f"routhlab {__version__}"
+
+
+def test_models_lists_every_builder_and_its_options():
+    """Issue 14: the builders' options appeared only in error messages."""
+    import inspect
+
+    from routhlab.model import BUILDERS
+    res = runner.invoke(app, ["models"])
+    assert res.exit_code == 0, res.output
+    for name, fn in BUILDERS.items():
+        assert name.replace("_", "-") + ":" in res.output
+        for p in inspect.signature(fn).parameters:
+            assert "--" + p.replace("_", "-") in res.output
+    one = runner.invoke(app, ["models", "dumbbell"])
+    assert one.exit_code == 0 and "--wheel" in one.output and "hinged-pair" not in one.output
+    bad = runner.invoke(app, ["models", "nope"])
+    assert bad.exit_code == 2 and "unknown model 'nope'" in bad.output

@@ -120,6 +120,36 @@ def _model(ctx: typer.Context, spec: str) -> Model:
         _fail(str(exc))
 
 
+@app.command()
+def models(builder: str = typer.Argument(None, help="one builder (default: all of them)")):
+    """The model builders and their options (the MODEL argument of every command; a TOML file is
+    the other way to give a model, see docs/model-files.md).
+
+    Example: routhlab models hinged-pair
+    """
+    names = list(BUILDERS)
+    if builder is not None:
+        name = builder.replace("-", "_")
+        if name not in BUILDERS:
+            _fail(f"unknown model {builder!r}: choose one of {', '.join(b.replace('_', '-') for b in BUILDERS)}")
+        names = [name]
+    con = Console()
+    for name in names:
+        fn = BUILDERS[name]
+        doc = inspect.getdoc(fn) or ""
+        con.print(f"[bold]{name.replace('_', '-')}[/]: {doc.splitlines()[0] if doc else ''}", highlight=False)
+        t = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
+        t.add_column("option")
+        t.add_column("default")
+        for p in inspect.signature(fn).parameters.values():
+            default = "" if p.default is inspect.Parameter.empty else repr(p.default)
+            t.add_row("--" + p.name.replace("_", "-"), default)
+        con.print(t)
+        con.print(f"  e.g. routhlab show {name.replace('_', '-')}"
+                  + {"hinged_pair": " --hinge-mass 0.1", "dumbbell": " --wheel 0.01",
+                     "chain": " --masses 1,1,1 --lengths 0.005", "point_mass": ""}.get(name, ""), highlight=False)
+
+
 @app.command(context_settings=_EXTRA)
 def show(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file")):
     """What the model is: coordinates, parts, parameters.
