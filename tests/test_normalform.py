@@ -379,6 +379,31 @@ def test_centre_potential_against_direct_minimisation():
             assert c.series(np.array(cc)) == pytest.approx(ref, rel=1e-8)
 
 
+def test_elimination_of_the_non_kernel_directions_against_sympy():
+    """The centre potential's elimination on a toy with strong couplings (at x₁ the r-coupling moves V_c
+    by less than 1e-8, so the model test cannot see a skipped elimination — a mutation run):
+    V = ½s₁² + s₂² + c₁²s₁ + c₁c₂s₂ + s₁³ + c₂⁴ + c₁⁴, eliminated in SymPy by solving ∂V/∂s = 0 as
+    power series, to order 6, coefficient by coefficient."""
+    from routhlab.normalform.stability import eliminate
+    c1, c2, s1, s2, t = sp.symbols("c1 c2 s1 s2 t")
+    V = s1**2 / 2 + s2**2 + c1**2 * s1 + c1 * c2 * s2 + s1**3 + c2**4 + c1**4
+    R = ring(4, 6)
+    P = Poly.from_terms(R, {tuple(m): float(c) for m, c in sp.Poly(V, c1, c2, s1, s2).terms()}, float)
+    Vc = eliminate(P, 2, np.diag([1.0, 0.5]), 6)
+    # independent: s(c) by fixed-point iteration in SymPy on the scaled variables c → t·c, truncated
+    sol = {s1: 0, s2: 0}
+    for _ in range(6):
+        sol = {s1: sp.series(-(c1**2 + 3 * sol[s1]**2).subs({c1: t * c1, c2: t * c2}), t, 0, 7).removeO().subs(t, 1),
+               s2: sp.series((-c1 * c2 / 2).subs({c1: t * c1, c2: t * c2}), t, 0, 7).removeO().subs(t, 1)}
+    ref = sp.expand(sp.series(V.subs(sol).subs({c1: t * c1, c2: t * c2}), t, 0, 7).removeO().subs(t, 1))
+    want = {tuple(m): float(c) for m, c in sp.Poly(ref, c1, c2).terms()}
+    got = {e: complex(c).real for e, c in Vc.terms().items() if abs(complex(c)) > 1e-15}
+    assert set(got) == set(want), (got, want)
+    for e in want:
+        assert got[e] == pytest.approx(want[e], rel=1e-13), e
+    assert want[(4, 0)] == pytest.approx(0.5)              # c₁⁴ − ½c₁⁴ from s₁ = −c₁²: the coupling matters
+
+
 def test_hinge_mass_limit_is_stable_with_vanishing_frequency():
     from routhlab.report.propositions import hinge_mass_limit
     rows = hinge_mass_limit(masses=(1e-2, 1e-3))

@@ -104,8 +104,12 @@ M = [
                "V = amended_potential_series(model, x_e, 1.0001 * p, order, B)"),),
              (NF + "test_props_7_8_derived", NF + "test_centre_potential_against_direct_minimisation"),
              "the centre potential built at a momentum 1e-4 off"),
-    # (not here: skipping the elimination of r in centre_potential — at x₁ the r-coupling changes V_c by
-    # less than 1e-8 of it, so the mpmath comparison cannot see it; equivalent at the only tested point)
+    Mutation("centre-potential-no-elimination",
+             (("src/routhlab/normalform/stability.py", "    for _ in range(order):\n        g = [compose(dv, cvars + s)",
+               "    for _ in range(0):\n        g = [compose(dv, cvars + s)"),),
+             (NF + "test_elimination_of_the_non_kernel_directions_against_sympy",),
+             "the non-kernel directions not eliminated (at x₁ the coupling is below 1e-8 of V_c: only the "
+             "toy test sees it)"),
     Mutation("triple-jump-coefficient",
              (("src/routhlab/integrators/methods.py", "_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))",
                "_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0)) * (1 + 1e-4)"),),

@@ -76,6 +76,27 @@ def _sphere_extrema(f, k, samples=4000, seed=0):
     return vmin, umin, vmax, umax, float(np.mean(vals > 0))
 
 
+def eliminate(V: Poly, k: int, Kinv, order: int) -> Poly:
+    """V restricted to its critical set in the last variables: V_c(c) = V(c, s(c)) with
+    ∂V/∂s(c, s(c)) = 0, s(0) = 0, to ``order`` — for V whose Hessian in s is K_ss (``Kinv`` its
+    inverse) and whose mixed quadratic terms vanish. Iterates s ← s − K_ss⁻¹ ∂V/∂s(c, s) (each
+    sweep gains one degree). Returns V_c on a ring of the first k variables."""
+    R = V.ring
+    n = R.nv
+    cvars = [Poly.variable(R, j) for j in range(k)]
+    s = [Poly.zero(R) for _ in range(n - k)]
+    dV = [V.diff(k + j) for j in range(n - k)]
+    for _ in range(order):
+        g = [compose(dv, cvars + s) for dv in dV]
+        s = [s[i] - sum((g[j].scale(Kinv[i, j]) for j in range(n - k)), Poly.zero(R)) for i in range(n - k)]
+        s = [si.truncate(order - 1) for si in s]
+    Vc = compose(V, cvars + s)
+    # V_c lives on the first k variables; move it to a k-variable ring
+    Rk = ring(k, order)
+    terms = {e[:k]: c for e, c in Vc.terms().items() if not any(e[k:])}
+    return Poly.from_terms(Rk, terms, float) if terms else Poly.zero(Rk)
+
+
 def centre_potential(model, x_e, p: float, order: int = 6, kernel_tol: float = 1e-6,
                      zero_tol: float = 1e-9, resolution: float = 1e-6) -> CentrePotential:
     """V_p on the kernel of K (Jacobi-scaled), other directions eliminated, to ``order``.
@@ -110,23 +131,9 @@ def centre_potential(model, x_e, p: float, order: int = 6, kernel_tol: float = 1
     Ck = Ck @ np.linalg.inv(Ck[idx, :])
     B = np.concatenate([Ck, d[:, None] * U[:, ~ker]], axis=1)
     V = amended_potential_series(model, x_e, p, order, B)
-    R = V.ring
     V = V - V.constant_term()
-    Kss = np.diag(w[~ker])
-    Kinv = np.linalg.inv(Kss)
-    # s(c): iterate s ← s − K_ss⁻¹ ∂V/∂s(c, s)   (each sweep gains one degree)
-    cvars = [Poly.variable(R, j) for j in range(k)]
-    s = [Poly.zero(R) for _ in range(n - k)]
-    dV = [V.diff(k + j) for j in range(n - k)]
-    for _ in range(order):
-        g = [compose(dv, cvars + s) for dv in dV]
-        s = [s[i] - sum((g[j].scale(Kinv[i, j]) for j in range(n - k)), Poly.zero(R)) for i in range(n - k)]
-        s = [si.truncate(order - 1) for si in s]
-    Vc = compose(V, cvars + s)
-    # V_c lives on the first k variables; move it to a k-variable ring
-    Rk = ring(k, order)
-    terms = {e[:k]: c for e, c in Vc.terms().items() if not any(e[k:])}
-    Vc = Poly.from_terms(Rk, terms, float) if terms else Poly.zero(Rk)
+    Kinv = np.linalg.inv(np.diag(w[~ker]))
+    Vc = eliminate(V, k, Kinv, order)
     ref = scale * float(np.max(d ** -2))            # |K| in x units: the size of a quadratic coefficient
     lead = None
     for deg in range(2, order + 1):
