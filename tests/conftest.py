@@ -1,3 +1,4 @@
+import contextlib
 import os
 from pathlib import Path
 
@@ -37,3 +38,20 @@ def random_hinged_state(rng, l, regular=True):
     q = np.array([r, rng.uniform(0, 2 * np.pi), a, b])
     qd = np.array([rng.normal(0, 0.05), 1.0 + rng.normal(0, 0.05), rng.normal(0, 0.5), rng.normal(0, 0.5)])
     return q, qd
+
+
+@contextlib.contextmanager
+def lock_held_by_a_live_process(out):
+    """``<out>.lock`` naming a process that is alive (a sleeping child) for the duration; yields its pid."""
+    import socket
+    import subprocess
+    import sys
+    holder = subprocess.Popen([sys.executable, "-c", "import time; print('up', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        holder.stdout.readline()
+        Path(str(out) + ".lock").write_text(f"{holder.pid} {socket.gethostname()}")
+        yield holder.pid
+    finally:
+        holder.kill()
+        holder.wait()

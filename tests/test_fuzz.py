@@ -40,6 +40,21 @@ NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True, width=64),
 VALUES = st.one_of(NUMBERS, st.text(max_size=6), st.booleans(), st.none(), st.lists(NUMBERS, max_size=3))
 
 
+def _built_or_refused(prop: str, build):
+    """(object, None) from build(), or (None, the ModelError) when it refused; any other exception
+    is a traceback (tallied, then raised)."""
+    try:
+        out = build()
+    except ModelError as exc:       # ModelFileError is a ModelError
+        _tally(prop, "one-line error")
+        return None, exc
+    except Exception:
+        _tally(prop, "traceback")
+        raise
+    _tally(prop, "ok")
+    return out, None
+
+
 def _one_line_error(res, prop="cli"):
     """A CLI result that is either success, a failed run (1) or a usage error (2) — never an
     unhandled exception."""
@@ -59,16 +74,10 @@ def test_builders_return_a_model_or_a_model_error(builder, kwargs):
     import inspect
     fn = rl.models.BUILDERS[builder]
     kw = {k: v for k, v in kwargs.items() if k in inspect.signature(fn).parameters}
-    try:
-        m = fn(**kw)
-    except ModelError as exc:
-        _tally("builders", "one-line error")
+    m, exc = _built_or_refused("builders", lambda: fn(**kw))
+    if exc is not None:
         assert str(exc) and "\n" not in str(exc).strip()
         return
-    except Exception:
-        _tally("builders", "traceback")
-        raise
-    _tally("builders", "ok")
     assert isinstance(m, rl.Model)
     assert all(math.isfinite(p.mass) and p.mass > 0 for p in m.masses)
     assert math.isfinite(m.total_mass) and m.total_mass > 0
@@ -87,16 +96,10 @@ def test_toml_files_give_a_model_or_a_model_file_error(tmp_path_factory, text, b
         f.write_bytes(text.encode("utf-8", "surrogatepass")[:80] + b"\xff\xfe")
     else:
         f.write_text(text, encoding="utf-8", errors="surrogatepass")
-    try:
-        m = load_model(f)
-    except ModelError as exc:       # ModelFileError is a ModelError
-        _tally("toml", "one-line error")
+    m, exc = _built_or_refused("toml", lambda: load_model(f))
+    if exc is not None:
         assert str(f) in str(exc) or "model" in str(exc).lower()
         return
-    except Exception:
-        _tally("toml", "traceback")
-        raise
-    _tally("toml", "ok")
     assert isinstance(m, rl.Model)
 
 

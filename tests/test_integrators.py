@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import routhlab as rl
+from conftest import lock_held_by_a_live_process
 from routhlab.paper import SECTION7_CASES
 from routhlab.integrators import (METHODS, Composition, DiscreteRouth, Force, GaussLegendre, Midpoint, Trapezoid,
                                   get_method, load_trajectory, simulate)
@@ -410,18 +411,10 @@ def test_a_second_writer_of_the_same_out_is_refused(tmp_path):
     process is taken over (kill + resume keeps working, test_interrupt_and_resume_are_bitwise_identical)."""
     m, x0, xd0, nd = PROBLEMS["paper"]
     f = tmp_path / "l.nc"
-    holder = subprocess.Popen([sys.executable, "-c", "import time, sys; print('up', flush=True); time.sleep(60)"],
-                              stdout=subprocess.PIPE, text=True)
-    try:
-        holder.stdout.readline()
-        import socket
-        (tmp_path / "l.nc.lock").write_text(f"{holder.pid} {socket.gethostname()}")
-        with pytest.raises(ValueError, match=rf"another run \(process {holder.pid} .*is writing this file"):
+    with lock_held_by_a_live_process(f) as pid:
+        with pytest.raises(ValueError, match=rf"another run \(process {pid} .*is writing this file"):
             simulate(m, x0, xd0, nu_dot0=nd, t_end=0.1, dt=0.01, out=f)
         assert not f.exists()
-    finally:
-        holder.kill()
-        holder.wait()
     (tmp_path / "l.nc.1234.tmp").write_text("stale")          # a temporary file left by a killed writer
     tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=0.1, dt=0.01, out=f)   # the holder is gone: taken over
     assert tr.ok and f.exists() and not (tmp_path / "l.nc.lock").exists()

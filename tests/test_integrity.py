@@ -13,6 +13,7 @@ from routhlab.analysis.sweep import SweepError, load_atlas, merge, sweep
 from routhlab.integrators import simulate
 from routhlab.integrators.trajectory import load_trajectory
 from routhlab.integrity import CorruptFileError
+from conftest import lock_held_by_a_live_process
 
 PAPER = rl.models.hinged_pair(length=0.005, metric="paper")
 X0, XD0, ND = [1, 0, np.pi], [0, 0.3, -0.2], 1.0000375
@@ -139,9 +140,6 @@ def test_plot_of_a_bad_or_empty_file_is_one_line(tmp_path):
 def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path):
     """Issue 17: a sweep of 10⁹ points took 7 GB in 30 s; an unanswering --scheduler hung; two sweeps
     with the same --out deleted each other's chunks."""
-    import socket
-    import subprocess
-    import sys
     m = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
     with pytest.raises(SweepError, match=r"1000000000 values; a sweep holds at most 1000000"):
         sweep(m, ["hinge_mass=0.01:0.1:1000000000"], "equilibria", tmp_path / "a.nc", scheduler="serial")
@@ -149,16 +147,9 @@ def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path):
         sweep(m, ["hinge_mass=0.01:0.1:1000", "length=0.001:0.01:2000"], "equilibria", tmp_path / "a.nc")
     with pytest.raises(SweepError, match=r"no Dask scheduler answers there"):
         sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc", scheduler="tcp://127.0.0.1:9", radius=1.0)
-    holder = subprocess.Popen([sys.executable, "-c", "import time; print('up', flush=True); time.sleep(60)"],
-                              stdout=subprocess.PIPE, text=True)
-    try:
-        holder.stdout.readline()
-        (tmp_path / "c.nc.lock").write_text(f"{holder.pid} {socket.gethostname()}")
-        with pytest.raises(ValueError, match=rf"sweep\(out=.*another run \(process {holder.pid}"):
+    with lock_held_by_a_live_process(tmp_path / "c.nc") as pid:
+        with pytest.raises(ValueError, match=rf"sweep\(out=.*another run \(process {pid}"):
             sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "c.nc", scheduler="serial", radius=1.0)
-    finally:
-        holder.kill()
-        holder.wait()
 
 
 
@@ -171,3 +162,21 @@ def test_normal_form_at_a_singular_chart_explains_the_chart():
     res = CliRunner().invoke(app, ["normal-form", "hinged-pair", "--radius", "1", "--equilibrium", "x2"])
     text = " ".join(res.output.split())
     assert res.exit_code == 2 and "the reduced metric h is singular here" in text and "lock the hinge" in text
+
+
+def test_one_bad_value_per_new_simulate_option():
+    """The options this issue added refuse bad values by name (collision_radius, energy_limit, tol,
+    max_newton; the CLI passes them through)."""
+    for bad, msg in ((dict(collision_radius=-1.0), r"collision_radius=-1.0\): must be >= 0"),
+                     (dict(collision_radius=2.0), r"collision_radius=2.0\): .*below the smallest starting distance"),
+                     (dict(energy_limit=-1.0), r"energy_limit=-1.0\): energy_limit must be > 0"),
+                     (dict(energy_limit=np.nan), r"energy_limit=nan"),
+                     (dict(tol=np.inf), r"tol=inf"), (dict(max_newton=2.5), r"max_newton=2.5")):
+        with pytest.raises(ValueError, match=msg):
+            simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=0.1, dt=0.01, **bad)
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    res = CliRunner().invoke(app, ["simulate", "point-mass", "--x0", "1", "--xdot0", "0", "--nu-dot0", "1",
+                                   "--t-end", "1", "--dt", "0.1", "--out", "/tmp/never.nc", "--energy-limit", "-1"])
+    assert res.exit_code == 2 and "energy_limit=-1.0" in " ".join(res.output.split())

@@ -17,13 +17,21 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum", "output_lock"]
+__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum", "output_lock", "umask_mode"]
 
 KEY = "sha256"
 
 
 class CorruptFileError(ValueError):
     """A file's contents do not match the checksum written with them."""
+
+
+def umask_mode(path) -> None:
+    """Give ``path`` the permissions a plain open() would (mkstemp makes 0600)."""
+    import os
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(path, 0o666 & ~mask)
 
 
 def _update(h, name: str, a) -> None:

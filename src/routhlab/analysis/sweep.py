@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..integrity import CorruptFileError, output_lock, stamp, verify
+from ..integrity import CorruptFileError, output_lock, stamp, umask_mode, verify
 from ..model import Model
 from ..model.builders import BUILDERS, builder_of
 from ..paper import LABELS
@@ -128,7 +128,7 @@ def run_chunk(definition: dict, k: int, points: list[dict], root: str) -> str:
     fd, tmp = tempfile.mkstemp(dir=root, suffix=".tmp")
     os.close(fd)
     stamp(ds).to_netcdf(tmp, engine="scipy")
-    _umask_mode(tmp)
+    umask_mode(tmp)
     os.replace(tmp, path)
     return path.name
 
@@ -284,23 +284,16 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
     fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", suffix=".tmp")
     os.close(fd)
     stamp(ds).to_netcdf(tmp, engine="scipy")
-    _umask_mode(tmp)
+    umask_mode(tmp)
     os.replace(tmp, out)
     return ds
-
-
-def _umask_mode(path) -> None:
-    """The permissions a plain open() would give (mkstemp makes 0600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
 
 
 def _atomic_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
-    _umask_mode(tmp)
+    umask_mode(tmp)
     os.replace(tmp, path)
 
 

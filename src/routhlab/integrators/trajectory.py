@@ -170,13 +170,13 @@ class Trajectory:
         arrays.update({f"checkpoint_{k}": np.atleast_1d(v) for k, v in self.checkpoint.items()})
         arrays["attrs"] = np.array(json.dumps({**self.attrs, "method": self.method, "coordinates": list(self.coordinates)},
                                               default=float))
-        from ..integrity import array_checksum
+        from ..integrity import array_checksum, umask_mode
         arrays["sha256"] = np.array(array_checksum(arrays))
         fd, tmp = tempfile.mkstemp(dir=d, suffix=".npz.tmp")
         try:
             with os.fdopen(fd, "wb") as f:
                 np.savez(f, **arrays)
-            _umask_mode(tmp)
+            umask_mode(tmp)
             os.replace(tmp, d / f"part-{index:06d}.npz")
         finally:
             if os.path.exists(tmp):
@@ -196,25 +196,18 @@ class Trajectory:
 
 
 def _write(ds, path: Path) -> None:
-    from ..integrity import stamp
+    from ..integrity import stamp, umask_mode
 
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
     os.close(fd)
     try:
         stamp(ds).to_netcdf(tmp, engine="scipy")
-        _umask_mode(tmp)
+        umask_mode(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
-
-
-def _umask_mode(path) -> None:
-    """The permissions a plain open() would give (mkstemp makes 0600)."""
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(path, 0o666 & ~mask)
 
 
 def _read(path) -> Trajectory:
