@@ -1,6 +1,7 @@
 """The command line: show and formulas for builder names and TOML files, errors on bad options."""
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -177,3 +178,67 @@ def test_models_lists_every_builder_and_its_options():
     assert one.exit_code == 0 and "--wheel" in one.output and "hinged-pair" not in one.output
     bad = runner.invoke(app, ["models", "nope"])
     assert bad.exit_code == 2 and "unknown model 'nope'" in bad.output
+
+
+def test_show_states_how_each_part_feels_gravity():
+    res = runner.invoke(app, ["show", "rigid-body", "--moments", "2e-6,5e-7,0", "--wheel", "1e-7"])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())
+    assert "MacCullagh expansion to order 2" in text and "first neglected term O(μ m ρ³/R⁴)" in text
+    assert "ρ = √((Jxx+Jyy)/m) = 0.00158" in text      # √(2.5e-6)
+    assert "wheel: rotational inertia only" in text
+    res = runner.invoke(app, ["show", "hinged-pair", "--link-mass", "0.1"])
+    assert "uniform rod" in res.output and "exact (closed-form potential of a uniform segment)" in res.output
+    res = runner.invoke(app, ["show", "rigid-body", "--points", "0.5,1e-3,0;0.5,-1e-3,0"])
+    assert res.exit_code == 0, res.output
+    assert "point1" in res.output and "point2" in res.output and "gravity: point masses exact\n" in res.output
+
+
+def test_equilibria_family_member_at_a_value_and_wrapped_ends():
+    """--family x4 --at alpha=pi/6 gives the paper's x₄ (ν' = 0.9935351719, DESIGN §4); family ends print
+    with angles in (−π, π]."""
+    res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1", "--family", "x4",
+                              "--at", "alpha=pi/6", "--json"])
+    assert res.exit_code == 0, res.output
+    (doc,) = json.loads(res.stdout)
+    assert doc["x"][1] == pytest.approx(3.141592653589793 / 6, abs=1e-12)
+    assert doc["orbital_rate"] == pytest.approx(0.9935351719, abs=1e-10)
+    res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1"])
+    assert res.exit_code == 0, res.output
+    import re
+    text = " ".join(res.output.split())
+    ends = [float(v) for part in re.findall(r"ends at ((?:\([^)]*\);? ?)+)", text)
+            for v in re.findall(r"[-+0-9.e]+", part)]
+    assert len(ends) == 12 and all(-math.pi - 1e-6 < v <= math.pi for v in ends), ends    # was (−π, −π), (−2π, −2π)
+    for args, message in ((["--family", "x4"], "--family and --at go together"),
+                          (["--family", "x9", "--at", "alpha=0.5"], "--family 'x9': not a family here"),
+                          (["--family", "x4", "--at", "alpha"], "write COORD=VALUE"),
+                          (["--family", "x4", "--at", "gamma=0.5"], "unknown coordinate")):
+        res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1", *args])
+        assert res.exit_code == 2 and message in " ".join(res.output.split()), res.output
+
+
+def test_simulate_lock_runs_the_rigid_model(tmp_path):
+    """--lock hinge at the taut straight configuration: the massless hinged pair (singular there) runs as the
+    rigid dumbbell; its run file has the locked coordinates and the same energy as the unlocked state."""
+    out = tmp_path / "locked.nc"
+    res = runner.invoke(app, ["simulate", "hinged-pair", "--lock", "hinge", "--x0", "1,0.1,3.0415926535897931",
+                              "--xdot0", "0,0.01,-0.01", "--nu-dot0", "1", "--t-end", "6", "--dt", "0.01",
+                              "--method", "gauss8", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    tr = rl.load_trajectory(out)
+    assert tr.coordinates == ("r", "alpha")
+    mech = rl.mechanics(rl.models.hinged_pair())
+    E0 = mech.energy([1.0, 0.0, 0.1, 3.0415926535897931], [0.0, 1.0, 0.01, -0.01])
+    assert tr.energy[0] == pytest.approx(E0, rel=1e-14)
+    assert abs(tr.energy - tr.energy[0]).max() < 1e-12 * abs(E0)
+    for args, message in ((["--xdot0", "0,0.01,0"], "a locked joint does not move"),
+                          (["--lock", "gamma", "--xdot0", "0,0,0"], "--lock gamma:"),
+                          (["--x0", "1,0.1", "--xdot0", "0,0"], "--x0: 2 values for the 3 coordinates")):
+        base = ["simulate", "hinged-pair", "--lock", "hinge", "--x0", "1,0.1,3.04", "--xdot0", "0,0.01,-0.01",
+                "--nu-dot0", "1", "--t-end", "1", "--dt", "0.01", "--out", str(tmp_path / "x.nc")]
+        for k in range(0, len(args), 2):
+            i = base.index(args[k])
+            base[i + 1] = args[k + 1]
+        res = runner.invoke(app, base)
+        assert res.exit_code == 2 and message in " ".join(res.output.split()), res.output

@@ -1,7 +1,7 @@
 """An independent derivation: sympy.physics.mechanics (LagrangesMethod) in the inertial frame.
 
-A 3-link chain with unequal masses and lengths, a base (hinge) mass, a massive link (rigid
-body) and hinge springs in central gravity is built from points, particles and a rigid body
+A 3-link chain with unequal masses and lengths, a base (hinge) mass, a massive link (a uniform
+rod: rigid body with the segment's exact potential) and hinge springs in central gravity is built from points, particles and a rigid body
 in inertial Cartesian coordinates — nothing of routhlab's orbit-frame formulation is reused
 — and its mass matrix, potential and accelerations are compared at random states.
 """
@@ -53,7 +53,10 @@ def reference():
             mid.set_vel(N, mid.pos_from(O).dt(N))
             F = N.orientnew("F2", "Axis", [phis[k], N.z])
             body = RigidBody("link2", mid, F, LINK2, (inertia(F, 0, 0, LINK2 * LENGTHS[k] ** 2 / 12), mid))
-            body.potential_energy = -MU * LINK2 / mid.pos_from(O).magnitude()
+            # a uniform segment's potential in a point-mass field (textbook closed form, from the
+            # inertial end points): −(μ m/L) ln((d₁ + d₂ + L)/(d₁ + d₂ − L))
+            d1, d2, Lk = prev.pos_from(O).magnitude(), tip.pos_from(O).magnitude(), LENGTHS[k]
+            body.potential_energy = -MU * LINK2 / Lk * sp.log((d1 + d2 + Lk) / (d1 + d2 - Lk))
             bodies.append(body)
         prev = tip
     L = Lagrangian(N, *bodies) - sum(K[j] * ([s1, s2][j] - REST[j]) ** 2 / 2 for j in range(2))

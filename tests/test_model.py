@@ -72,7 +72,7 @@ def test_toml_explicit_file_equals_chain_builder(rng):
 @pytest.mark.parametrize("text, message", [
     ("name = 'x'\nmu = 1.0\ncoordinates = ['r']\nmasss = []\n", r"unknown key model.masss"),
     ("mu = 'one'\ncoordinates = ['r']\n[[masses]]\nmass = 1.0\n", r"model.mu must be a number \(got 'one'\)"),
-    ("coordinates = ['r']\n[[masses]]\nmas = 1.0\n", r"unknown key masses\[0\].mas; expected one of \['mass', 'name', 'path'\]"),
+    ("coordinates = ['r']\n[[masses]]\nmas = 1.0\n", r"unknown key masses\[0\].mas; expected one of \['mass', 'name', 'path', 'shape'\]"),
     ("coordinates = ['r']\n[[masses]]\nname = 'a'\n", r"masses\[0\] is missing the required key 'mass'"),
     ("coordinates = ['r']\n[[masses]]\nmass = -1.0\n", r"PointMass\(mass\) must be > 0"),
     ("coordinates = ['r', 'alpha']\n[[masses]]\nmass = 1.0\npath = [{length = 0.1, angle = {alpha = 'x'}}]\n",

@@ -374,7 +374,9 @@ def test_centre_potential_against_direct_minimisation():
         V0 = minimum(mp.mpf(e.x[1]), mp.mpf(e.x[2]))
         for cc in ([0.02, 0.0], [0.015, -0.005]):
             d = c.basis @ np.array(cc)
-            assert d[0] == 0.0                              # r is the eliminated coordinate here
+            # r is the eliminated coordinate here: the centre basis has no r part beyond rounding (measured 0 and
+            # 3.3e-20 with different numpy/LAPACK builds)
+            assert abs(d[0]) <= 1e-15 * np.abs(d).max()
             ref = float(minimum(mp.mpf(e.x[1]) + mp.mpf(d[1]), mp.mpf(e.x[2]) + mp.mpf(d[2])) - V0)
             assert c.series(np.array(cc)) == pytest.approx(ref, rel=1e-8)
 

@@ -8,8 +8,8 @@ __version__ = "0.1.0"
 
 # model layer
 from . import model as models
-from .model import (Angle, Model, ModelError, ModelFileError, PointMass, RigidBody, Segment, TorsionSpring,
-                    load_model)
+from .model import (Angle, Lamina, Model, ModelError, ModelFileError, PointMass, RigidBody, Rod, Segment,
+                    TorsionSpring, load_model)
 
 # mechanics layer
 from .mechanics import (ConfigurationError, Mechanics, Reduced, SingularConfigurationError, SingularDirection,
@@ -27,7 +27,7 @@ from . import control
 __all__ = [
     "__version__",
     # model
-    "models", "Angle", "Model", "ModelError", "ModelFileError", "PointMass", "RigidBody", "Segment",
+    "models", "Angle", "Model", "ModelError", "ModelFileError", "PointMass", "Rod", "Lamina", "RigidBody", "Segment",
     "TorsionSpring", "load_model",
     # mechanics
     "mechanics", "Mechanics", "Reduced", "ConfigurationError", "SingularConfigurationError",

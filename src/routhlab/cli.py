@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from .model import BUILDERS, Model, ModelError, load_model
+from .model import BUILDERS, Lamina, Model, ModelError, Rod, load_model
 from .paper import DEFAULT_EQUILIBRIUM
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -44,6 +44,11 @@ class UsageError(Exception):
 def _parse_value(text: str, default):
     if isinstance(default, str):
         return text
+    if ";" in text:   # a list of tuples: "1,0.001,0;1,-0.001,0"
+        try:
+            return [[float(v) for v in group.split(",") if v.strip()] for group in text.split(";") if group.strip()]
+        except ValueError:
+            raise UsageError(f"expected groups of comma-separated numbers, separated by ';' (got {text!r})") from None
     if isinstance(default, (list, tuple)) or "," in text:
         try:
             return [float(v) for v in text.split(",") if v.strip()]
@@ -147,7 +152,8 @@ def models(builder: str = typer.Argument(None, help="one builder (default: all o
         con.print(t)
         con.print(f"  e.g. routhlab show {name.replace('_', '-')}"
                   + {"hinged_pair": " --hinge-mass 0.1", "dumbbell": " --wheel 0.01",
-                     "chain": " --masses 1,1,1 --lengths 0.005", "point_mass": ""}.get(name, ""), highlight=False)
+                     "chain": " --masses 1,1,1 --lengths 0.005", "point_mass": "",
+                     "rigid_body": " --moments 2e-6,5e-7,0"}.get(name, ""), highlight=False)
 
 
 @app.command(context_settings=_EXTRA)
@@ -165,16 +171,36 @@ def show(ctx: typer.Context, model: str = typer.Argument(..., help="builder name
     t = Table(title="parts")
     for col in ("kind", "name", "value", "where (orbit frame, from the base point)"):
         t.add_column(col)
+    gravity = []
     for pm in m.masses:
         path = " + ".join(f"{s.length:g}·u({_angle(s.angle)})" for s in pm.path) or "base point"
-        t.add_row("point mass", pm.name, f"m = {pm.mass:g}", path)
+        if isinstance(pm.shape, Rod):
+            t.add_row("uniform rod", pm.name, f"m = {pm.mass:g}, length {pm.shape.length:g}",
+                      f"centre {path}, along u({_angle(pm.shape.angle)})")
+            gravity.append(f"{pm.name or 'rod'}: exact (closed-form potential of a uniform segment)")
+        elif isinstance(pm.shape, Lamina):
+            jxx, jyy, jxy = pm.shape.moments
+            t.add_row("rigid body", pm.name, f"m = {pm.mass:g}, J = ({jxx:g}, {jyy:g}, {jxy:g})",
+                      f"centre {path}, ξ axis along u({_angle(pm.shape.angle)})")
+            rho = (pm.inertia / pm.mass) ** 0.5
+            gravity.append(
+                f"{pm.name or 'body'}: MacCullagh expansion to order 2 (quadrupole); first neglected term "
+                f"O(μ m ρ³/R⁴), ρ = √((Jxx+Jyy)/m) = {rho:.3g}: ≈ {rho ** 3:.1e}/R³ of its point-mass term, "
+                f"{rho:.1e}/R of the gravity-gradient term kept (R the distance of its centre)"
+                if pm.shape.order == 2 else
+                f"{pm.name or 'body'}: point mass at its centre (order 0: no gravity-gradient torque)")
+        else:
+            t.add_row("point mass", pm.name, f"m = {pm.mass:g}", path)
     for b in m.bodies:
-        t.add_row("rigid body", b.name, f"I = {b.inertia:g}", f"angle {_angle(b.angle)}")
+        t.add_row("rotational inertia", b.name, f"I = {b.inertia:g}", f"angle {_angle(b.angle)}")
+        gravity.append(f"{b.name or 'inertia'}: rotational inertia only (its mass, if any, is a point mass: "
+                       "no gravity-gradient torque)")
     for s in m.springs:
         t.add_row("torsion spring", s.name, f"k = {s.stiffness:g}", f"½k({_angle(s.angle)} − {s.rest_angle:g})²")
     for k, v in m.coordinate_inertia.items():
         t.add_row("coordinate inertia", k, f"{v:g}", f"½·{v:g}·{k}'² (paper-printed metric)")
     con.print(t)
+    con.print("gravity: point masses exact" + "".join(f"; {g}" for g in gravity), highlight=False)
     con.print(f"total mass {m.total_mass:g}, extent {m.extent:g}, model key {m.key}", highlight=False)
 
 
@@ -241,27 +267,51 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
                momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
                lock: str = typer.Option(None, "--lock", help="at a singular chart, also analyse with this hinge locked"),
                samples: int = typer.Option(3, "--samples", min=1, help="members shown per family"),
+               family: str = typer.Option(None, "--family", help="with --at: one member of this family (e.g. x4)"),
+               at: str = typer.Option(None, "--at", help="with --family: the member where COORD=VALUE "
+                                                         "(e.g. alpha=pi/6)"),
                as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
     """Every relative equilibrium with its spectrum and stability verdict.
 
     Example: routhlab equilibria hinged-pair --hinge-mass 0.1 --radius 1
+    (one member of a family: routhlab equilibria hinged-pair --metric paper --radius 1 --family x4 --at alpha=pi/6)
     """
     import numpy as np
 
     from .equilibria import EquilibriumError, relative_equilibria
+    from .equilibria.solve import wrap as _wrap
 
     m = _model(ctx, model)
     if (radius is None) == (momentum is None):
         _fail("give exactly one of --radius R or --momentum P")
+    if (family is None) != (at is None):
+        _fail("--family and --at go together: --family x4 --at alpha=0.5236")
     try:
         eqs = relative_equilibria(m, radius=radius, momentum=momentum, lock=lock, samples=samples)
     except (EquilibriumError, ModelError, ValueError) as exc:
         _fail(str(exc))
+    if family is not None:
+        fam = [f for f in eqs.families if f.label == family]
+        if not fam:
+            _fail(f"--family {family!r}: not a family here; the families are "
+                  f"{sorted(f.label for f in eqs.families) or 'none (only isolated equilibria)'}")
+        key, eq_, val = at.partition("=")
+        if not eq_:
+            _fail(f"--at {at!r}: write COORD=VALUE, e.g. --at {m.coordinates[-1]}=pi/6")
+        try:
+            value = float(_parse_value(val, None))
+            member = fam[0].at(**{key.strip(): value})
+        except (ValueError, UsageError) as exc:
+            _fail(f"--at {at!r}: {exc}")
+        eqs = [member]
     if as_json:
         sys.stdout.write(json.dumps([e.to_dict() for e in eqs], indent=1) + "\n")
         return
     con = Console()
-    con.print(f"[bold]{m.name}[/] at {eqs.problem} {eqs.value:g}: {eqs.message}", highlight=False)
+    if family is None:
+        con.print(f"[bold]{m.name}[/] at {eqs.problem} {eqs.value:g}: {eqs.message}", highlight=False)
+    else:
+        con.print(f"[bold]{m.name}[/]: the member of family {family} at {at}", highlight=False)
     t = Table()
     for c in ("family", "x = (" + ", ".join(m.coordinates) + ")", "ω", "p", "eig K", "spectrum", "verdict"):
         t.add_column(c)
@@ -272,8 +322,10 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
         t.add_row(e.family, ", ".join(f"{v:.6g}" for v in e.x), f"{e.orbital_rate:.10g}", f"{e.momentum:.10g}",
                   ", ".join(f"{v:.3g}" for v in e.hessian_eigenvalues), spec, e.verdict)
     con.print(t)
-    for f in eqs.families:
-        ends = "; ".join("(" + ", ".join(f"{v:.6g}" for v in x) + ")" for x in f.ends) or "none (closed loop)"
+    for f in getattr(eqs, "families", ()):
+        # angles wrapped into (−π, π], as the equilibria themselves are printed
+        ends = "; ".join("(" + ", ".join(f"{v:.6g}" for v in np.concatenate([x[:1], _wrap(x[1:])])) + ")"
+                         for x in f.ends) or "none (closed loop)"
         con.print(f"family {f.label}: {len(f.points)} traced points, ends at {ends}", highlight=False)
     shown = set()
     for e in eqs:
@@ -427,7 +479,11 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                                                      "fraction of max(|E₀|, |V₀|) (inf: off)"),
              collision_radius: float = typer.Option(None, "--collision-radius",
                                                     help="stop with status 'collision' when a mass comes this close to "
-                                                         "the centre (default: 1e-3 of its smallest starting distance)")):
+                                                         "the centre (default: 1e-3 of its smallest starting distance)"),
+             lock: str = typer.Option(None, "--lock",
+                                      help="hold this hinge (or angle combination such as alpha+beta) at its value in "
+                                           "--x0 (its rate in --xdot0 must be 0): the rigid model of a singular chart; "
+                                           "--x0/--xdot0 keep the unlocked coordinates, the run file the locked ones")):
     """Integrate the reduced dynamics and write a netCDF trajectory.
 
     Example: routhlab simulate hinged-pair --hinge-mass 0.1 --x0 1,0,3.1416 --xdot0 0,0.01,-0.01
@@ -446,6 +502,9 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
     m = _model(ctx, model)
     if (nu_dot0 is None) == (momentum is None) and not resume:
         _fail("give exactly one of --nu-dot0 or --momentum")
+    x0v, xd0v = _floats("x0", x0), _floats("xdot0", xdot0)
+    if lock is not None:
+        m, x0v, xd0v = _locked(m, lock, x0v, xd0v)
     force = None
     if feedback is not None:
         from .control import ControlError, feedback_from_data
@@ -467,7 +526,7 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                   TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:
         task = bar.add_task(f"{method}", total=max(1, int(round(t_end / dt))))
         try:
-            traj = run(m, _floats("x0", x0), _floats("xdot0", xdot0), nu_dot0=nu_dot0,
+            traj = run(m, x0v, xd0v, nu_dot0=nu_dot0,
                        momentum=momentum if nu_dot0 is None else None, t_end=t_end, dt=dt, method=method,
                        save_every=save_every, out=out, resume=resume, force=force, tol=tol,
                        energy_limit=energy_limit, collision_radius=collision_radius,
@@ -489,6 +548,33 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                     f"{what} {drift:.3e}", highlight=False)
     if traj.status != "ok":
         raise typer.Exit(1)
+
+
+def _locked(m, lock: str, x0: list, xdot0: list):
+    """``simulate --lock``: the model with ``lock`` held at its value in x0, and x0, ẋ0 without the
+    eliminated coordinate."""
+    for name, v in (("--x0", x0), ("--xdot0", xdot0)):
+        if len(v) != m.n:
+            _fail(f"{name}: {len(v)} values for the {m.n} coordinates ({', '.join(m.coordinates)}) of the unlocked "
+                  f"model (--lock removes one afterwards)")
+    try:
+        angle = m.lock_angle(lock)
+    except ModelError as exc:
+        _fail(f"--lock {lock}: {exc}")
+    coords = m.coordinates
+    value = angle.offset + sum(c * x0[coords.index(k)] for k, c in angle.coefficients.items())
+    rate = sum(c * xdot0[coords.index(k)] for k, c in angle.coefficients.items())
+    if abs(rate) > 1e-12 * max(1.0, max(abs(v) for v in xdot0)):
+        _fail(f"--lock {lock}: its rate from --xdot0 is {rate:.6g}, but a locked joint does not move; give rates "
+              f"with ({lock})' = 0")
+    try:
+        locked = m.locked(lock, value)
+    except ModelError as exc:
+        _fail(f"--lock {lock}: {exc}")
+    keep = [i for i, c in enumerate(coords) if c in locked.coordinates]
+    Console(stderr=True).print(f"locked {lock} = {value:.10g}: coordinates ({', '.join(locked.coordinates)})",
+                               highlight=False)
+    return locked, [x0[i] for i in keep], [xdot0[i] for i in keep]
 
 
 def _check_out(option: str, out: Path, resume: bool = False) -> None:

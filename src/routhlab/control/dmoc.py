@@ -36,7 +36,8 @@ def casadi():
     return ca
 
 
-_CASADI_FUNCS = ("sin", "cos", "tan", "sqrt", "exp", "log", "atan2", "asin", "acos", "atan", "sinh", "cosh", "tanh")
+_CASADI_FUNCS = ("sin", "cos", "tan", "sqrt", "exp", "log", "atan2", "asin", "acos", "atan", "sinh", "cosh", "tanh",
+                 "atanh")
 
 
 def _to_casadi(exprs, symbols, args):

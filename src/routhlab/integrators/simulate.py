@@ -321,6 +321,12 @@ def _check_rows(mech, meta, piece):
         who, r = body[first_c]
         what = f"r = {r:.3g} ≤ 0 (the chart's r > 0 ends)" if who == "the reference point" else \
             f"{who} at {r:.3g} from the centre (collision_radius {rc:.3g})"
+        cond = _scaled_condition(mech, meta, X[max(first_c - 1, 0)])
+        if cond > SINGULAR_CONDITION:   # a solve that left a (nearly) singular chart, not a fall into the centre
+            return first_c, 2, (f"the step from a nearly singular metric (Jacobi-scaled condition number {cond:.2g}) "
+                                f"ended at {what}: the solve failed there — massless links nearly collinear or a "
+                                "similar singular chart; regularise the model (hinge_mass, link_mass) or lock the "
+                                "joint (routhlab simulate --lock hinge; Model.locked), or reduce dt")
         return first_c, 4, (f"{what}; the motion passes through or into the centre of attraction, which the "
                             "model cannot continue")
     err = float(np.abs(piece["energy"][first_e] - piece["work"][first_e] - meta["energy_start"]) / scale)
@@ -329,7 +335,8 @@ def _check_rows(mech, meta, piece):
         return first_e, 2, (f"the metric is nearly singular here (Jacobi-scaled condition number {cond:.2g}) and "
                             f"the energy balance is off by {err:.3g} of the energy scale; "
                             "massless links nearly collinear or a similar singular chart — regularise the model "
-                            "(hinge_mass, link_mass) or treat the configuration as locked (or reduce dt)")
+                            "(hinge_mass, link_mass) or lock the joint (routhlab simulate --lock hinge; "
+                            "Model.locked), or reduce dt")
     near_centre = _near_centre(mech, meta, X[max(first_e - 1, 0)])
     return first_e, 5, (f"|E − E₀ − W| = {err:.3g} of the energy scale "
                         f"{scale:.3g} > energy_limit {limit:g}; the step dt={meta['dt']:g} does not resolve the motion "
@@ -361,7 +368,7 @@ def _explain_newton_failure(mech, m, meta, state):
     if cond > SINGULAR_CONDITION:
         return 2, (f"the metric is nearly singular here (Jacobi-scaled condition number {cond:.2g}): massless "
                    "links nearly collinear or a similar singular chart; regularise the model (hinge_mass, "
-                   "link_mass) or treat the configuration as locked (or reduce dt)")
+                   "link_mass) or lock the joint (routhlab simulate --lock hinge; Model.locked), or reduce dt")
     near = _near_centre(mech, meta, x)
     return 1, (f"Newton's iteration did not converge; reduce dt or use a higher-order method{near}" if near else "")
 
@@ -392,7 +399,7 @@ def _traj(mech, m, meta, pieces, done, checkpoint, status, fail_step, residual, 
         t = fail_step * dt
         hint = {1: "reduce dt or use a higher-order method",
                 2: ("the metric is singular here (massless links collinear): regularise the model "
-                    "(hinge_mass, link_mass) or treat the configuration as locked"),
+                    "(hinge_mass, link_mass) or lock the joint (routhlab simulate --lock hinge; Model.locked)"),
                 3: "the state became non-finite"}[status]
         msg = (f"{STATUS[status]} at step {fail_step}, t={t:.6g}, |residual|={residual:.1e}; {hint}. "
                f"Everything before is kept ({done} steps).")

@@ -17,7 +17,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from ..model.core import Angle, Model
+from ..model.core import Angle, Lamina, Model, Rod
 
 __all__ = ["Symbolic", "derive"]
 
@@ -35,7 +35,7 @@ def _display_names(slots: list, symbols: list) -> dict:
             continue
         table = by_kind.setdefault(kind, {})
         if value not in table:
-            base = {"mu": "mu", "m": "m", "l": "l", "I": "I", "k": "k"}[kind]
+            base = {"mu": "mu", "m": "m", "l": "l", "I": "I", "k": "k", "J": "J"}[kind]
             table[value] = sp.Symbol(base if not table else f"{base}_{len(table) + 1}", positive=True)
         sub[sym] = table[value]
     for (kind, _, value), sym in zip(slots, symbols):
@@ -270,13 +270,19 @@ def derive(model: Model) -> Symbolic:
             vec = [(r + X, sp.Integer(0)), (Y, sp.pi / 2)]
         else:
             vec = [(r, sp.Integer(0))] + [(next(it), angle(s.angle)) for s in pm.path]
-        vectors.append((m, vec))
+        shape = None
+        if isinstance(pm.shape, Rod):
+            shape = ("rod", next(it), angle(pm.shape.angle))
+        elif isinstance(pm.shape, Lamina):
+            shape = ("lamina", (next(it), next(it), next(it)), angle(pm.shape.angle), pm.shape.order)
+        vectors.append((m, vec, shape))
     n = len(x)
     gxx = sp.zeros(n, n)
     gxn = sp.zeros(n, 1)
     gnn = sp.Integer(0)
     V = sp.Integer(0)
-    for m, vec in vectors:
+    bodies = []
+    for m, vec, shape in vectors:
         dv = [_vec_diff(vec, s) for s in x]
         Jy = _rot90(vec)
         for i in range(n):
@@ -285,11 +291,19 @@ def derive(model: Model) -> Symbolic:
             gxn[i] += m * _vec_dot(dv[i], Jy)
         y2 = _vec_dot(vec, vec)
         gnn += m * y2
-        V += -mu * m / sp.sqrt(y2)
+        if shape is None:
+            V += -mu * m / sp.sqrt(y2)
+        elif shape[0] == "rod":
+            V += _rod_potential(mu, m, vec, shape[1], shape[2])
+            bodies.append((m * shape[1] ** 2 / 12, shape[2]))
+        else:
+            V += _lamina_potential(mu, m, vec, *shape[1:])
+            bodies.append((shape[1][0] + shape[1][1], shape[2]))
         positions.append((sp.Add(*[c * sp.cos(f) for c, f in vec]), sp.Add(*[c * sp.sin(f) for c, f in vec])))
     for b in model.bodies:
-        inertia = next(it)
-        grad = [sp.diff(angle(b.angle), s) for s in x]
+        bodies.append((next(it), angle(b.angle)))
+    for inertia, theta in bodies:
+        grad = [sp.diff(theta, s) for s in x]
         for i in range(n):
             for j in range(i, n):
                 gxx[i, j] += inertia * grad[i] * grad[j]
@@ -306,6 +320,29 @@ def derive(model: Model) -> Symbolic:
         for j in range(i):
             gxx[i, j] = gxx[j, i]
     return Symbolic(model, x, xdot, nu, nudot, p, slot_syms, tuple(positions), gxx, gxn, gnn, V)
+
+
+def _rod_potential(mu, m, centre, L, phi):
+    """A uniform rod of mass m and length L centred at ``centre`` (a Σ c·u(φ) vector) along u(phi):
+    −(2μm/L)·atanh(L/(d₁ + d₂)) = −(μm/L)·ln((d₁ + d₂ + L)/(d₁ + d₂ − L)), d₁, d₂ the distances of
+    its ends from the centre of attraction (atanh: no cancellation when L ≪ d)."""
+    d1 = sp.sqrt(_vec_dot(centre + [(L / 2, phi)], centre + [(L / 2, phi)]))
+    d2 = sp.sqrt(_vec_dot(centre + [(L / 2, phi + sp.pi)], centre + [(L / 2, phi + sp.pi)]))
+    return -2 * mu * m / L * sp.atanh(L / (d1 + d2))
+
+
+def _lamina_potential(mu, m, centre, J, theta, order):
+    """MacCullagh: −μm/R − μ(3 R̂ᵀJR̂ − tr J)/(2R³), J = (Jxx, Jyy, Jxy) in body axes at angle theta;
+    order 0: the point-mass term alone."""
+    R2 = _vec_dot(centre, centre)
+    V = -mu * m / sp.sqrt(R2)
+    if order == 0:
+        return V
+    a = sp.Add(*[c * sp.cos(f - theta) for c, f in centre])   # R along the body's ξ axis
+    b = sp.Add(*[c * sp.sin(f - theta) for c, f in centre])   # and along η
+    Jxx, Jyy, Jxy = J
+    quad = Jxx * a**2 + 2 * Jxy * a * b + Jyy * b**2
+    return V - mu * (3 * quad - (Jxx + Jyy) * R2) / (2 * R2 ** sp.Rational(5, 2))
 
 
 def _nice(v: float):

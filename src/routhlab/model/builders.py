@@ -6,9 +6,9 @@ import inspect
 import math
 from typing import Mapping, Sequence
 
-from .core import Angle, Model, ModelError, PointMass, RigidBody, Segment, TorsionSpring
+from .core import Angle, Lamina, Model, ModelError, PointMass, RigidBody, Rod, Segment, TorsionSpring
 
-__all__ = ["hinged_pair", "dumbbell", "chain", "point_mass", "BUILDERS", "with_keyword", "builder_of", "rebuild"]
+__all__ = ["hinged_pair", "dumbbell", "chain", "point_mass", "rigid_body", "BUILDERS", "with_keyword", "builder_of", "rebuild"]
 
 METRICS = ("lagrangian", "paper")
 
@@ -63,7 +63,8 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     hinge_mass: a point mass at the hinge (regularises the collinear chart singularity).
     hinge_stiffness, hinge_rest_angle: torsional spring ½k(α + β − rest)² on the opening
         angle α + β between the links (rest π: straight).
-    link_mass: mass of each uniform link (a rigid body, inertia m_L l²/12 about its middle).
+    link_mass: mass of each uniform link (a :class:`Rod`: inertia m_L l²/12 about its middle, and the
+        exact potential of a uniform segment, so it feels the gravity gradient).
     wheel: the axial inertia J > 0 of a momentum wheel on link 1 at the hinge (an attitude actuator:
         adds the coordinate ``wheel``, its angle relative to link 1, and the hinge ``"wheel"``).
     actuators: the hinges that carry a motor, with torque bounds (``"hinge"``, ``["hinge", "wheel"]``,
@@ -85,8 +86,8 @@ def hinged_pair(length: float | Sequence[float] = 0.005, mass: float | Sequence[
     if hm > 0:
         masses.append(PointMass(hm, (), "hinge"))
     if lm > 0:
-        masses += [PointMass(lm, (Segment(l1 / 2, a1),), "link1"), PointMass(lm, (Segment(l2 / 2, a2),), "link2")]
-        bodies += [RigidBody(lm * l1**2 / 12, a1, "link1"), RigidBody(lm * l2**2 / 12, a2, "link2")]
+        masses += [PointMass(lm, (Segment(l1 / 2, a1),), "link1", shape=Rod(l1, a1)),
+                   PointMass(lm, (Segment(l2 / 2, a2),), "link2", shape=Rod(l2, a2))]
     springs = [TorsionSpring(k, Angle({"alpha": 1.0, "beta": 1.0}), rest, "hinge")] if k > 0 else []
     ci = {"alpha": m1 * l1**2, "beta": m2 * l2**2} if metric == "paper" else {}
     J = _num(fn, "wheel", wheel, allow_zero=True)
@@ -109,7 +110,8 @@ def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: f
 
     Coordinates x = (r, alpha): r is the orbit radius of the centre of mass, α the angle of
     the link (from mass 2 towards mass 1) to the radial direction. ``masses`` is a number or
-    a pair (m₁, m₂); ``link_mass`` adds a uniform rod. ``wheel``: the axial inertia J > 0 of a
+    a pair (m₁, m₂); ``link_mass`` adds a uniform rod between them (a :class:`Rod`: exact gravity
+    gradient). ``wheel``: the axial inertia J > 0 of a
     momentum wheel at the centre of mass (its mass lumped in the body) — adds the coordinate
     ``wheel``, its angle relative to the link, and the hinge ``"wheel"`` between them (a motor
     torque on it is internal: it moves angular momentum between the wheel and the rest).
@@ -129,8 +131,8 @@ def dumbbell(length: float = 0.005, masses: float | Sequence[float] = 1.0, mu: f
     bodies = []
     if lm > 0:
         mid = d1 - L / 2
-        pts.append(PointMass(lm, (Segment(abs(mid), Angle({"alpha": 1.0}, 0.0 if mid > 0 else math.pi)),) if mid != 0 else (), "rod"))
-        bodies.append(RigidBody(lm * L**2 / 12, Angle({"alpha": 1.0}), "rod"))
+        pts.append(PointMass(lm, (Segment(abs(mid), Angle({"alpha": 1.0}, 0.0 if mid > 0 else math.pi)),) if mid != 0 else (), "rod",
+                             shape=Rod(L, Angle({"alpha": 1.0}))))
     coords, hinges = ("r", "alpha"), {}
     J = _num(fn, "wheel", wheel, allow_zero=True)
     if J > 0:
@@ -198,7 +200,7 @@ def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | 
     ---------
     masses: tip mass of each link (n values, ≥ 0; the mass at a hinge between links is the
         tip mass of the inner link). lengths: n link lengths (or one for all).
-    base_mass: a point mass at the base point. link_masses: uniform link masses.
+    base_mass: a point mass at the base point. link_masses: uniform link masses (:class:`Rod`, exact gravity).
     stiffness, rest_angles: torsional springs ½k_j(s_j − rest_j)² at the n−1 hinges.
     actuators: the hinges ``hinge1`` … that carry a motor, with torque bounds (as for :func:`hinged_pair`).
     """
@@ -227,8 +229,8 @@ def chain(masses: Sequence[float] = (1.0, 1.0, 1.0), lengths: Sequence[float] | 
         if ms[k] > 0:
             pts.append(PointMass(ms[k], inner + (Segment(ls[k], angles[k]),), f"tip{k + 1}"))
         if lms[k] > 0:
-            pts.append(PointMass(lms[k], inner + (Segment(ls[k] / 2, angles[k]),), f"link{k + 1}"))
-            bodies.append(RigidBody(lms[k] * ls[k] ** 2 / 12, angles[k], f"link{k + 1}"))
+            pts.append(PointMass(lms[k], inner + (Segment(ls[k] / 2, angles[k]),), f"link{k + 1}",
+                                 shape=Rod(ls[k], angles[k])))
     if not pts:
         raise ModelError(f"{fn}(masses={masses!r}): the chain has no mass at all; give a tip, base or link mass > 0")
     springs = [TorsionSpring(ks[j], Angle({f"s{j + 1}": 1.0}), rests[j], f"hinge{j + 1}")
@@ -249,7 +251,71 @@ def point_mass(mass: float = 1.0, mu: float = 1.0) -> Model:
     return Model("point_mass", ("r",), (PointMass(m, (), "particle"),), mu, (), (), {}, dict(mass=m, mu=mu))
 
 
-BUILDERS = {"hinged_pair": hinged_pair, "dumbbell": dumbbell, "chain": chain, "point_mass": point_mass}
+def rigid_body(mass: float = 1.0, moments: Sequence[float] = (1e-5, 5e-6, 0.0), mu: float = 1.0,
+               points: Sequence[Sequence[float]] = (), order: int = 2, wheel: float = 0.0,
+               actuators: str | Sequence[str] | Mapping[str, float] = "") -> Model:
+    """A lone planar rigid body in orbit (the gravity-gradient pitch problem).
+
+    Coordinates x = (r, alpha): r is the orbit radius of the centre of mass, α the angle of the body's
+    ξ axis to the radial direction.
+
+    Arguments
+    ---------
+    mass, moments: its mass and second moments (Jxx, Jyy, Jxy) = Σ m (ξ², η², ξη) about the centre of
+        mass in body axes (a :class:`Lamina`: moment of inertia Jxx + Jyy; in-plane principal moments
+        of inertia A = Jyy, B = Jxx when Jxy = 0, C = A + B, so the pitch libration about the radial ξ axis
+        is (ω_p/ω)² → 3(B − A)/C as the body shrinks).
+    order: the gravity expansion of a lamina — 2 (MacCullagh, default; the first neglected term is
+        O(μ m ρ³/R⁴)) or 0 (point mass: no gravity-gradient torque, the lumped model).
+    points: instead of mass and moments, the body as point masses ``[(m, ξ, η), …]`` in body axes (any
+        origin: they are taken about their centre of mass) — exact gravity, no expansion.
+    wheel: axial inertia J > 0 of a momentum wheel at the centre of mass (as for :func:`dumbbell`).
+    actuators: as for :func:`hinged_pair` (the only hinge is ``"wheel"``).
+    """
+    fn = "rigid_body"
+    mu = _num(fn, "mu", mu)
+    body = Angle({"alpha": 1.0})
+    params = dict(mu=mu, order=order, wheel=wheel)
+    if points is not None and len(points) > 0:
+        pts_in = []
+        for k, pt in enumerate(points):
+            if not isinstance(pt, (list, tuple)) or len(pt) != 3:
+                raise ModelError(f"{fn}(points[{k}]={pt!r}): each point is (m, xi, eta): a mass and its body-axis "
+                                 "position")
+            pts_in.append((_num(fn, f"points[{k}] mass", pt[0]), _num(fn, f"points[{k}] xi", pt[1], positive=False),
+                           _num(fn, f"points[{k}] eta", pt[2], positive=False)))
+        M = sum(m for m, _, _ in pts_in)
+        cx = sum(m * a for m, a, _ in pts_in) / M
+        cy = sum(m * b for m, _, b in pts_in) / M
+        pts = []
+        for k, (m, a, b) in enumerate(pts_in):
+            dx, dy = a - cx, b - cy
+            d = math.hypot(dx, dy)
+            path = (Segment(d, Angle({"alpha": 1.0}, math.atan2(dy, dx))),) if d > 1e-15 * max(1.0, abs(cx), abs(cy)) else ()
+            pts.append(PointMass(m, path, f"point{k + 1}"))
+        params["points"] = [list(p) for p in pts_in]
+    else:
+        m = _num(fn, "mass", mass)
+        if not isinstance(moments, (list, tuple)) or len(moments) != 3:
+            raise ModelError(f"{fn}(moments={moments!r}): moments must be three numbers (Jxx, Jyy, Jxy), the second "
+                             "moments about the centre of mass in body axes")
+        mom = tuple(_num(fn, "moments", v, positive=False) for v in moments)
+        pts = [PointMass(m, (), "body", shape=Lamina(mom, body, order))]
+        params.update(mass=m, moments=list(mom))
+    bodies: list = []
+    coords, hinges = ("r", "alpha"), {}
+    J = _num(fn, "wheel", wheel, allow_zero=True)
+    params["wheel"] = J
+    if J > 0:
+        coords, hinges = _with_wheel(coords, bodies, J, {"alpha": 1.0})
+    act = actuators_of(fn, actuators, hinges)
+    if act:
+        params["actuators"] = dict(act)
+    return Model("rigid_body", coords, tuple(pts), mu, tuple(bodies), (), {}, params, hinges, act)
+
+
+BUILDERS = {"hinged_pair": hinged_pair, "dumbbell": dumbbell, "chain": chain, "point_mass": point_mass,
+            "rigid_body": rigid_body}
 
 
 def with_keyword(params: dict, name: str, value: float) -> dict:

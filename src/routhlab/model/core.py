@@ -22,6 +22,8 @@ __all__ = [
     "Angle",
     "Segment",
     "PointMass",
+    "Rod",
+    "Lamina",
     "RigidBody",
     "TorsionSpring",
     "Model",
@@ -106,18 +108,107 @@ class Segment:
 
 
 @dataclass(frozen=True)
+class Rod:
+    """The shape of a uniform thin rod of ``length`` along the orbit-frame direction u(``angle``),
+    centred on the :class:`PointMass` that carries it.
+
+    Its kinetic energy is that of a rigid body (rotational inertia m·length²/12 about its centre) and
+    its potential in the point-mass field is exact, in closed form: for a uniform segment with ends at
+    distances d₁, d₂ from the centre of attraction,
+    V = −(μ m / L) ln((d₁ + d₂ + L)/(d₁ + d₂ − L)) = −(2 μ m / L) atanh(L / (d₁ + d₂))
+    (the segment's equipotentials are the ellipses with foci at its ends; docs/gravity.md).
+    """
+
+    length: float
+    angle: Angle
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "length", _positive(self.length, "Rod(length)"))
+        if not isinstance(self.angle, Angle):
+            raise ModelError(f"Rod(angle) must be an Angle (got {type(self.angle).__name__})")
+
+    order = None   # exact
+
+    def to_data(self) -> dict:
+        return {"kind": "rod", "length": self.length, "angle": self.angle.to_data()}
+
+
+@dataclass(frozen=True)
+class Lamina:
+    """The shape of a general planar rigid body, centred on the :class:`PointMass` that carries it:
+    its second moments ``moments = (Jxx, Jyy, Jxy)`` = Σ m (ξ², η², ξη) about its centre of mass in
+    body axes (ξ along u(``angle``), η along u(``angle`` + π/2)); its moment of inertia about the
+    centre of mass is Jxx + Jyy.
+
+    Its potential is MacCullagh's expansion to ``order`` 2 (default):
+    V = −μ m/R − μ (3 R̂ᵀJR̂ − tr J)/(2R³), R the centre of mass (the first-order term vanishes
+    there); the first neglected term is O(μ m ρ³/R⁴), ρ the body's size. ``order=0`` keeps the
+    point-mass potential (the lumped model of the paper: no gravity-gradient torque). A body given as
+    point masses (:func:`routhlab.models.rigid_body` with ``points=``) is exact instead.
+    """
+
+    moments: tuple[float, float, float]
+    angle: Angle
+    order: int = 2
+
+    def __post_init__(self) -> None:
+        try:
+            mom = tuple(self.moments)
+        except TypeError:
+            mom = ()
+        if len(mom) != 3:
+            raise ModelError(f"Lamina(moments={self.moments!r}) must be three numbers (Jxx, Jyy, Jxy): the second "
+                             "moments about the centre of mass in body axes")
+        jxx = _nonnegative(mom[0], "Lamina(moments[0]) (Jxx)")
+        jyy = _nonnegative(mom[1], "Lamina(moments[1]) (Jyy)")
+        jxy = _finite(mom[2], "Lamina(moments[2]) (Jxy)")
+        if jxx + jyy <= 0.0:
+            raise ModelError(f"Lamina(moments={self.moments!r}): Jxx + Jyy (the moment of inertia) must be > 0")
+        if jxy * jxy > jxx * jyy * (1 + 1e-12):
+            raise ModelError(f"Lamina(moments={self.moments!r}): Jxy² > Jxx·Jyy, which no mass distribution has "
+                             "(the matrix of second moments must be positive semidefinite)")
+        object.__setattr__(self, "moments", (jxx, jyy, jxy))
+        if not isinstance(self.angle, Angle):
+            raise ModelError(f"Lamina(angle) must be an Angle (got {type(self.angle).__name__})")
+        if isinstance(self.order, float) and self.order.is_integer():
+            object.__setattr__(self, "order", int(self.order))
+        if isinstance(self.order, bool) or self.order not in (0, 2):
+            raise ModelError(f"Lamina(order={self.order!r}): the gravity expansion order must be 2 (MacCullagh, "
+                             "default) or 0 (point mass, the paper's lumped model); give the body as point masses "
+                             "for an exact potential")
+
+    def to_data(self) -> dict:
+        return {"kind": "lamina", "moments": list(self.moments), "angle": self.angle.to_data(), "order": self.order}
+
+
+def _shape_from_data(d: dict | None):
+    if d is None:
+        return None
+    ang = Angle(d["angle"].get("coefficients", {}), d["angle"].get("offset", 0.0))
+    if d.get("kind") == "rod":
+        return Rod(d["length"], ang)
+    if d.get("kind") == "lamina":
+        return Lamina(tuple(d["moments"]), ang, d.get("order", 2))
+    raise ModelError(f"shape kind {d.get('kind')!r}: expected 'rod' or 'lamina'")
+
+
+@dataclass(frozen=True)
 class PointMass:
     """A point mass at the base point plus the segments of ``path`` (orbit frame).
 
     ``expression``, if given, replaces ``path`` with the orbit-frame position relative to the
     base point as two SymPy expressions in the coordinate symbols (escape hatch for positions
     that are not sums of links).
+
+    ``shape``, if given (:class:`Rod` or :class:`Lamina`), makes it the centre of mass of an
+    extended rigid body: the shape adds its rotational inertia and its gravity gradient.
     """
 
     mass: float
     path: tuple[Segment, ...] = ()
     name: str = ""
     expression: tuple[Any, Any] | None = None
+    shape: "Rod | Lamina | None" = None
 
     def __post_init__(self) -> None:
         label = f"PointMass({self.name!r})" if self.name else "PointMass"
@@ -131,6 +222,17 @@ class PointMass:
                 raise ModelError(f"{label}: give either path or expression, not both")
             if len(self.expression) != 2:
                 raise ModelError(f"{label}(expression) must be a pair (X, Y) of SymPy expressions")
+        if self.shape is not None and not isinstance(self.shape, (Rod, Lamina)):
+            raise ModelError(f"{label}(shape) must be a Rod, a Lamina or None (got {type(self.shape).__name__})")
+
+    @property
+    def inertia(self) -> float:
+        """The moment of inertia of its shape about the centre of mass (0 for a point)."""
+        if isinstance(self.shape, Rod):
+            return self.mass * self.shape.length**2 / 12
+        if isinstance(self.shape, Lamina):
+            return self.shape.moments[0] + self.shape.moments[1]
+        return 0.0
 
     def to_data(self) -> dict:
         d: dict[str, Any] = {"mass": self.mass, "name": self.name,
@@ -139,6 +241,8 @@ class PointMass:
             import sympy
 
             d["expression"] = [sympy.srepr(sympy.sympify(e)) for e in self.expression]
+        if self.shape is not None:
+            d["shape"] = self.shape.to_data()
         return d
 
 
@@ -146,7 +250,9 @@ class PointMass:
 class RigidBody:
     """The rotational inertia of a planar rigid body: moment of inertia about its centre of
     mass and its orbit-frame angle. Its mass is a :class:`PointMass` at its centre of mass
-    (the lumped-mass model of the paper, section 2.1)."""
+    (the lumped-mass model of the paper, section 2.1): it feels *no gravity-gradient torque*.
+    Use it for what is axisymmetric about its axis (a momentum wheel); an extended body that
+    should feel the gradient is a :class:`PointMass` with a ``shape`` (:class:`Rod`, :class:`Lamina`)."""
 
     inertia: float
     angle: Angle
@@ -233,7 +339,11 @@ class Model:
         # sizes whose products (m l² r², μ m / r, ...) stay finite in double precision
         for what, v in ([(f"mass of {pm.name or i}", pm.mass) for i, pm in enumerate(self.masses)]
                         + [(f"length in the path of {pm.name or i}", s.length) for i, pm in enumerate(self.masses)
-                           for s in pm.path] + [("mu", self.mu)]):
+                           for s in pm.path] + [("mu", self.mu)]
+                        + [(f"rod length of {pm.name or i}", pm.shape.length) for i, pm in enumerate(self.masses)
+                           if isinstance(pm.shape, Rod)]
+                        + [(f"moment of inertia of {pm.name or i}", pm.inertia) for i, pm in enumerate(self.masses)
+                           if isinstance(pm.shape, Lamina)]):
             if not (1e-100 <= abs(float(v)) <= 1e100):
                 raise ModelError(f"Model: the {what} is {float(v):g}, outside 1e-100 … 1e100 where products of "
                                  "masses, lengths and μ overflow or underflow; use units in which they are of "
@@ -252,6 +362,8 @@ class Model:
                 raise ModelError(f"Model(masses[{i}]) must be a PointMass (got {type(pm).__name__})")
             for seg in pm.path:
                 check_angle(seg.angle, f"Model(masses[{i}])")
+            if pm.shape is not None:
+                check_angle(pm.shape.angle, f"Model(masses[{i}].shape)")
         for i, b in enumerate(self.bodies):
             if not isinstance(b, RigidBody):
                 raise ModelError(f"Model(bodies[{i}]) must be a RigidBody")
@@ -305,7 +417,8 @@ class Model:
         if any(pm.expression is not None for pm in self.masses):
             return (False,) * self.n
         sprung = {c for s in self.springs for c in s.angle.coefficients}
-        angles = [seg.angle for pm in self.masses for seg in pm.path] + [b.angle for b in self.bodies]
+        angles = ([seg.angle for pm in self.masses for seg in pm.path] + [b.angle for b in self.bodies]
+                  + [pm.shape.angle for pm in self.masses if pm.shape is not None])
         out = [False]
         for c in self.coordinates[1:]:
             coeffs = [a.coefficients[c] for a in angles if c in a.coefficients]
@@ -319,8 +432,8 @@ class Model:
     @property
     def extent(self) -> float:
         """An upper bound on the distance of any mass from the base point (sum of its path)."""
-        return max((sum(s.length for s in pm.path) for pm in self.masses if pm.expression is None),
-                   default=0.0)
+        return max((sum(s.length for s in pm.path) + _reach(pm) for pm in self.masses
+                    if pm.expression is None), default=0.0)
 
     def to_data(self) -> dict:
         """A JSON-able description of every number that defines the dynamics."""
@@ -344,7 +457,8 @@ class Model:
         ang = lambda d: Angle(d.get("coefficients", {}), d.get("offset", 0.0))  # noqa: E731
         masses = tuple(PointMass(m["mass"], tuple(Segment(s["length"], ang(s["angle"])) for s in m.get("path", [])),
                                  m.get("name", ""),
-                                 tuple(sympy.sympify(e) for e in m["expression"]) if m.get("expression") else None)
+                                 tuple(sympy.sympify(e) for e in m["expression"]) if m.get("expression") else None,
+                                 _shape_from_data(m.get("shape")))
                        for m in data["masses"])
         return cls(data["name"], tuple(data["coordinates"]), masses, data["mu"],
                    tuple(RigidBody(b["inertia"], ang(b["angle"]), b.get("name", "")) for b in data.get("bodies", [])),
@@ -362,8 +476,9 @@ class Model:
     def slots(self) -> list[tuple[str, str, float]]:
         """The model's numeric parameters in a fixed order, as (kind, label, value).
 
-        Kinds: ``mu``, ``m`` (point mass), ``l`` (segment length), ``I`` (body inertia),
-        ``Ic`` (coordinate inertia), ``k`` (spring stiffness), ``theta0`` (rest angle).
+        Kinds: ``mu``, ``m`` (point mass), ``l`` (segment length, rod length), ``J`` (second
+        moments of a lamina), ``I`` (body inertia), ``Ic`` (coordinate inertia), ``k`` (spring
+        stiffness), ``theta0`` (rest angle).
         Compiled kernels take these values at run time, so models that differ only in
         them share one kernel module (:attr:`structure_key`).
         """
@@ -372,6 +487,10 @@ class Model:
             out.append(("m", f"masses[{i}].mass", pm.mass))
             for j, seg in enumerate(pm.path):
                 out.append(("l", f"masses[{i}].path[{j}].length", seg.length))
+            if isinstance(pm.shape, Rod):
+                out.append(("l", f"masses[{i}].shape.length", pm.shape.length))
+            elif isinstance(pm.shape, Lamina):
+                out += [("J", f"masses[{i}].shape.moments[{k}]", v) for k, v in enumerate(pm.shape.moments)]
         for i, b in enumerate(self.bodies):
             out.append(("I", f"bodies[{i}].inertia", b.inertia))
         for c in self.coordinates:
@@ -398,6 +517,9 @@ class Model:
             m.pop("name")
             for s in m["path"]:
                 s.pop("length")
+            if "shape" in m:
+                m["shape"].pop("length", None)
+                m["shape"].pop("moments", None)
         for b in d["bodies"]:
             b.pop("inertia")
             b.pop("name")
@@ -456,7 +578,8 @@ class Model:
                                  "when one other coordinate remains in the combination")
             (other, c), = coeffs.items()
             ci[other] = ci.get(other, 0.0) + ci.pop(elim) * (c / ce) ** 2
-        masses = tuple(PointMass(pm.mass, tuple(Segment(s.length, subst(s.angle)) for s in pm.path), pm.name)
+        masses = tuple(PointMass(pm.mass, tuple(Segment(s.length, subst(s.angle)) for s in pm.path), pm.name,
+                                 shape=_with_angle(pm.shape, subst))
                        for pm in self.masses)
         bodies = tuple(RigidBody(b.inertia, subst(b.angle), b.name) for b in self.bodies)
         springs = tuple(TorsionSpring(s.stiffness, subst(s.angle), s.rest_angle, s.name) for s in self.springs
@@ -481,7 +604,8 @@ class Model:
         return Model(
             name=self.name,
             coordinates=self.coordinates,
-            masses=tuple(PointMass(pm.mass / m, tuple(Segment(s.length / R, s.angle) for s in pm.path), pm.name)
+            masses=tuple(PointMass(pm.mass / m, tuple(Segment(s.length / R, s.angle) for s in pm.path), pm.name,
+                                   shape=_scaled_shape(pm.shape, R, m))
                          for pm in self.masses),
             mu=1.0,
             bodies=tuple(RigidBody(b.inertia / (m * R**2), b.angle, b.name) for b in self.bodies),
@@ -490,3 +614,28 @@ class Model:
             parameters={**self.parameters, "scaled_by": {"length": R, "mass": m, "mu": self.mu}},
             hinges=self.hinges,
         )
+
+
+def _reach(pm: PointMass) -> float:
+    """How far an extended body reaches beyond its centre of mass (its radius of gyration for a lamina)."""
+    if isinstance(pm.shape, Rod):
+        return pm.shape.length / 2
+    if isinstance(pm.shape, Lamina):
+        return math.sqrt(pm.inertia / pm.mass)
+    return 0.0
+
+
+def _with_angle(shape, subst):
+    if isinstance(shape, Rod):
+        return Rod(shape.length, subst(shape.angle))
+    if isinstance(shape, Lamina):
+        return Lamina(shape.moments, subst(shape.angle), shape.order)
+    return None
+
+
+def _scaled_shape(shape, R: float, m: float):
+    if isinstance(shape, Rod):
+        return Rod(shape.length / R, shape.angle)
+    if isinstance(shape, Lamina):
+        return Lamina(tuple(v / (m * R**2) for v in shape.moments), shape.angle, shape.order)
+    return None

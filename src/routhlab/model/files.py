@@ -10,7 +10,9 @@ Two forms (see ``docs/model-files.md``):
       metric = "paper"
 
 * an explicit model: top-level ``name``, ``mu``, ``coordinates`` and tables ``[[masses]]``
-  (``mass``, ``name``, ``path = [{length, angle = {coord = coeff}, offset}]``), ``[[bodies]]``
+  (``mass``, ``name``, ``path = [{length, angle = {coord = coeff}, offset}]``, and for an extended
+  body centred there ``shape = {kind = "rod", length, angle, offset}`` or ``shape = {kind = "lamina",
+  moments = [Jxx, Jyy, Jxy], angle, offset, order = 2}``), ``[[bodies]]``
   (``inertia``, ``angle``, ``offset``, ``name``), ``[[springs]]`` (``stiffness``, ``angle``,
   ``offset``, ``rest_angle``, ``name``), ``[coordinate_inertia]`` (``coord = value``),
   ``[hinges]`` (``name = {coord = coeff}``: the joints a motor can drive, by the angle its torque
@@ -27,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from .builders import BUILDERS
-from .core import Angle, Model, ModelError, PointMass, RigidBody, Segment, TorsionSpring
+from .core import Angle, Lamina, Model, ModelError, PointMass, RigidBody, Rod, Segment, TorsionSpring
 
 __all__ = ["load_model", "model_from_dict", "ModelFileError"]
 
@@ -39,7 +41,8 @@ class ModelFileError(ModelError):
 _NUM = (int, float)
 _TOP = {"name": str, "mu": _NUM, "coordinates": list, "masses": list, "bodies": list, "springs": list,
         "coordinate_inertia": dict, "builder": dict, "hinges": dict, "actuators": dict}
-_MASS = {"mass": _NUM, "name": str, "path": list}
+_MASS = {"mass": _NUM, "name": str, "path": list, "shape": dict}
+_SHAPE = {"kind": str, "length": _NUM, "moments": list, "angle": dict, "offset": _NUM, "order": int}
 _SEG = {"length": _NUM, "angle": dict, "offset": _NUM}
 _BODY = {"inertia": _NUM, "angle": dict, "offset": _NUM, "name": str}
 _SPRING = {"stiffness": _NUM, "angle": dict, "offset": _NUM, "rest_angle": _NUM, "name": str}
@@ -67,6 +70,24 @@ def _angle(where: str, coeffs: dict, offset: float, src: str) -> Angle:
         if isinstance(v, bool) or not isinstance(v, _NUM):
             raise ModelFileError(f"{src}: {where}.angle.{k} must be a number (got {v!r})")
     return Angle(coeffs, offset)
+
+
+def _shape(where: str, d: dict | None, src: str):
+    if d is None:
+        return None
+    w = f"{where}.shape"
+    _check(w, d, _SHAPE, src, ("kind",))
+    ang = _angle(w, d.get("angle", {}), d.get("offset", 0.0), src)
+    if d["kind"] == "rod":
+        _check(w, d, {k: _SHAPE[k] for k in ("kind", "length", "angle", "offset")}, src, ("length",))
+        return Rod(d["length"], ang)
+    if d["kind"] == "lamina":
+        _check(w, d, {k: _SHAPE[k] for k in ("kind", "moments", "angle", "offset", "order")}, src, ("moments",))
+        for k, v in enumerate(d["moments"]):
+            if isinstance(v, bool) or not isinstance(v, _NUM):
+                raise ModelFileError(f"{src}: {w}.moments[{k}] must be a number (got {v!r})")
+        return Lamina(tuple(d["moments"]), ang, d.get("order", 2))
+    raise ModelFileError(f"{src}: {w}.kind must be 'rod' or 'lamina' (got {d['kind']!r})")
 
 
 def model_from_dict(data: dict, source: str = "<dict>") -> Model:
@@ -104,7 +125,7 @@ def model_from_dict(data: dict, source: str = "<dict>") -> Model:
                 ws = f"{w}.path[{j}]"
                 _check(ws, s, _SEG, source, ("length",))
                 path.append(Segment(s["length"], _angle(ws, s.get("angle", {}), s.get("offset", 0.0), source)))
-            masses.append(PointMass(m["mass"], tuple(path), m.get("name", "")))
+            masses.append(PointMass(m["mass"], tuple(path), m.get("name", ""), shape=_shape(w, m.get("shape"), source)))
         bodies = []
         for i, b in enumerate(data.get("bodies", [])):
             w = f"bodies[{i}]"

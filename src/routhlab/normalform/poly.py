@@ -557,7 +557,19 @@ def exp(f):
     return f._powers_sum([e / math.factorial(k) for k in range(f.ring.order + 1)])
 
 
-TPS_FUNCTIONS = {"sin": sin, "cos": cos, "sqrt": sqrt, "exp": exp}
+def atanh(f):
+    """atanh of a series: with c its constant term, d/du atanh = ½(1/(1−u) + 1/(1+u)), so the k-th
+    Taylor coefficient at c is ½((1−c)^−k + (−1)^(k−1)(1+c)^−k)/k."""
+    if not isinstance(f, Poly):
+        return math.atanh(f)
+    c, _ = f._split()
+    c = float(c.real if isinstance(c, complex) else c)
+    coeffs = [math.atanh(c)] + [0.5 * ((1 - c) ** -k + (-1) ** (k - 1) * (1 + c) ** -k) / k
+                                for k in range(1, f.ring.order + 1)]
+    return f._powers_sum(coeffs)
+
+
+TPS_FUNCTIONS = {"sin": sin, "cos": cos, "sqrt": sqrt, "exp": exp, "atanh": atanh}
 
 
 def compose_linear(f: Poly, L, dtype=None) -> Poly:

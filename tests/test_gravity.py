@@ -1,0 +1,303 @@
+"""Extended bodies feel the gravity gradient: exact rods, MacCullagh laminae, bodies as point masses.
+
+References, each independent of routhlab's formulation:
+- the rod potential: mpmath quadrature of −(μ m/L) ∫ ds/|R + s u(φ)| at 30 digits;
+- the pitch frequencies: the potential as its Legendre series (1/|R − ρ| = Σ ρⁿ Pₙ(cos γ)/Rⁿ⁺¹,
+  moments Σ m sⁿ of the two tip masses and the rod) and the 2×2 gyroscopic pencil
+  det(s² h + s p B + K) = 0 of the (r, α) motion written by hand (h_rr = M, h_αα = I M r²/(M r² + I),
+  B_rα = 2 M r I/(M r² + I)², K the Hessian of V + p²/2(M r² + I)); SymPy, exact arithmetic;
+- the classical limit (ω_p/ω)² → 3(B − A)/C of the gravity-gradient pitch libration (e.g. Hughes,
+  *Spacecraft Attitude Dynamics*, ch. 9) and √3 for a dumbbell or a rod.
+"""
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+import routhlab as rl
+from routhlab.model import Angle, Lamina, ModelError, PointMass, Rod
+
+
+def _rod_model(L, m=1.0, mu=1.0):
+    return rl.Model("rod", ("r", "alpha"), (PointMass(m, (), "rod", shape=Rod(L, Angle({"alpha": 1.0}))),), mu)
+
+
+def test_rod_potential_and_forces_match_quadrature(rng):
+    """The closed form −(2μm/L) atanh(L/(d₁ + d₂)) against 30-digit quadrature, for rods from 1e-3 to 0.9 of
+    their distance; potential to 1e-14, force and torque to 1e-13 (measured: ≤ 4.4e-16 and ≤ 6.7e-16)."""
+    mpmath.mp.dps = 30
+    mu, m = 1.3, 0.7
+    for L in (0.005, 0.3, 1.5):
+        mech = rl.mechanics(_rod_model(L, m, mu))
+        for _ in range(4):
+            r, a = rng.uniform(1.7, 2.5) if L > 1 else rng.uniform(0.8, 1.5), rng.uniform(-np.pi, np.pi)
+            q = np.array([r, 0.3, a])
+            R, A = mpmath.mpf(r), mpmath.mpf(a)
+            d = lambda s: mpmath.sqrt(R**2 + 2 * R * s * mpmath.cos(A) + s**2)  # noqa: E731
+            ends = [-mpmath.mpf(L) / 2, mpmath.mpf(L) / 2]
+            V = -mu * m / L * mpmath.quad(lambda s: 1 / d(s), ends)
+            Fr = mu * m / L * mpmath.quad(lambda s: (R + s * mpmath.cos(A)) / d(s) ** 3, ends)
+            Fa = mu * m / L * mpmath.quad(lambda s: -R * s * mpmath.sin(A) / d(s) ** 3, ends)
+            assert mech.potential(q) == pytest.approx(float(V), rel=1e-14, abs=0)
+            g = mech.potential_gradient(q)
+            assert g[0] == pytest.approx(float(Fr), rel=1e-13)
+            assert g[2] == pytest.approx(float(Fa), rel=1e-13, abs=1e-13 * abs(float(Fr)) * L)
+
+
+_r, _a, _P2 = sp.symbols("r alpha P2", positive=True)
+
+
+def _pencil_freqs(V, M, I):
+    """|s| of both modes at the relative equilibrium r = 1, α = 0 of a rigid body of mass M and pitch
+    inertia I (centre of mass at radius r, attitude α) with potential V(r, α) — the 2×2 gyroscopic pencil
+    written by hand; returns (sorted |s|, ω)."""
+    s2 = sp.Symbol("s2")   # s², negative on the imaginary axis
+    gnn = M * _r**2 + I
+    Vp = V + _P2 / (2 * gnn)
+    at = {_r: 1, _a: 0}
+    p2 = sp.solve(sp.diff(Vp, _r).subs(at), _P2)[0]
+    Krr, Kaa = (sp.diff(Vp, v, 2).subs(at).subs(_P2, p2) for v in (_r, _a))
+    haa = (I * M * _r**2 / gnn).subs(at)
+    B = (2 * M * _r * I / gnn**2).subs(at)
+    w = sp.sqrt(p2) / gnn.subs(at)
+    roots = sp.solve((M * s2 + Krr) * (haa * s2 + Kaa) + p2 * B**2 * s2, s2)
+    return sorted(float(sp.sqrt(-rt).evalf(30)) for rt in roots), float(w.evalf(30))
+
+
+def _legendre_pitch(eps, m_tip, m_rod, nmax=10):
+    """The rod dumbbell at radius 1 (μ = 1), its potential as the Legendre series."""
+    e = sp.nsimplify(eps)
+    mom = lambda n: 2 * m_tip * (e / 2) ** n + m_rod * (e / 2) ** n / (n + 1)  # noqa: E731  Σ m sⁿ (even n)
+    V = -sum(mom(n) / _r ** (n + 1) * sp.legendre(n, sp.cos(_a)) for n in range(0, nmax + 1, 2))
+    return _pencil_freqs(V, 2 * m_tip + m_rod, mom(2))
+
+
+@pytest.mark.parametrize("eps", [0.05, 0.005])
+def test_rod_dumbbell_pitch_is_root3_with_its_eps2_correction(eps):
+    """A dumbbell whose rod is as heavy as each tip: pitch (ω_p/ω)² = 3 + O(ε²) (the lumped rod gave
+    3·I_points/(I_points + m_rod L²/12) = 2.5715 at ε = 0.005), both modes against the Legendre route to
+    1e-11 (measured 2e-14)."""
+    model = rl.models.dumbbell(length=eps, masses=1.0, link_mass=1.0)
+    eq = [e for e in rl.relative_equilibria(model, radius=1.0) if abs(math.sin(e.x[1])) < 1e-9][0]
+    got = sorted({round(abs(s.imag), 12) for s in eq.stability.spectrum})
+    ref, w = _legendre_pitch(eps, 1, 1)
+    assert eq.orbital_rate == pytest.approx(w, rel=1e-13)
+    np.testing.assert_allclose(got, ref, rtol=1e-11)
+    pitch2 = (got[1] / eq.orbital_rate) ** 2
+    # the O(ε²) correction (measured +2.35 ε² for these masses; its coefficient is tested against the series)
+    assert 1.0 * eps**2 < pitch2 - 3 < 4.0 * eps**2
+
+
+def test_rod_dumbbell_pitch_correction_coefficient():
+    """The ε² coefficient of (ω_p/ω)² − 3 from routhlab at ε = 0.02 and 0.01 against its series from the
+    Legendre route (SymPy, exact) — agreement to O(ε²) of the coefficient."""
+    e, r, a, P2 = sp.symbols("epsilon r alpha P2", positive=True)
+    s2 = sp.Symbol("s2")
+    mt, mr = 1, 1
+    M = 2 * mt + mr
+    mom = lambda n: 2 * mt * (e / 2) ** n + sp.Rational(mr, n + 1) * (e / 2) ** n  # noqa: E731
+    I = mom(2)
+    V = -sum(mom(n) / r ** (n + 1) * sp.legendre(n, sp.cos(a)) for n in (0, 2, 4))
+    gnn = M * r**2 + I
+    Vp = V + P2 / (2 * gnn)
+    at = {r: 1, a: 0}
+    p2 = sp.solve(sp.diff(Vp, r).subs(at), P2)[0]
+    Krr, Kaa = (sp.diff(Vp, v, 2).subs(at).subs(P2, p2) for v in (r, a))
+    haa, B, w2 = (I * M / gnn).subs(at), (2 * M * I / gnn**2).subs(at), p2 / gnn.subs(at) ** 2
+    roots = sp.solve((M * s2 + Krr) * (haa * s2 + Kaa) + p2 * B**2 * s2, s2)
+    pitch = [rt for rt in roots if abs(float((-rt / w2).subs(e, sp.Rational(1, 100))) - 3) < 0.5][0]
+    c2 = float(sp.series(-pitch / w2, e, 0, 4).removeO().coeff(e, 2))
+    for eps in (0.02, 0.01):
+        model = rl.models.dumbbell(length=eps, masses=1.0, link_mass=1.0)
+        eq = [q for q in rl.relative_equilibria(model, radius=1.0) if abs(math.sin(q.x[1])) < 1e-9][0]
+        w = max(abs(s.imag) for s in eq.stability.spectrum)
+        assert ((w / eq.orbital_rate) ** 2 - 3) / eps**2 == pytest.approx(c2, abs=2 * eps**2)
+
+
+def _pitch2(model):
+    eq = [e for e in rl.relative_equilibria(model, radius=1.0)
+          if abs(math.sin(e.x[1])) < 1e-9 and e.stability.verdict != "unstable"][0]
+    # the pitch mode: the one that is not the epicyclic (radial) frequency ≈ ω
+    return max(((abs(s.imag) / eq.orbital_rate) ** 2 for s in eq.stability.spectrum), key=lambda v: abs(v - 1))
+
+
+@pytest.mark.parametrize("size", [1e-2, 1e-3])
+def test_lamina_pitch_tends_to_3_B_minus_A_over_C(size):
+    """A rigid body with A = Jyy, B = Jxx (in-plane principal moments of inertia), C = A + B:
+    (ω_p/ω)² = 3(B − A)/C + O(J/(m R²)) (measured deviation 7.0 (Jxx + Jyy)/(m R²)); both modes agree with
+    the hand-written pencil of the MacCullagh potential to 1e-11; with order 0 (point mass) there is no
+    pitch stiffness at all."""
+    Jxx, Jyy = 2.0 * size**2, 0.5 * size**2
+    model = rl.models.rigid_body(mass=1.0, moments=(Jxx, Jyy, 0.0))
+    eq = [e for e in rl.relative_equilibria(model, radius=1.0) if abs(math.sin(e.x[1])) < 1e-9
+          and e.stability.verdict != "unstable"][0]
+    got = sorted({round(abs(s.imag), 13) for s in eq.stability.spectrum})
+    jx, jy = sp.nsimplify(Jxx), sp.nsimplify(Jyy)
+    # MacCullagh for this body: R̂ in body axes is (cos α, −sin α)
+    V = -1 / _r - (3 * (jx * sp.cos(_a) ** 2 + jy * sp.sin(_a) ** 2) - (jx + jy)) / (2 * _r**3)
+    ref, w = _pencil_freqs(V, 1, jx + jy)
+    np.testing.assert_allclose(got, ref, rtol=1e-11)
+    limit = 3 * (Jxx - Jyy) / (Jxx + Jyy)
+    pitch2 = min(((g / eq.orbital_rate) ** 2 for g in got), key=lambda v: abs(v - limit))
+    assert pitch2 == pytest.approx(limit, abs=10 * (Jxx + Jyy))
+    lumped = rl.mechanics(rl.models.rigid_body(mass=1.0, moments=(Jxx, Jyy, 0.0), order=0)).reduce(1.0)
+    assert abs(lumped.amended_potential_hessian([1.0, 0.3])[1, 1]) < 1e-30
+
+
+def test_lamina_product_of_inertia_turns_the_stable_attitude():
+    """With Jxy ≠ 0 the principal axis of largest second moment (not the ξ axis) points radially (the
+    minimum of −(3μ/2R³) R̂ᵀJR̂ over attitude)."""
+    J = (2e-6, 0.5e-6, 0.4e-6)
+    model = rl.models.rigid_body(mass=1.0, moments=J)
+    red = rl.mechanics(model).reduce(1.0)
+    # in the body's axes the radial direction is (cos α, −sin α): R̂ᵀJR̂ = Jxx cos²α − 2 Jxy sin α cos α +
+    # Jyy sin²α is largest (the torque vanishes, stably) at α = −½ atan2(2 Jxy, Jxx − Jyy)
+    alpha = -0.5 * math.atan2(2 * J[2], J[0] - J[1])
+    assert red.amended_potential_gradient([1.0, alpha])[1] == pytest.approx(0.0, abs=1e-22)
+    assert red.amended_potential_gradient([1.0, alpha + 0.1])[1] > 1e-7     # restoring on both sides
+    assert red.amended_potential_gradient([1.0, alpha - 0.1])[1] < -1e-7
+
+
+def test_body_of_point_masses_agrees_with_its_lamina_to_order_eps2():
+    """Four masses m/4 at (±a, 0), (0, ±b): Jxx = m a²/2, Jyy = m b²/2. The exact point-mass body agrees with
+    the Legendre series of its potential (n ≤ 10, hand-written pencil) to 1e-11; its MacCullagh lamina differs
+    in (ω_p/ω)² by O((a/R)²) (the octupole vanishes by symmetry): the difference falls 100-fold when a does
+    10-fold (measured 8.37 a² and 8.37 a²)."""
+    diffs = []
+    for a in (2e-2, 2e-3):
+        b = 0.5 * a
+        pts = rl.models.rigid_body(points=[(0.25, a, 0), (0.25, -a, 0), (0.25, 0, b), (0.25, 0, -b)])
+        lam = rl.models.rigid_body(mass=1.0, moments=(a**2 / 2, b**2 / 2, 0.0))
+        A, Bq = sp.nsimplify(a), sp.nsimplify(b)
+        V = -sum(sp.Rational(1, 4) * rho**n / _r ** (n + 1) * sp.legendre(n, sp.cos(_a + th))
+                 for rho, th in ((A, 0), (A, sp.pi), (Bq, sp.pi / 2), (Bq, -sp.pi / 2)) for n in range(0, 11, 2))
+        ref, _ = _pencil_freqs(V, 1, (A**2 + Bq**2) / 2)
+        eq = [e for e in rl.relative_equilibria(pts, radius=1.0) if abs(math.sin(e.x[1])) < 1e-9
+              and e.stability.verdict != "unstable"][0]
+        np.testing.assert_allclose(sorted({round(abs(s.imag), 13) for s in eq.stability.spectrum}), ref, rtol=1e-11)
+        diffs.append(abs(_pitch2(pts) - _pitch2(lam)) / a**2)
+    assert 1.0 < diffs[0] < 20.0
+    assert diffs[1] == pytest.approx(diffs[0], rel=1e-2)
+
+
+def test_body_given_as_point_masses_is_exactly_those_point_masses(rng):
+    """rigid_body(points=[(1, L/2, 0), (1, −L/2, 0)]) *is* the dumbbell: the same kernels, bit for bit."""
+    L = 0.01
+    body = rl.mechanics(rl.models.rigid_body(points=[(1.0, L / 2, 0.0), (1.0, -L / 2, 0.0)]))
+    bell = rl.mechanics(rl.models.dumbbell(length=L, masses=1.0))
+    assert body.model.structure_key == bell.model.structure_key
+    for _ in range(3):
+        q = np.array([rng.uniform(0.9, 1.1), 0.2, rng.uniform(-3, 3)])
+        qd = rng.normal(0, 0.1, 3)
+        assert body.potential(q) == bell.potential(q)
+        assert np.array_equal(body.inertia(q), bell.inertia(q))
+        assert np.array_equal(body.accelerations(q, qd), bell.accelerations(q, qd))
+
+
+def test_rod_links_keep_momentum_and_energy_in_a_run():
+    """The hinged pair with massive links (rods) integrates with p exact and energy bounded (gauss8)."""
+    model = rl.models.hinged_pair(length=0.05, link_mass=0.3)
+    tr = rl.simulate(model, x0=[1.0, 0.5, 0.7], xdot0=[0.0, 0.01, -0.02], nu_dot0=1.0, t_end=20.0, dt=0.01,
+                     method="gauss8")
+    assert tr.status == "ok"
+    mech = rl.mechanics(model)
+    q = np.column_stack([tr.x[:, 0], tr.nu, tr.x[:, 1:]])
+    qd = np.column_stack([tr.xdot[:, 0], tr.nu_dot, tr.xdot[:, 1:]])
+    p = np.array([mech.momentum(a, b) for a, b in zip(q, qd)])
+    E = np.array([mech.energy(a, b) for a, b in zip(q, qd)])
+    # recomputed from the saved states with the unreduced formulas (measured: p to 3.2e-16, E to 1.3e-13)
+    assert np.abs(p - p[0]).max() < 2e-15 * abs(p[0])
+    assert np.abs(E - E[0]).max() < 5e-13 * abs(E[0])
+
+
+def test_shapes_validate_their_arguments():
+    with pytest.raises(ModelError, match=r"Rod\(length\) must be > 0 \(got 0.0\)"):
+        Rod(0.0, Angle({"alpha": 1.0}))
+    with pytest.raises(ModelError, match=r"three numbers \(Jxx, Jyy, Jxy\)"):
+        Lamina((1.0, 2.0), Angle())
+    with pytest.raises(ModelError, match=r"Jxy² > Jxx·Jyy"):
+        Lamina((1.0, 1.0, 2.0), Angle())
+    with pytest.raises(ModelError, match=r"Jxx \+ Jyy \(the moment of inertia\) must be > 0"):
+        Lamina((0.0, 0.0, 0.0), Angle())
+    with pytest.raises(ModelError, match=r"Lamina\(order=3\)"):
+        Lamina((1.0, 1.0, 0.0), Angle(), order=3)
+    with pytest.raises(ModelError, match=r"shape\) must be a Rod, a Lamina or None \(got float\)"):
+        PointMass(1.0, shape=1.0)
+    with pytest.raises(ModelError, match=r"not one of the model's angular coordinates"):
+        rl.Model("x", ("r", "alpha"), (PointMass(1.0, shape=Rod(1e-3, Angle({"beta": 1.0}))),))
+    with pytest.raises(ModelError, match=r"rigid_body\(points\[0\]=\(1.0, 2.0\)\): each point is \(m, xi, eta\)"):
+        rl.models.rigid_body(points=[(1.0, 2.0)])
+
+
+def test_shapes_survive_files_locking_and_scaling(tmp_path):
+    """to_data/from_data, TOML, Model.locked and Model.scaled carry rods and laminae."""
+    from routhlab.model import load_model
+
+    m = rl.models.hinged_pair(length=0.01, link_mass=0.2)
+    assert rl.Model.from_data(m.to_data()).key == m.key
+    f = tmp_path / "body.toml"
+    f.write_text('name = "plate"\ncoordinates = ["r", "alpha"]\n[[masses]]\nmass = 2.0\n'
+                 'shape = {kind = "lamina", moments = [2e-6, 5e-7, 0.0], angle = {alpha = 1}}\n'
+                 '[[masses]]\nmass = 0.5\npath = [{length = 0.01, angle = {alpha = 1}}]\n'
+                 'shape = {kind = "rod", length = 0.004, angle = {alpha = 1}, offset = 1.5707963267948966}\n')
+    g = load_model(f)
+    assert isinstance(g.masses[0].shape, Lamina) and g.masses[0].shape.moments == (2e-6, 5e-7, 0.0)
+    assert isinstance(g.masses[1].shape, Rod) and g.masses[1].shape.angle.offset == pytest.approx(math.pi / 2)
+    locked = m.locked("hinge", math.pi)
+    assert [pm.shape.angle.coefficients for pm in locked.masses if pm.shape] == [{"alpha": -1.0}, {"alpha": -1.0}]
+    s = m.scaled(2.0)
+    assert s.masses[2].shape.length == pytest.approx(0.005)
+    # a scaled model has the same dynamics in the paper's units: V scales by m μ / R
+    q = np.array([0.5, 0.0, 0.4, 0.6])
+    assert rl.mechanics(s).potential(q) == pytest.approx(rl.mechanics(m).potential(q * [2, 1, 1, 1]) * 2.0, rel=1e-14)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('coordinates = ["r"]\n[[masses]]\nmass = 1.0\nshape = {kind = "disc"}\n')
+    with pytest.raises(rl.ModelFileError, match=r"masses\[0\]\.shape\.kind must be 'rod' or 'lamina'"):
+        load_model(bad)
+
+
+def test_atanh_series_matches_mpmath_taylor():
+    """The truncated-power-series atanh (normal forms expand the rod potential with it) against
+    mpmath's Taylor coefficients."""
+    from routhlab.normalform.poly import Poly, atanh, ring
+
+    mpmath.mp.dps = 30
+    R = ring(1, 7)
+    c = 0.3
+    f = atanh(Poly.linear(R, [1.0], c))
+    ref = mpmath.taylor(mpmath.atanh, c, 7)
+    got = [f.constant_term()] + [f.parts[k][0] for k in range(1, 8)]
+    np.testing.assert_allclose(got, [float(v) for v in ref], rtol=1e-14)
+
+
+def test_lumped_models_unchanged_bit_for_bit():
+    """The paper's lumped models (point masses, massless links) give the very numbers they gave before
+    extended bodies existed: tests/data/lumped_b59296d.json was written by commit b59296d running the
+    same calls (potential, inertia, energy, accelerations and a 50-step midpoint run), as float.hex;
+    V, M and E must match bit for bit."""
+    import json
+    from pathlib import Path
+
+    ref = json.loads((Path(__file__).parent / "data" / "lumped_b59296d.json").read_text())
+    q = np.array([1.01, 0.3, 0.7, 0.4])
+    qd = np.array([0.001, 0.99, 0.02, -0.03])
+    models = {"hinged_pair": rl.models.hinged_pair(), "hinged_pair_paper": rl.models.hinged_pair(metric="paper"),
+              "hinged_pair_hm": rl.models.hinged_pair(hinge_mass=0.1), "dumbbell": rl.models.dumbbell(masses=(1.0, 2.0))}
+    for name, m in models.items():
+        mech = rl.mechanics(m)
+        n = m.n + 1
+        want = ref[name]
+        assert mech.potential(q[:n]).hex() == want["V"], name
+        assert [float(v).hex() for v in np.ravel(mech.inertia(q[:n]))] == want["M"], name
+        assert float(mech.energy(q[:n], qd[:n])).hex() == want["E"], name
+        if "acc" in want:
+            # these pass through LAPACK, whose kernels are chosen per CPU: equal to 2 ulp here (measured: bitwise)
+            unhex = lambda vals: np.array([float.fromhex(v) for v in vals])  # noqa: E731
+            np.testing.assert_allclose(mech.accelerations(q[:n], qd[:n]), unhex(want["acc"]), rtol=4.5e-16, atol=0)
+            tr = rl.simulate(m, x0=[1.0] + [0.4] * (m.n - 1), xdot0=[0.0] * m.n, nu_dot0=1.0, t_end=0.5, dt=0.01,
+                             method="midpoint")
+            got = np.concatenate([tr.x[-1], tr.xdot[-1], [tr.nu[-1]]])
+            np.testing.assert_allclose(got, unhex(want["sim"]), rtol=4.5e-16, atol=1e-18)
