@@ -37,6 +37,26 @@ def test_nondimensional_rates_design_section_4(at_radius, label, rate):
     assert e.orbital_rate == pytest.approx(rate, abs=1e-9)
 
 
+@pytest.mark.parametrize("label, angles", [("x1", (0.0, 0.0)), ("x3", (math.pi, math.pi))])
+def test_degenerate_roots_are_polished_to_rounding(at_radius, label, angles):
+    """x₁ and x₃ are where the x₄ and x₅ families cross: K has a double zero there and plain Newton stops at
+    ≈ 1e-7 (K's off-diagonals were 4.9e-10). Polished on their symmetry subspace they are exact: angles to
+    1e-12, ν' to the verified values (DESIGN §4) to 1e-12, the family ends at them too, and K's α–β and r–α
+    couplings (∝ sin α sin β, sin α) at rounding."""
+    _, eqs = at_radius
+    (e,) = eqs.by_family(label)
+    np.testing.assert_allclose(np.cos(e.x[1:]), np.cos(angles), atol=1e-15)
+    np.testing.assert_allclose(np.sin(e.x[1:]), 0.0, atol=1e-12)
+    rate = {"x1": 0.9925466031, "x3": 1.0075471500}[label]
+    w2, _ = family_closed_forms(label, 1.0, EPS, alpha=angles[0])
+    assert e.orbital_rate == pytest.approx(math.sqrt(w2), rel=1e-13) and e.orbital_rate == pytest.approx(rate, abs=1e-10)
+    K = np.asarray(e.hessian)
+    assert np.abs(K - np.diag(np.diag(K))).max() <= 1e-15 * np.abs(K).max()
+    for f in eqs.families:
+        near = [x for x in f.ends if abs(np.cos(x[1]) - np.cos(angles[0])) < 1e-3]
+        assert near and np.abs(np.sin(near[0][1:])).max() < 1e-12
+
+
 def test_x4_rate_at_pi_over_6(at_radius):
     _, eqs = at_radius
     e = eqs.family("x4").at(alpha=math.pi / 6)

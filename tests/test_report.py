@@ -54,9 +54,29 @@ def test_errata_follow_the_evidence(report):
     assert not by["prop1-gyroscopic"]["agrees"] and "spectrally stable" in by["prop1-gyroscopic"]["routhlab"]
     assert not by["prop3-kbb"]["agrees"] and not by["curvature-68"]["agrees"]
     assert not by["collinear-chart"]["agrees"]
+    # (64), (66) carry the factor 2: (66) is exactly the printed metric's h, ml² off the physical one
+    ev = by["factor-2-64-66"]["evidence"]
+    assert not by["factor-2-64-66"]["agrees"] and ev["max |h − (66)|"] == pytest.approx(0.005**2, rel=1e-10)
+    assert ev["max |h(printed metric) − (66)|"] < 1e-17
+    # Props. 2 and 4: a Hamiltonian spectrum has no stable direction without an unstable one
+    for key in ("prop2-manifolds", "prop4-manifolds"):
+        assert not by[key]["agrees"] and by[key]["evidence"]["stable"] == 0 and by[key]["evidence"]["unstable"] == 0
+    # eq. (48) is not the printed-metric model's energy: it varies far more than that energy's rounding drift
+    ev = by["energy-48"]["evidence"]
+    assert not by["energy-48"]["agrees"] and ev["status"] == "ok"
+    assert ev["relative variation of (48)"] > 1e3 * ev["relative variation of (49)-energy"]
+    assert ev["relative variation of (49)-energy"] < 1e-12
+    # one JSON type for agrees (a numpy bool was written as 0.0/1.0)
+    assert all(isinstance(e["agrees"], bool) for e in json.loads((report[0] / "data" / "errata.json").read_text()))
+    # the real pairs of the printed-metric x₄, x₅ are in the report's text (DESIGN §4: ±0.502 for x₄)
+    text = (report[0] / "report.md").read_text()
+    m4 = re.search(r"x4 \(paper metric, α = π/6\) has the real pair s = ±([0-9.]+)", text)
+    assert m4 and float(m4.group(1)) == pytest.approx(0.502, abs=5e-4)
+    m5 = re.search(r"x5 \(paper metric, α = π/6\) has the real pair s = ±([0-9.]+)", text)
+    assert m5 and float(m5.group(1)) == pytest.approx(0.606, abs=5e-4)
     # with a model for which the printed metric is right, the entry reports agreement
     ok = {e.key: e for e in errata(metric_model=rl.models.hinged_pair(length=0.005, metric="paper"))}
-    assert ok["inertia-factor-2"].agrees and ok["collinear-chart"].agrees
+    assert ok["inertia-factor-2"].agrees and ok["collinear-chart"].agrees and ok["factor-2-64-66"].agrees
 
 
 def test_report_figures_and_links(report):

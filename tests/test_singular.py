@@ -94,3 +94,59 @@ def test_bad_shapes_and_values(lag):
         lag.reduce("a")
     with pytest.raises(rl.ModelError, match=r"expected a routhlab Model \(got str\)"):
         rl.mechanics("hinged_pair")
+
+
+def _bounded(spectrum, limit=50.0):
+    b = np.array([s for s in spectrum if np.isfinite(s) and abs(s) < limit])
+    return b[np.argsort(b.imag)]          # the real parts are rounding: order by frequency
+
+
+def test_singular_pencil_spectrum_is_the_limit_of_regularised_ones():
+    """At a singular chart the finite eigenvalues are those the regular part of the pencil defines: at the
+    physical x₂ they are the limits of the bounded eigenvalues of the model regularised by a hinge mass η → 0
+    (the others go to ∞ like η^-½), and those of the rigid dumbbell the locked hinge gives (±0.999887i,
+    ±1.732188i). Measured: 6e-14 from the locked model; the regularised ones differ by O(η)."""
+    eps = 0.005
+
+    def x2(model):
+        return [e for e in rl.relative_equilibria(model, radius=1.0) if e.family == "x2"][0]
+
+    sing = x2(rl.models.hinged_pair(length=eps))
+    assert sing.verdict == "singular chart"
+    s = sing.spectrum
+    n_inf = int(np.sum(np.isinf(s.real)))
+    assert len(s) == 6 and n_inf >= 2 and not np.any(np.isnan(s.real))
+    assert f"{n_inf} infinite eigenvalue(s)" in sing.reason
+    fin = _bounded(s)
+    assert len(fin) == 6 - n_inf
+    diffs = []
+    for eta in (1e-5, 1e-6):
+        reg = x2(rl.models.hinged_pair(length=eps, hinge_mass=eta))
+        assert reg.verdict != "singular chart"
+        b = _bounded(reg.spectrum)
+        assert len(b) == len(fin), (b, fin)
+        diffs.append(np.abs(b - fin).max())
+    assert diffs[1] < 0.2 * diffs[0] + 1e-12         # converging ∝ η
+    assert diffs[1] < 1e-5
+    locked = [e for e in rl.relative_equilibria(rl.models.hinged_pair(length=eps).locked("hinge", np.pi), radius=1.0)
+              if abs(np.sin(e.x[1])) < 1e-9 and np.cos(e.x[1]) > 0][0]
+    np.testing.assert_allclose(_bounded(locked.spectrum).imag, fin.imag, rtol=1e-11)
+
+
+def test_singular_pencil_at_folded_links_splits_off_the_undetermined_motion():
+    """At the physical x₅ (links folded, tips together, the massless hinge free to swing round them) the swing
+    is in the common kernel of h, pB and K: any motion along it solves the linearisation (det ≡ 0), so its two
+    eigenvalues are undetermined (nan) — before, rounding made them −0.007 and "0 infinite eigenvalues". The
+    regular part keeps the orbital pair ±iω and a real pair (±0.857 at α = π/6, the paper's x₅ value for the
+    printed metric is ±0.606); the verdict stays "singular chart"."""
+    eqs = rl.relative_equilibria(rl.models.hinged_pair(length=0.005), radius=1.0)
+    e = [f for f in eqs.families if f.label == "x5"][0].at(alpha=np.pi / 6)
+    assert e.verdict == "singular chart"
+    s = e.spectrum
+    assert int(np.sum(np.isnan(s.real))) == 2 and "2 undetermined" in e.reason
+    fin = s[np.isfinite(s)]
+    assert len(fin) == 4 and np.all(np.abs(fin) > 0.5)
+    imag = np.sort(np.abs(fin[np.abs(fin.real) < 1e-9].imag))
+    np.testing.assert_allclose(imag, [e.orbital_rate] * 2, rtol=1e-9)
+    (x1,) = eqs.by_family("x1")
+    assert np.count_nonzero(x1.spectrum == 0) == 2      # the defective double zero, not ±1.9e-7

@@ -317,8 +317,10 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
         t.add_column(c)
     for e in eqs:
         fin = [s for s in e.spectrum if np.isfinite(s)]
-        ninf = len(e.spectrum) - len(fin)
-        spec = ", ".join(_spec(s) for s in fin) + (f", ∞×{ninf}" if ninf else "")
+        ninf = int(np.sum(np.isinf(e.spectrum.real)))
+        nund = int(np.sum(np.isnan(e.spectrum.real)))
+        spec = ", ".join([_spec(s) for s in fin] + ([f"∞×{ninf}"] if ninf else [])
+                         + ([f"undetermined×{nund}"] if nund else []))
         t.add_row(e.family, ", ".join(f"{v:.6g}" for v in e.x), f"{e.orbital_rate:.10g}", f"{e.momentum:.10g}",
                   ", ".join(f"{v:.3g}" for v in e.hessian_eigenvalues), spec, e.verdict)
     con.print(t)

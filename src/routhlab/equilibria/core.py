@@ -15,7 +15,7 @@ from ..model.core import Model, ModelError
 from ..paper import paper_label, uses_paper_labels
 from ..stability.linear import HESSIAN_ZERO_TOL, Stability, linear_stability
 from . import families as fam
-from .solve import MomentumSystem, RadiusSystem, newton, symmetries, wrap
+from .solve import MomentumSystem, RadiusSystem, newton, polish, symmetries, wrap
 
 __all__ = ["RelativeEquilibrium", "EquilibriumFamily", "EquilibriumSet", "relative_equilibria",
            "analyse_equilibrium", "EquilibriumError"]
@@ -396,6 +396,9 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     for b in sorted(cands, key=lambda v: fam.indicator(system, v)):
         if not any(_same(system, b, c, 1e-4) for c in branch_pts):
             branch_pts.append(b)
+    # degenerate roots are found only to ≈ 1e-7: polish them on their symmetry subspace
+    branch_pts = [polish(system, b, syms) for b in branch_pts]
+    isolated = [(polish(system, u, syms) if null >= 1 else u, r_, null) for u, r_, null in isolated]
     isolated = [(u, r_, nl) for u, r_, nl in isolated if not any(_same(system, u, b, 1e-4) for b in branch_pts)]
     isolated += [(b, float(np.max(np.abs(system.scaled(b)[0]))), 2) for b in branch_pts]
     # 4. isolated: drop members of families, mark branch points, deduplicate under symmetries
@@ -416,7 +419,7 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
         mid = pts[len(pts) // 2]
         t = (pts[min(len(pts) // 2 + 1, len(pts) - 1)] - pts[max(len(pts) // 2 - 1, 0)])
         label = labeler(model, system.x(mid), system.x(t) - system.x(np.zeros_like(t)), len(families))
-        end_x = tuple(system.x(pts[i]) for i, isb in zip((0, -1), ends) if isb)
+        end_x = tuple(system.x(_snap(system, pts[i], branch_pts)) for i, isb in zip((0, -1), ends) if isb)
         families.append(EquilibriumFamily(label, system, pts, end_x, closed, lock or ""))
     items = []
     for k, (u, resid, is_branch) in enumerate(sorted(reps, key=lambda r: tuple(np.round(system.x(r[0]), 9)))):
@@ -447,6 +450,18 @@ def _real(name, v) -> float:
 
 def _same(system, a, b, tol=1e-7) -> bool:
     return fam._wrapped_dist(system, a, b) < tol
+
+
+def _snap(system, u, points, tol=1e-4):
+    """The (polished) branch point within ``tol`` of a traced end u, or u; angles kept on u's branch (the
+    traced curve may have left (−π, π])."""
+    for b in points:
+        if _same(system, u, b, tol):
+            out = np.array(b, float)
+            idx = system.angle_index
+            out[idx] = np.asarray(u, float)[idx] + wrap(out[idx] - np.asarray(u, float)[idx])
+            return out
+    return u
 
 
 def _on_polyline(system, u, pts, closed=False, tol=None) -> bool:

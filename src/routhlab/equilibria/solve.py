@@ -255,3 +255,72 @@ def symmetries(mech: Mechanics, rng=None) -> list[Symmetry]:
                     out.append(Symmetry(S, sigma))
                     break
     return out or [ident]
+
+
+def polish(system, u, syms, near: float = 1e-4, maxit: int = 30) -> np.ndarray:
+    """A degenerate root (a crossing of families, where Newton converges only linearly, to ≈ 1e-7) made
+    exact by Newton on the fixed-point subspace of the symmetries that nearly fix it: there the root is
+    usually regular. Angles a with S·a ≈ a (mod 2π) for the model's symmetries S are projected onto
+    {a : S·a = a + 2πk} and Gauss–Newton runs in the remaining unknowns. Returns u unchanged when no
+    symmetry fixes it or the restricted solve does not improve the residual."""
+    ia = np.asarray(system.angle_index)
+    k = len(ia)
+    if k == 0:
+        return u
+    a = np.asarray(u, float)[ia]
+    rows, rhs = [], []
+    for S in syms:
+        D = S.S - np.eye(k)
+        if not np.any(D):
+            continue
+        diff = S.S @ a - a
+        kint = np.round(diff / (2 * np.pi))
+        if np.max(np.abs(diff - 2 * np.pi * kint)) < near:
+            rows.append(D)
+            rhs.append(2 * np.pi * kint)
+    if not rows:
+        return u
+    C, c = np.vstack(rows), np.concatenate(rhs)
+    a0 = a - np.linalg.pinv(C) @ (C @ a - c)
+    _, sv, Vt = np.linalg.svd(C)
+    rank = int(np.sum(sv > 1e-12 * sv[0]))
+    P = Vt[rank:].T                                         # k × f: free directions inside the fixed set
+    other = np.array([i for i in range(len(u)) if i not in set(ia.tolist())], dtype=int)
+    U = np.zeros((len(u), P.shape[1] + len(other)))        # du/dv
+    U[ia, :P.shape[1]] = P
+    U[other, P.shape[1]:] = np.eye(len(other))
+
+    def at(v):
+        w = np.array(u, float)
+        w[ia] = a0 + P @ v[:P.shape[1]]
+        w[other] = v[P.shape[1]:]
+        return w
+
+    try:
+        r_in = float(np.max(np.abs(system.scaled(np.asarray(u, float))[0])))
+    except ConfigurationError:
+        return u
+    v = np.concatenate([np.zeros(P.shape[1]), np.asarray(u, float)[other]])
+    best, r_best = None, math.inf
+    for _ in range(maxit):
+        w = at(v)
+        try:
+            F, J = system.scaled(w)
+        except ConfigurationError:
+            break
+        r = float(np.max(np.abs(F)))
+        if r < r_best:
+            best, r_best = w, r
+        elif r >= r_best and best is not None and r_best < 1e-13:
+            break
+        cs = system.col_scale(w)
+        Jv = (J / cs[None, :]) @ U                          # scaled J is per unit of u/cs
+        step = np.linalg.lstsq(Jv, -F, rcond=1e-14)[0]
+        if not np.all(np.isfinite(step)):
+            break
+        v = v + step
+        if np.max(np.abs(step)) < 1e-16 * max(1.0, np.max(np.abs(v))):
+            break
+    if best is None or not r_best <= r_in:
+        return u
+    return best

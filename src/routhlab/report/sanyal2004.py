@@ -44,6 +44,10 @@ class Erratum:
     evidence: dict
     agrees: bool
 
+    def __post_init__(self):
+        # one type in errata.json: a numpy bool would be written as 0.0/1.0
+        object.__setattr__(self, "agrees", bool(self.agrees))
+
 
 def _printed_49(r, a, b, m=1.0, l=EPS):
     sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
@@ -52,6 +56,18 @@ def _printed_49(r, a, b, m=1.0, l=EPS):
                       m * l * (l + r * cb)],
                      [-m * l * sa, -m * l * (l + r * ca), 2 * m * l * l, 0],
                      [-m * l * sb, m * l * (l + r * cb), 0, 2 * m * l * l]])
+
+
+def _printed_66(r, a, b, m=1.0, l=EPS):
+    """The reduced metric h as printed in (66), f = 2(r² + l² + lr cos α + lr cos β)."""
+    sa, sb, ca, cb = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    f = 2 * (r * r + l * l + l * r * ca + l * r * cb)
+    hra = m * l * (-sa + l * (l + r * ca) * (sa - sb) / f)
+    hrb = -m * l * (sb + l * (l + r * cb) * (sa - sb) / f)
+    hab = m * l * l * (l + r * ca) * (l + r * cb) / f
+    return np.array([[m * (2 - l * l * (sa - sb) ** 2 / f), hra, hrb],
+                     [hra, m * l * l * (2 - (l + r * ca) ** 2 / f), hab],
+                     [hrb, hab, m * l * l * (2 - (l + r * cb) ** 2 / f)]])
 
 
 def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Erratum]:
@@ -69,6 +85,17 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
     out.append(Erratum("inertia-factor-2", "eq. (49)", "g_αα = g_ββ = 2ml²",
                        f"Hessian of the kinetic energy (46): g_αα = {M[2, 2]:.6g} (ml² = {length**2:.6g})",
                        {"max |M − (49)|": d, "state": [r, a, b]}, d < 1e-12))
+    h = lag.reduce(1.0).metric([r, a, b])
+    H66 = _printed_66(r, a, b, l=length)
+    d66 = float(np.abs(h - H66).max())
+    d66p = float(np.abs(mechanics(hinged_pair(length=length, metric="paper")).reduce(1.0).metric([r, a, b]) - H66).max())
+    out.append(Erratum("factor-2-64-66", "eqs. (64), (66)", "the block matrix (64) and the reduced metric (66), "
+                       "h_αα = ml²(2 − (l + r cos α)²/f), h_ββ = ml²(2 − (l + r cos β)²/f)",
+                       f"(64) is (49) reordered and (66) is the reduced metric of (49), to {d66p:.1e}: both carry the "
+                       f"factor 2; the kinetic energy (46) gives h_αα = {h[1, 1]:.6g} where (66) prints "
+                       f"{H66[1, 1]:.6g} (ml² = {length**2:.6g} more)",
+                       {"max |h − (66)|": d66, "max |h(printed metric) − (66)|": d66p, "state": [r, a, b]},
+                       d66 < 1e-12))
     q2 = [1.0, 0.0, 0.0, math.pi]
     dirs = lag.singular_directions(q2)
     det = float(np.linalg.det(lag.inertia(q2)))
@@ -97,8 +124,62 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
                        f"physical metric: {x4['verdict']} — {x4['why']}",
                        {"hessian_eigenvalues": x4.get("hessian_eigenvalues"), "spectrum": x4.get("spectrum")},
                        x4["verdict"] == "unstable"))
+    out += manifold_errata(length)
+    out.append(energy_48_erratum(length))
     out += normal_form_errata(length, rows=normal_forms)
     return out
+
+
+def manifold_errata(length: float = EPS) -> list[Erratum]:
+    """Props. 2 and 4: "x₁ (x₃) has non-trivial stable and centre manifolds, but no unstable manifold". The
+    linearisation of a Hamiltonian system has a spectrum symmetric under s → −s, so a stable direction
+    (Re s < 0) comes with an unstable one; the spectrum computed at x₁, x₃ (printed metric, as the paper)
+    decides it."""
+    out = []
+    eqs = relative_equilibria(hinged_pair(length=length, metric="paper"), radius=1.0, samples=1)
+    for label, prop in (("x1", 2), ("x3", 4)):
+        (e,) = eqs.by_family(label)
+        fin = e.spectrum[np.isfinite(e.spectrum)]
+        w = e.orbital_rate
+        n_stable = int(np.sum(fin.real < -1e-8 * w))
+        n_unstable = int(np.sum(fin.real > 1e-8 * w))
+        n_centre = int(np.sum(np.abs(fin.real) <= 1e-8 * w))
+        out.append(Erratum(
+            f"prop{prop}-manifolds", f"Proposition {prop}",
+            f"{label} has non-trivial stable and centre manifolds, but no unstable manifold",
+            f"the spectrum at {label} has {n_stable} eigenvalue(s) with Re s < 0, {n_unstable} with Re s > 0 and "
+            f"{n_centre} on the imaginary axis: " + ("no stable manifold — only a centre manifold (the spectrum of a "
+                                                     "Hamiltonian linearisation is symmetric under s → −s)"
+                                                     if n_stable == 0 else "a stable manifold exists"),
+            {"spectrum": [[float(v.real), float(v.imag)] for v in fin], "stable": n_stable, "unstable": n_unstable,
+             "centre": n_centre},
+            n_stable > 0 and n_unstable == 0))
+    return out
+
+
+def energy_48_erratum(length: float = EPS, orbits: float = 2.0) -> Erratum:
+    """Eq. (48), E = T + V with T of (46), is the energy of the physical model; the printed metric (49) adds
+    ½ml²(α̇² + β̇²) to T, so along the printed-metric dynamics (48) is not conserved. Both energies along a
+    run of the printed-metric model from a perturbed x₄ (α = π/6)."""
+    paper_model, lag_model = hinged_pair(length=length, metric="paper"), hinged_pair(length=length)
+    eqs = relative_equilibria(paper_model, radius=1.0, samples=1)
+    e = eqs.family("x4").at(alpha=math.pi / 6)
+    x0 = np.array(e.x) + np.array([0.0, 0.01, -0.01])
+    tr = simulate(paper_model, x0, [0.0, 0.0, 0.0], momentum=e.momentum, t_end=orbits * 2 * math.pi, dt=2 * math.pi / 256,
+                  method="gauss8", save_every=8)
+    q = np.column_stack([tr.x[:, 0], tr.nu, tr.x[:, 1:]])
+    qd = np.column_stack([tr.xdot[:, 0], tr.nu_dot, tr.xdot[:, 1:]])
+    e48 = np.array([mechanics(lag_model).energy(a, b) for a, b in zip(q, qd)])
+    e49 = np.array([mechanics(paper_model).energy(a, b) for a, b in zip(q, qd)])
+    d48 = float(np.abs(e48 - e48[0]).max() / abs(e48[0]))
+    d49 = float(np.abs(e49 - e49[0]).max() / abs(e49[0]))
+    return Erratum(
+        "energy-48", "eq. (48)", "E = T + V (T of (46)) is the conserved energy of the system analysed",
+        f"along the printed-metric dynamics (the one the paper simulates) E of (48) varies by {d48:.2e} of itself "
+        f"in {orbits:g} orbits from a perturbed x₄, while T of (49) + V is conserved to {d49:.1e}: (48) is the "
+        f"physical model's energy, not the printed-metric model's",
+        {"relative variation of (48)": d48, "relative variation of (49)-energy": d49, "status": tr.status},
+        d48 < 10 * d49)
 
 
 def normal_form_errata(length: float = EPS, hinge_masses=(1e-2, 1e-3, 1e-4), rows=None) -> list[Erratum]:
@@ -279,7 +360,8 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
                              "omega2_paper": w2, "omega2": e.orbital_rate**2, "p2_paper": p2, "p2": e.momentum**2,
                              "hessian_eigenvalues": [float(v) for v in e.hessian_eigenvalues],
                              "spectrum": [[float(s.real), float(s.imag)] for s in e.spectrum if np.isfinite(s)],
-                             "infinite_eigenvalues": int(np.sum(~np.isfinite(e.spectrum))),
+                             "infinite_eigenvalues": int(np.sum(np.isinf(e.spectrum.real))),
+                             "undetermined_eigenvalues": int(np.sum(np.isnan(e.spectrum.real))),
                              "verdict": e.verdict})
     result["tables"]["families"] = fam_rows
     say("propositions")
@@ -458,6 +540,19 @@ def _render(res) -> tuple[str, str]:
         lines.append(f"| {r_['metric']} | {r_['family']} | {', '.join(f'{v:.6g}' for v in r_['x'])} | "
                      f"{r_['omega2_paper']:.12g} | {r_['omega2']:.12g} | {r_['p2_paper']:.12g} | {r_['p2']:.12g} | "
                      f"{r_['verdict']} |")
+    pairs = []
+    for r_ in res["tables"]["families"]:
+        real = sorted(a for a, b in r_["spectrum"] if abs(b) <= 1e-9 * max(1.0, abs(a)) and abs(a) > 1e-8)
+        if r_["family"] in ("x4", "x5") and real:
+            pairs.append(f"{r_['family']} ({r_['metric']} metric, α = π/6) has the real pair s = ±{real[-1]:.6g} "
+                         f"(in units of the orbital rate ω: ±{real[-1] / math.sqrt(r_['omega2']):.6g}): {r_['verdict']}"
+                         + (" — the pencil's regular part, in a chart where the linearisation is not the physics"
+                            if r_["verdict"] == "singular chart" else ""))
+        elif r_["family"] in ("x4", "x5"):
+            pairs.append(f"{r_['family']} ({r_['metric']} metric) has no real eigenvalue pair "
+                         f"({r_['infinite_eigenvalues']} infinite eigenvalue(s)): {r_['verdict']}")
+    if pairs:
+        lines += ["", "Spectra of the families (computed above): " + "; ".join(pairs) + "."]
     lines += ["", "## Propositions 2–8 against routhlab", "",
               "| equilibrium | proposition | paper | printed metric | physical metric | hinge mass 0.1 |", "|---|---|---|---|---|---|"]
     for r_ in res["tables"]["propositions"]:

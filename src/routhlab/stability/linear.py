@@ -1,8 +1,11 @@
 """Linear stability of an equilibrium of the reduced dynamics, with a verdict and its reason.
 
 The linearisation at x_e is the gyroscopic system h δẍ + pB δẋ + K δx = 0 with K = ∇²V_p
-(paper eq. 21). Its spectrum comes from the generalised eigenproblem of the first-order form
-(singular h gives infinite eigenvalues, reported as such). The verdict does **not** use the
+(paper eq. 21). Its spectrum comes from the generalised eigenproblem of the first-order form.
+Where h is singular (a singular chart) the pencil is written with the kernel N of h split off —
+δx = R a + N b, b without a second derivative — so its infinite eigenvalues are structural zeros
+of the leading matrix, not rounding: they are reported as ``inf``, eigenvalues of a singular
+pencil (det ≡ 0) as ``nan`` ("undetermined"), and the finite ones are those its regular part defines. The verdict does **not** use the
 paper's Proposition 1 ("K has a negative eigenvalue ⇒ unstable"), which is false with
 gyroscopic terms (docs/audit.md, the Prop. 1 row).
 
@@ -42,7 +45,8 @@ HESSIAN_ZERO_TOL = 1e-8
 class Stability:
     """The linear spectrum and the stability verdict at one equilibrium.
 
-    spectrum: eigenvalues s of det(s²h + s pB + K) = 0 (complex; ``inf`` where h is singular).
+    spectrum: eigenvalues s of det(s²h + s pB + K) = 0 (complex; ``inf`` for infinite ones where h is
+        singular, ``nan`` for undetermined ones of a singular pencil).
     krein: Krein signature of each eigenvalue (+1/−1 for nonzero imaginary ones: the sign of
         the mode energy times the sign of Im s; 0 otherwise).
     hessian_eigenvalues, hessian_eigenvectors: of K (ascending).
@@ -112,6 +116,69 @@ def _spectrum(h, G, K, d, lam_scaled, zero_k, w, singular):
     return s[order], (T @ Vy)[:, order]
 
 
+def _singular_spectrum(h, G, K, d, N):
+    """Eigenvalues of s²h + sG + K where h N = 0 (N: n×k, the kernel), in Jacobi-scaled coordinates ξ = x/d.
+
+    With ξ = R a + N b (R, N orthonormal, R ⊥ N) the equations are
+      s² h_RR a + s (G_RR a + G_RN b) + K_RR a + K_RN b = 0,   s (G_NR a + G_NN b) + K_NR a + K_NN b = 0,
+    a first-order pencil in z = (a, b, v = s a) of size 2n − k whose leading matrix has exact zeros
+    (h_RN = h_NN = 0 by construction). It has 2n − k eigenvalues; k more (the b-rates that do not exist)
+    are appended as inf, so that the spectrum keeps 2n entries. Returns (s, x-parts of eigenvectors)."""
+    n = K.shape[0]
+    D = np.diag(d)
+    hs, Gs, Ks = D @ h @ D, D @ G @ D, D @ K @ D
+    Ns, _ = np.linalg.qr(np.linalg.solve(D, N))
+    # directions in the common kernel of h, G and K make the pencil singular (det ≡ 0): any motion along
+    # them solves the linearisation. They are split off first and reported as undetermined (nan, twice each).
+    big = max(np.abs(Ks).max(), np.abs(Gs).max(), 1e-300)
+    _, sv, Vt = np.linalg.svd(np.vstack([Ks @ Ns, Gs @ Ns]))
+    sv = np.concatenate([sv, np.zeros(Ns.shape[1] - len(sv))])
+    common = Ns @ Vt[sv <= 1e-9 * big].T
+    if common.shape[1]:
+        c = common.shape[1]
+        Qc, _ = np.linalg.qr(np.hstack([common, np.eye(n)]))
+        W = Qc[:, c:n]                                           # orthonormal complement of the common kernel
+        rest = Ns @ Vt[sv > 1e-9 * big].T
+        s_, V_ = _singular_spectrum(W.T @ hs @ W, W.T @ Gs @ W, W.T @ Ks @ W, np.ones(n - c), W.T @ rest) \
+            if rest.shape[1] else _regular(W.T @ hs @ W, W.T @ Gs @ W, W.T @ Ks @ W)
+        Vx = D @ np.hstack([W @ V_, common, common])
+        return np.concatenate([s_, np.full(2 * c, np.nan + 0j)]), Vx
+    k = Ns.shape[1]
+    Q, _ = np.linalg.qr(np.hstack([Ns, np.eye(n)]))
+    R = Q[:, k:n]
+    R = R - Ns @ (Ns.T @ R)
+    R, _ = np.linalg.qr(R)
+    m = n - k
+    hRR = R.T @ hs @ R
+    G_ = lambda A, B: A.T @ Gs @ B  # noqa: E731
+    K_ = lambda A, B: A.T @ Ks @ B  # noqa: E731
+    Z = np.zeros
+    E = np.block([[np.eye(m), Z((m, k)), Z((m, m))],
+                  [Z((m, m)), G_(R, Ns), hRR],
+                  [Z((k, m)), G_(Ns, Ns), Z((k, m))]])
+    A = np.block([[Z((m, m)), Z((m, k)), np.eye(m)],
+                  [-K_(R, R), -K_(R, Ns), -G_(R, R)],
+                  [-K_(Ns, R), -K_(Ns, Ns), -G_(Ns, R)]])
+    (al, be), Vz = scipy.linalg.eig(A, E, homogeneous_eigvals=True)
+    scale = max(np.abs(A).max(), np.abs(E).max(), 1e-300)
+    undetermined = (np.abs(al) <= 1e-10 * scale) & (np.abs(be) <= 1e-10 * scale)
+    inf = ~undetermined & (np.abs(be) <= 1e-12 * np.abs(al))
+    s = np.where(undetermined, np.nan + 0j, np.where(inf, np.inf + 0j, al / np.where(inf | undetermined, 1.0, be)))
+    Vx = D @ (R @ Vz[:m] + Ns @ Vz[m:m + k])
+    s = np.concatenate([s, np.full(k, np.inf + 0j)])
+    Vx = np.hstack([Vx, np.zeros((n, k))])
+    return s, Vx
+
+
+def _regular(h, G, K):
+    """Eigenvalues and eigenvector x-parts of s²h + sG + K with h regular (QZ on the first-order form)."""
+    n = K.shape[0]
+    I, Z = np.eye(n), np.zeros((n, n))
+    (al, be), Vz = scipy.linalg.eig(np.block([[Z, I], [-K, -G]]), np.block([[I, Z], [Z, h]]), homogeneous_eigvals=True)
+    inf = np.abs(be) <= 1e-12 * np.abs(al)
+    return np.where(inf, np.inf + 0j, al / np.where(inf, 1.0, be)), Vz[:n]
+
+
 def linear_stability(h: np.ndarray, B: np.ndarray, K: np.ndarray, p: float, omega: float,
                      scale: np.ndarray, tangents=(), branch: bool = False, singular=(),
                      lock_hint: str = "") -> Stability:
@@ -137,7 +204,14 @@ def linear_stability(h: np.ndarray, B: np.ndarray, K: np.ndarray, p: float, omeg
     zero_k = np.abs(lam_scaled) <= HESSIAN_ZERO_TOL * w**2
     neg = int(np.sum((lam_scaled < 0) & ~zero_k))
     nzero = int(np.sum(zero_k))
-    s, V = _spectrum(h, p * B, K, d, lam_scaled, zero_k, w, bool(singular))
+    if singular:
+        s, V = _singular_spectrum(h, p * B, K, d, np.array([sd.vector for sd in singular], float).T)
+        # a kernel of K of dimension ≥ 2 (x₁, x₃) makes s = 0 defective: rounding splits it by ~1e-7 ω
+        s = np.where(np.isfinite(s) & (np.abs(s) < ZERO_TOL * w), 0j, s)
+        order = np.lexsort((np.where(np.isfinite(s), s.imag, 0), np.where(np.isfinite(s), s.real, np.inf)))
+        s, V = s[order], V[:, order]
+    else:
+        s, V = _spectrum(h, p * B, K, d, lam_scaled, zero_k, w, False)
     krein = np.zeros(len(s), dtype=int)
     finite = np.isfinite(s)
     for k in range(len(s)):
@@ -151,10 +225,17 @@ def linear_stability(h: np.ndarray, B: np.ndarray, K: np.ndarray, p: float, omeg
     if singular:
         rank = n - len(singular)
         singular_text = "; ".join(d.text for d in singular)
+        n_inf = int(np.sum(np.isinf(s.real)))
+        n_und = int(np.sum(np.isnan(s.real)))
+        fin = s[finite]
+        defined = (f"its regular part defines {len(fin)} finite eigenvalue(s) ({', '.join(_fmt(v) for v in fin)})"
+                   if len(fin) else "no eigenvalue is finite")
+        und = (f", {n_und} undetermined (the motion along the common kernel of h, pB and K solves the linearisation "
+               f"whatever its time course: det(s²h + spB + K) ≡ 0)") if n_und else ""
         reason = (f"the reduced metric h has rank {rank} of {n} here: the motion {singular_text} carries no kinetic "
                   f"energy (massless links collinear), so the reduced equations and their linearisation are not "
-                  f"defined in these coordinates (the spectrum has {int(np.sum(~finite))} infinite eigenvalues). "
-                  f"K has eigenvalues ({kev}).")
+                  f"defined in these coordinates: the pencil s²h + spB + K has {n_inf} infinite eigenvalue(s){und}; "
+                  f"{defined}. K has eigenvalues ({kev}).")
         reason += (f" Physically {lock_hint}" if lock_hint else
                    " Regularise the model (hinge or link mass) or lock the joint that carries no kinetic energy.")
         return Stability(s, krein, K, lam, vec, rank, "singular chart", reason, nzero, neg, details)
