@@ -188,6 +188,7 @@ def test_show_states_how_each_part_feels_gravity():
     assert "ρ = √((Jxx+Jyy)/m) = 0.00158" in text      # √(2.5e-6)
     assert "wheel: rotational inertia only" in text
     res = runner.invoke(app, ["show", "hinged-pair", "--link-mass", "0.1"])
+    assert res.exit_code == 0, res.output
     assert "uniform rod" in res.output and "exact (closed-form potential of a uniform segment)" in res.output
     res = runner.invoke(app, ["show", "rigid-body", "--points", "0.5,1e-3,0;0.5,-1e-3,0"])
     assert res.exit_code == 0, res.output
@@ -213,7 +214,8 @@ def test_equilibria_family_member_at_a_value_and_wrapped_ends():
     for args, message in ((["--family", "x4"], "--family and --at go together"),
                           (["--family", "x9", "--at", "alpha=0.5"], "--family 'x9': not a family here"),
                           (["--family", "x4", "--at", "alpha"], "write COORD=VALUE"),
-                          (["--family", "x4", "--at", "gamma=0.5"], "unknown coordinate")):
+                          (["--family", "x4", "--at", "gamma=0.5"], "unknown coordinate"),
+                          (["--family", "x4", "--at", "alpha=1,2"], "one value, not 2")):
         res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1", *args])
         assert res.exit_code == 2 and message in " ".join(res.output.split()), res.output
 

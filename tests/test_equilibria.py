@@ -371,3 +371,49 @@ def test_paper_labels_survive_a_momentum_wheel():
     and still carry the paper's names."""
     pw = rl.models.hinged_pair(length=EPS, metric="paper", wheel=1e-6)
     assert {"x1", "x2", "x3", "x4", "x5"} <= {e.family for e in relative_equilibria(pw, radius=1.0)}
+
+
+class _PitchforkSystem:
+    """∇V for V = ((a₁ − a₂)² − δ²)² + (a₁ + a₂)² (symmetric under a ↦ −a): roots ±(δ/2, −δ/2), regular, and
+    (0, 0), regular too — none of them a crossing. A reviewer's counterexample to polishing without a check."""
+    angle_index = np.array([0, 1])
+    delta = 5e-5
+
+    def scaled(self, u):
+        d, s = u[0] - u[1], u[0] + u[1]
+        g = 4 * d * (d * d - self.delta**2)
+        F = np.array([g + 2 * s, -g + 2 * s])
+        h = 12 * d * d - 4 * self.delta**2
+        J = np.array([[h + 2, -h + 2], [-h + 2, h + 2]])
+        return F, J
+
+    def col_scale(self, u):
+        return np.ones(2)
+
+
+def test_polish_leaves_a_regular_root_near_a_symmetry_subspace_alone():
+    """The asymmetric root (δ/2, −δ/2) is within 1e-4 of the fixed point of a ↦ −a; projecting there lands on the
+    other root (0, 0). polish must keep the root it was given (neither is a crossing)."""
+    from routhlab.equilibria.solve import Symmetry, polish
+
+    sysm = _PitchforkSystem()
+    u = np.array([sysm.delta / 2, -sysm.delta / 2])
+    assert np.abs(sysm.scaled(u)[0]).max() < 1e-12
+    out = polish(sysm, u, [Symmetry(np.eye(2), 1), Symmetry(-np.eye(2), 1)], min_null=2)
+    assert np.array_equal(out, u)
+    # with min_null=0 the check is off and the projection does land on the other root: the check is what holds
+    wrong = polish(sysm, u, [Symmetry(-np.eye(2), 1)], min_null=0)
+    assert np.abs(wrong).max() < 1e-12
+
+
+def test_spectrum_next_to_a_singular_chart_is_undetermined_not_invented():
+    """Within 1e-6 of the straight tangential x₄ (α = π/2, links collinear) the metric is singular to its
+    tolerance but not to rounding, and K's block on the kernel is at rounding: no digit of the pencil's eigenvalues
+    is determined there. They are reported as undetermined; before, the reviewer measured −3.8e7, ±8.1e-4 (real),
+    ±0.109 (real) and ±6.35i at α − π/2 = −1e-6, 9.8e-7, −1e-7 and 1e-8."""
+    f = relative_equilibria(rl.models.hinged_pair(length=EPS), radius=1.0, samples=1).family("x4")
+    for dA in (-1e-6, 9.8e-7, -1e-7, 1e-8):
+        e = f.at(alpha=math.pi / 2 + dA)
+        assert e.verdict == "singular chart"
+        assert np.all(np.isnan(e.spectrum.real)), (dA, e.spectrum)
+        assert "6 undetermined" in e.reason

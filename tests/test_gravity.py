@@ -18,7 +18,7 @@ import pytest
 import sympy as sp
 
 import routhlab as rl
-from routhlab.model import Angle, Lamina, ModelError, PointMass, Rod
+from routhlab.model import Angle, Lamina, ModelError, PointMass, Rod, Segment
 
 
 def _rod_model(L, m=1.0, mu=1.0):
@@ -230,6 +230,8 @@ def test_shapes_validate_their_arguments():
         rl.Model("x", ("r", "alpha"), (PointMass(1.0, shape=Rod(1e-3, Angle({"beta": 1.0}))),))
     with pytest.raises(ModelError, match=r"rigid_body\(points\[0\]=\(1.0, 2.0\)\): each point is \(m, xi, eta\)"):
         rl.models.rigid_body(points=[(1.0, 2.0)])
+    with pytest.raises(ModelError, match=r"the points coincide .* no moment of inertia"):
+        rl.models.rigid_body(points=[(1.0, 0.1, 0.2), (2.0, 0.1, 0.2)])
 
 
 def test_shapes_survive_files_locking_and_scaling(tmp_path):
@@ -301,3 +303,46 @@ def test_lumped_models_unchanged_bit_for_bit():
                              method="midpoint")
             got = np.concatenate([tr.x[-1], tr.xdot[-1], [tr.nu[-1]]])
             np.testing.assert_allclose(got, unhex(want["sim"]), rtol=4.5e-16, atol=1e-18)
+
+
+def test_lamina_with_offset_axes_and_product_of_inertia_against_its_point_masses():
+    """Three unequal point masses (no symmetry, Jxy ≠ 0) on a body at the end of a segment, body axes turned by
+    an offset: the lamina with the same mass and second moments reproduces their quadrupole term, V − V_monopole,
+    up to the octupole, a relative error ∝ 1/R (it falls 10-fold for a 10-fold R). A wrong body axis, sign of Jxy or
+    factor would leave an O(1) error."""
+    pts = [(1.0, 0.004, 0.001), (0.5, -0.006, 0.003), (0.8, 0.001, -0.005)]
+    M = sum(m for m, _, _ in pts)
+    cx, cy = (sum(m * a for m, a, _ in pts) / M, sum(m * b for m, _, b in pts) / M)
+    rel = [(m, a - cx, b - cy) for m, a, b in pts]
+    J = (sum(m * a * a for m, a, _ in rel), sum(m * b * b for m, _, b in rel), sum(m * a * b for m, a, b in rel))
+    assert abs(J[2]) > 0.1 * J[0]
+    arm = Segment(0.3, Angle({"alpha": 1.0}, 0.2))
+    body = Angle({"beta": 1.0}, 0.7)
+    coords = ("r", "alpha", "beta")
+    exact = rl.Model("pts", coords, tuple(PointMass(m, (arm, Segment(math.hypot(a, b), Angle({"beta": 1.0},
+                                                                                      0.7 + math.atan2(b, a))))) for m, a, b in rel))
+    lam = rl.Model("lam", coords, (PointMass(M, (arm,), shape=Lamina(J, body)),))
+    mono = rl.Model("mono", coords, (PointMass(M, (arm,), shape=Lamina(J, body, order=0)),))
+    errs = []
+    for R in (20.0, 200.0):
+        q = [R, 0.0, 0.4, -1.1]
+        V0 = rl.mechanics(mono).potential(q)
+        quad_exact = rl.mechanics(exact).potential(q) - V0
+        quad_lam = rl.mechanics(lam).potential(q) - V0
+        errs.append(abs(quad_lam / quad_exact - 1))
+    assert errs[0] < 0.05
+    assert errs[1] == pytest.approx(errs[0] / 10, rel=0.15)
+
+
+def test_lamina_with_wheel_survives_data_scaling_and_locking():
+    m = rl.models.rigid_body(mass=2.0, moments=(2e-6, 5e-7, -3e-7), wheel=1e-7)
+    assert rl.Model.from_data(m.to_data(), hinges={k: a.to_data() for k, a in m.hinges.items()}).key == m.key
+    s = m.scaled(2.0)
+    assert s.masses[0].shape.moments == pytest.approx((2e-6 / 8, 5e-7 / 8, -3e-7 / 8))
+    q = np.array([0.6, 0.0, 0.3, 0.2])
+    # the nondimensional form (lengths / R, masses / m₁, μ → 1) has V / (μ m₁ / R): here μ m₁ / R = 1·2/2
+    assert rl.mechanics(s).potential(q) == pytest.approx(rl.mechanics(m).potential(q * [2, 1, 1, 1]) / 1.0, rel=1e-13)
+    locked = m.locked("wheel", 0.0)
+    assert locked.coordinates == ("r", "alpha") and locked.masses[0].shape.angle.coefficients == {"alpha": 1.0}
+    assert isinstance(rl.models.rigid_body(mass=1.0, moments=(1e-6, 1e-6, 0.0), order=np.int64(2)).masses[0].shape.order,
+                      int)

@@ -232,3 +232,28 @@ def test_analyze_gives_normal_forms_at_degenerate_equilibria(tmp_path):
         ns = nonlinear_stability(model, e.x, e.momentum, 4)
         assert d["verdict"] == ns.verdict == "unstable (suggested)" and d["degree_of_resonance"] == 2
     assert "Normal forms at the degenerate equilibria" in (tmp_path / "report.md").read_text()
+
+
+def test_taut_x2_links_stay_in_tension(report):
+    """The locked taut x₂ (rigid dumbbell): at the exact equilibrium the link tensions are the closed forms
+    T_out = mω²(r + l) − μm/(r + l)², T_in = μm/(r − l)² − mω²(r − l) (radial force balance of each tip);
+    along the §7 perturbation they stay within 0.7 % of 3mω²l = 0.0150011 (measured 0.0149014 … 0.0151012 in 2 and
+    in 20 orbits), > 0: the rigid reduction is consistent."""
+    import numpy as np
+    from routhlab.report.sanyal2004 import link_tension, taut_x2_tension
+
+    l = 0.005
+    model = rl.models.hinged_pair(length=l).locked("hinge", math.pi)
+    (eq,) = [e for e in relative_equilibria(model, radius=1.0) if abs(math.sin(e.x[1])) < 1e-12 and math.cos(e.x[1]) > 0]
+    w = eq.orbital_rate
+    tr = rl.simulate(model, eq.x, [0.0, 0.0], nu_dot0=w, t_end=1.0, dt=0.1, method="gauss8")
+    T = link_tension(model, tr)
+    np.testing.assert_allclose(T[:, 0], w**2 * (1 + l) - 1 / (1 + l) ** 2, rtol=1e-9)
+    np.testing.assert_allclose(T[:, 1], 1 / (1 - l) ** 2 - w**2 * (1 - l), rtol=1e-9)
+    row = taut_x2_tension(orbits=2.0)
+    assert row["status"] == "ok" and row["min"] > 0
+    assert abs(row["min"] / row["three_m_omega2_l"] - 1) < 7e-3 and abs(row["max"] / row["three_m_omega2_l"] - 1) < 7e-3
+    assert row["max"] - row["min"] > 1e-4                  # the perturbation is felt
+    t = report[1]["tables"]["tension"]
+    assert t["min"] == pytest.approx(row["min"], rel=1e-12)
+    assert "always > 0, so the rigid reduction is consistent" in (report[0] / "report.md").read_text()

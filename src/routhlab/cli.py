@@ -299,8 +299,10 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
         if not eq_:
             _fail(f"--at {at!r}: write COORD=VALUE, e.g. --at {m.coordinates[-1]}=pi/6")
         try:
-            value = float(_parse_value(val, None))
-            member = fam[0].at(**{key.strip(): value})
+            value = _parse_value(val, None)
+            if isinstance(value, list):
+                raise UsageError(f"one value, not {len(value)} (got {val!r})")
+            member = fam[0].at(**{key.strip(): float(value)})
         except (ValueError, UsageError) as exc:
             _fail(f"--at {at!r}: {exc}")
         eqs = [member]

@@ -396,9 +396,11 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     for b in sorted(cands, key=lambda v: fam.indicator(system, v)):
         if not any(_same(system, b, c, 1e-4) for c in branch_pts):
             branch_pts.append(b)
-    # degenerate roots are found only to ≈ 1e-7: polish them on their symmetry subspace
+    # crossings of families are found only to ≈ 1e-7: polish them on their symmetry subspace (kept only
+    # where the result is still a crossing, a 2-d kernel: not a regular root that sits on the subspace)
     branch_pts = [polish(system, b, syms) for b in branch_pts]
-    isolated = [(polish(system, u, syms) if null >= 1 else u, r_, null) for u, r_, null in isolated]
+    isolated = [(v, float(np.max(np.abs(system.scaled(v)[0]))), null) if v is not u else (u, r_, null)
+                for u, r_, null in isolated for v in [polish(system, u, syms) if null >= 2 else u]]
     isolated = [(u, r_, nl) for u, r_, nl in isolated if not any(_same(system, u, b, 1e-4) for b in branch_pts)]
     isolated += [(b, float(np.max(np.abs(system.scaled(b)[0]))), 2) for b in branch_pts]
     # 4. isolated: drop members of families, mark branch points, deduplicate under symmetries

@@ -257,12 +257,14 @@ def symmetries(mech: Mechanics, rng=None) -> list[Symmetry]:
     return out or [ident]
 
 
-def polish(system, u, syms, near: float = 1e-4, maxit: int = 30) -> np.ndarray:
+def polish(system, u, syms, near: float = 1e-4, maxit: int = 30, min_null: int = 2) -> np.ndarray:
     """A degenerate root (a crossing of families, where Newton converges only linearly, to ≈ 1e-7) made
     exact by Newton on the fixed-point subspace of the symmetries that nearly fix it: there the root is
     usually regular. Angles a with S·a ≈ a (mod 2π) for the model's symmetries S are projected onto
     {a : S·a = a + 2πk} and Gauss–Newton runs in the remaining unknowns. Returns u unchanged when no
-    symmetry fixes it or the restricted solve does not improve the residual."""
+    symmetry fixes it, the restricted solve does not improve the residual, or the result is not a crossing
+    (its scaled Jacobian has fewer than ``min_null`` singular values below 1e-7 of the largest) — a regular
+    root that sits on the subspace next to u is another root, not u made exact."""
     ia = np.asarray(system.angle_index)
     k = len(ia)
     if k == 0:
@@ -313,6 +315,8 @@ def polish(system, u, syms, near: float = 1e-4, maxit: int = 30) -> np.ndarray:
             best, r_best = w, r
         elif r >= r_best and best is not None and r_best < 1e-13:
             break
+        if v.size == 0:                                     # the fixed set is a point: nothing to solve for
+            break
         cs = system.col_scale(w)
         Jv = (J / cs[None, :]) @ U                          # scaled J is per unit of u/cs
         step = np.linalg.lstsq(Jv, -F, rcond=1e-14)[0]
@@ -322,5 +326,8 @@ def polish(system, u, syms, near: float = 1e-4, maxit: int = 30) -> np.ndarray:
         if np.max(np.abs(step)) < 1e-16 * max(1.0, np.max(np.abs(v))):
             break
     if best is None or not r_best <= r_in:
+        return u
+    sv = np.linalg.svd(system.scaled(best)[1], compute_uv=False)
+    if int(np.sum(sv < 1e-7 * sv[0])) < min_null:
         return u
     return best

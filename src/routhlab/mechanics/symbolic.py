@@ -36,7 +36,8 @@ def _display_names(slots: list, symbols: list) -> dict:
         table = by_kind.setdefault(kind, {})
         if value not in table:
             base = {"mu": "mu", "m": "m", "l": "l", "I": "I", "k": "k", "J": "J"}[kind]
-            table[value] = sp.Symbol(base if not table else f"{base}_{len(table) + 1}", positive=True)
+            table[value] = sp.Symbol(base if not table else f"{base}_{len(table) + 1}", real=True,
+                                     positive=kind != "J")
         sub[sym] = table[value]
     for (kind, _, value), sym in zip(slots, symbols):
         if kind != "Ic":
@@ -251,8 +252,8 @@ def derive(model: Model) -> Symbolic:
     sym = dict(zip(names, x))
     nu, nudot, p = sp.Symbol("nu", real=True), sp.Symbol("nudot", real=True), sp.Symbol("p", real=True)
     slots = model.slots()
-    slot_syms = tuple(sp.Symbol(f"P_{k}", real=True, positive=kind != "theta0")
-                      for k, (kind, _, _) in enumerate(slots))
+    slot_syms = tuple(sp.Symbol(f"P_{k}", real=True, positive=kind not in ("theta0", "J"))
+                      for k, (kind, _, _) in enumerate(slots))     # a lamina's Jxy may be ≤ 0
     it = iter(slot_syms)
     mu = next(it)
 

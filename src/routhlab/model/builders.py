@@ -287,6 +287,12 @@ def rigid_body(mass: float = 1.0, moments: Sequence[float] = (1e-5, 5e-6, 0.0), 
         M = sum(m for m, _, _ in pts_in)
         cx = sum(m * a for m, a, _ in pts_in) / M
         cy = sum(m * b for m, _, b in pts_in) / M
+        inertia = sum(m * ((a - cx) ** 2 + (b - cy) ** 2) for m, a, b in pts_in)
+        size = max(max(abs(a), abs(b)) for _, a, b in pts_in)
+        if not inertia > 1e-24 * M * max(size, 1e-300) ** 2:
+            raise ModelError(f"{fn}(points={points!r}): the points coincide (a single point, or all at one place), so "
+                             "the body has no moment of inertia and its attitude α no dynamics; give at least two "
+                             "distinct points, or use point_mass")
         pts = []
         for k, (m, a, b) in enumerate(pts_in):
             dx, dy = a - cx, b - cy

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Any, Mapping
@@ -170,8 +171,8 @@ class Lamina:
         object.__setattr__(self, "moments", (jxx, jyy, jxy))
         if not isinstance(self.angle, Angle):
             raise ModelError(f"Lamina(angle) must be an Angle (got {type(self.angle).__name__})")
-        if isinstance(self.order, float) and self.order.is_integer():
-            object.__setattr__(self, "order", int(self.order))
+        if not isinstance(self.order, bool) and isinstance(self.order, numbers.Real) and float(self.order).is_integer():
+            object.__setattr__(self, "order", int(self.order))      # 2.0, np.int64(2) → 2 (the model key)
         if isinstance(self.order, bool) or self.order not in (0, 2):
             raise ModelError(f"Lamina(order={self.order!r}): the gravity expansion order must be 2 (MacCullagh, "
                              "default) or 0 (point mass, the paper's lumped model); give the body as point masses "
@@ -431,7 +432,8 @@ class Model:
 
     @property
     def extent(self) -> float:
-        """An upper bound on the distance of any mass from the base point (sum of its path)."""
+        """An upper bound on the distance of any mass from the base point (sum of its path, plus half a rod;
+        for a lamina, known only by its moments, its radius of gyration — a lower bound on its reach)."""
         return max((sum(s.length for s in pm.path) + _reach(pm) for pm in self.masses
                     if pm.expression is None), default=0.0)
 

@@ -91,8 +91,8 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
     d66p = float(np.abs(mechanics(hinged_pair(length=length, metric="paper")).reduce(1.0).metric([r, a, b]) - H66).max())
     out.append(Erratum("factor-2-64-66", "eqs. (64), (66)", "the block matrix (64) and the reduced metric (66), "
                        "h_αα = ml²(2 − (l + r cos α)²/f), h_ββ = ml²(2 − (l + r cos β)²/f)",
-                       f"(64) is (49) reordered and (66) is the reduced metric of (49), to {d66p:.1e}: both carry the "
-                       f"factor 2; the kinetic energy (46) gives h_αα = {h[1, 1]:.6g} where (66) prints "
+                       f"(66) is the reduced metric of (49), to {d66p:.1e}, so it carries the factor 2 (as (64), whose "
+                       f"entries are those of (49) reordered); the kinetic energy (46) gives h_αα = {h[1, 1]:.6g} where (66) prints "
                        f"{H66[1, 1]:.6g} (ml² = {length**2:.6g} more)",
                        {"max |h − (66)|": d66, "max |h(printed metric) − (66)|": d66p, "state": [r, a, b]},
                        d66 < 1e-12))
@@ -224,6 +224,60 @@ def normal_form_errata(length: float = EPS, hinge_masses=(1e-2, 1e-3, 1e-4), row
         {"rows": [{k: v for k, v in r.items()} for r in hm_rows]},
         all(r["verdict"].startswith("unstable") for r in hm_rows)))
     return out
+
+
+def link_tension(model, tr, hinge_radius_index: int = 0, tips: tuple = (0, 1)) -> np.ndarray:
+    """The tension in each massless link along a run of a (locked) hinged pair: tip i's inertial
+    acceleration aᵢ (from the saved x, ẋ, ν̇ and the model's q̈) gives the link's force on it,
+    Fᵢ = m aᵢ + μ m yᵢ/|yᵢ|³, and the tension is Fᵢ along the link towards the hinge (> 0: pulling).
+    In the orbit frame a = ÿ + 2ν̇ Jẏ + ν̈ Jy − ν̇² y. Returns an array (rows, tips)."""
+    import sympy as sp
+
+    mech = mechanics(model)
+    S = mech.symbolic
+    x, xd = list(S.x), list(S.xdot)
+    out = []
+    fns = []
+    for i in tips:
+        y = sp.Matrix([S.numeric(c) for c in S.positions[i]])
+        Jy = y.jacobian(x)
+        d2 = sp.Matrix([sum(sp.diff(y[c], x[a_], x[b_]) * xd[a_] * xd[b_] for a_ in range(len(x)) for b_ in range(len(x)))
+                        for c in range(2)])
+        fns.append((sp.lambdify([x], y, "numpy"), sp.lambdify([x], Jy, "numpy"), sp.lambdify([x, xd], d2, "numpy"),
+                    model.masses[i].mass))
+    for k in range(len(tr.time)):
+        X, XD, nud = tr.x[k], tr.xdot[k], tr.nu_dot[k]
+        q = np.insert(X, 1, tr.nu[k])
+        qd = np.insert(XD, 1, nud)
+        qdd = mech.accelerations(q, qd)
+        xdd, nudd = np.delete(qdd, 1), qdd[1]
+        row = []
+        for f_y, f_J, f_d2, m in fns:
+            y = np.ravel(f_y(X)).astype(float)
+            J = np.asarray(f_J(X), float)
+            yd = J @ XD
+            ydd = J @ xdd + np.ravel(f_d2(X, XD)).astype(float)
+            rot = lambda v: np.array([-v[1], v[0]])  # noqa: E731
+            acc = ydd + 2 * nud * rot(yd) + nudd * rot(y) - nud**2 * y
+            F = m * acc + model.mu * m * y / np.linalg.norm(y) ** 3
+            hinge = np.array([X[hinge_radius_index], 0.0])
+            e = (hinge - y) / np.linalg.norm(hinge - y)
+            row.append(float(F @ e))
+        out.append(row)
+    return np.array(out)
+
+
+def taut_x2_tension(length: float = EPS, orbits: float = 5.0) -> dict:
+    """The physical taut x₂ as the rigid dumbbell it is (hinge locked at π), perturbed as in §7: the tension of
+    both links along the run. It must stay > 0 for massless links to hold the dumbbell (≈ 3mω²l)."""
+    model = hinged_pair(length=length).locked("hinge", math.pi)
+    x0, xd0, nd = SECTION7_CASES["x2"]
+    dt = 2 * math.pi / 64
+    tr = simulate(model, x0[:2], xd0[:2], nu_dot0=nd, t_end=orbits * 2 * math.pi, dt=dt, method="gauss8", save_every=4)
+    T = link_tension(model, tr)
+    return {"orbits": orbits, "status": tr.status, "min": float(T.min()), "max": float(T.max()),
+            "min_per_link": T.min(axis=0).tolist(), "max_per_link": T.max(axis=0).tolist(),
+            "three_m_omega2_l": 3 * model.masses[0].mass * nd**2 * length}
 
 
 def kepler_pair(model, x0, xdot0, nu_dot0, t_end, samples=400):
@@ -480,6 +534,8 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     sims["long_x2"] = {"orbits": orbits, "status": tr.status,
                        "max_rel_energy_error": float(np.abs(tr.energy - tr.energy[0]).max() / abs(tr.energy[0]))}
     result["simulations"] = sims
+    say("tension")
+    result["tables"]["tension"] = taut_x2_tension(orbits=2.0 if quick else 20.0)
     say("control")
     result["tables"]["control"] = control_table()
     say("manoeuvre")
@@ -613,6 +669,15 @@ def _render(res) -> tuple[str, str]:
         mark = "agrees" if e["agrees"] else "**disagrees**"
         lines.append(f"- **{e['where']}** — paper: {e['paper']}. routhlab: {e['routhlab']}. The paper {mark}. "
                      f"Evidence: `{json.dumps(e['evidence'], default=float, ensure_ascii=False)[:300]}`")
+    if res["tables"].get("tension"):
+        t_ = res["tables"]["tension"]
+        lines += ["", "## The taut x₂ is a rigid dumbbell", "",
+                  f"With the physical metric the chart is singular at x₂ and the links, massless, transmit force only "
+                  f"along themselves. Locked at the hinge the pair is a rigid dumbbell; that is the physics as long as "
+                  f"both links stay in tension. Along {t_['orbits']:g} orbits of the §7 perturbation ({t_['status']}) "
+                  f"the tension stays between {t_['min']:.6g} and {t_['max']:.6g} (3mω²l = "
+                  f"{t_['three_m_omega2_l']:.6g}): " + ("always > 0, so the rigid reduction is consistent."
+                                                         if t_["min"] > 0 else "it goes slack: the rigid model fails.")]
     lines += ["", "## Simulations of §7 (printed metric)", ""]
     for name in res["figures"]:
         if name == "manoeuvre":

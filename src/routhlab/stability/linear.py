@@ -127,7 +127,14 @@ def _singular_spectrum(h, G, K, d, N):
     n = K.shape[0]
     D = np.diag(d)
     hs, Gs, Ks = D @ h @ D, D @ G @ D, D @ K @ D
-    Ns, _ = np.linalg.qr(np.linalg.solve(D, N))
+    hs, Gs, Ks = 0.5 * (hs + hs.T), 0.5 * (Gs - Gs.T), 0.5 * (Ks + Ks.T)   # exact symmetry: G_NN = 0 for k = 1
+    k0 = N.shape[1]
+    lam, U = np.linalg.eigh(hs)
+    if lam[k0 - 1] > 1e-13 * max(abs(lam[-1]), 1e-300):
+        # singular to the metric's tolerance but not to rounding: the dropped blocks of h are not negligible
+        # against K's, so the structured pencil would not be this one; nothing is determined to any digit
+        return np.full(2 * n, np.nan + 0j), np.zeros((n, 2 * n), dtype=complex)
+    Ns = U[:, :k0]                                     # h's own (scaled) kernel: |h Ns| at rounding
     # directions in the common kernel of h, G and K make the pencil singular (det ≡ 0): any motion along
     # them solves the linearisation. They are split off first and reported as undetermined (nan, twice each).
     big = max(np.abs(Ks).max(), np.abs(Gs).max(), 1e-300)
@@ -144,6 +151,11 @@ def _singular_spectrum(h, G, K, d, N):
         Vx = D @ np.hstack([W @ V_, common, common])
         return np.concatenate([s_, np.full(2 * c, np.nan + 0j)]), Vx
     k = Ns.shape[1]
+    # b is fixed by the N-rows through K_NN (G_NN is skew: 0 for k = 1); where K_NN is within rounding of
+    # singular too, the pencil is nearly singular and its eigenvalues are not determined to any digit
+    KNN = Ns.T @ Ks @ Ns
+    if np.linalg.svd(np.hstack([KNN, Ns.T @ Gs @ Ns]), compute_uv=False).min() <= 1e-8 * big:
+        return np.full(2 * n, np.nan + 0j), np.zeros((n, 2 * n), dtype=complex)
     Q, _ = np.linalg.qr(np.hstack([Ns, np.eye(n)]))
     R = Q[:, k:n]
     R = R - Ns @ (Ns.T @ R)
@@ -230,8 +242,9 @@ def linear_stability(h: np.ndarray, B: np.ndarray, K: np.ndarray, p: float, omeg
         fin = s[finite]
         defined = (f"its regular part defines {len(fin)} finite eigenvalue(s) ({', '.join(_fmt(v) for v in fin)})"
                    if len(fin) else "no eigenvalue is finite")
-        und = (f", {n_und} undetermined (the motion along the common kernel of h, pB and K solves the linearisation "
-               f"whatever its time course: det(s²h + spB + K) ≡ 0)") if n_und else ""
+        und = (f", {n_und} undetermined (det(s²h + spB + K) vanishes identically — a motion along the common "
+               f"kernel of h, pB and K solves the linearisation whatever its time course — or to within rounding "
+               f"next to such a point)") if n_und else ""
         reason = (f"the reduced metric h has rank {rank} of {n} here: the motion {singular_text} carries no kinetic "
                   f"energy (massless links collinear), so the reduced equations and their linearisation are not "
                   f"defined in these coordinates: the pencil s²h + spB + K has {n_inf} infinite eigenvalue(s){und}; "
