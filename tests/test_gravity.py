@@ -79,7 +79,7 @@ def _legendre_pitch(eps, m_tip, m_rod, nmax=10):
 def test_rod_dumbbell_pitch_is_root3_with_its_eps2_correction(eps):
     """A dumbbell whose rod is as heavy as each tip: pitch (ω_p/ω)² = 3 + O(ε²) (the lumped rod gave
     3·I_points/(I_points + m_rod L²/12) = 2.5715 at ε = 0.005), both modes against the Legendre route to
-    1e-11 (measured 2e-14)."""
+    1e-11 (measured 4.3e-13 and 2.3e-13: the rounding of the equilibrium and the pencil, not of the Legendre series)."""
     model = rl.models.dumbbell(length=eps, masses=1.0, link_mass=1.0)
     eq = [e for e in rl.relative_equilibria(model, radius=1.0) if abs(math.sin(e.x[1])) < 1e-9][0]
     got = sorted({round(abs(s.imag), 12) for s in eq.stability.spectrum})

@@ -105,7 +105,7 @@ def test_singular_pencil_spectrum_is_the_limit_of_regularised_ones():
     """At a singular chart the finite eigenvalues are those the regular part of the pencil defines: at the
     physical x₂ they are the limits of the bounded eigenvalues of the model regularised by a hinge mass η → 0
     (the others go to ∞ like η^-½), and those of the rigid dumbbell the locked hinge gives (±0.999887i,
-    ±1.732188i). Measured: 6e-14 from the locked model; the regularised ones differ by O(η)."""
+    ±1.732188i). Measured: 6.9e-14 from the locked model; the regularised ones differ by O(η)."""
     eps = 0.005
 
     def x2(model):
