@@ -244,3 +244,17 @@ def test_simulate_lock_runs_the_rigid_model(tmp_path):
             base[i + 1] = args[k + 1]
         res = runner.invoke(app, base)
         assert res.exit_code == 2 and message in " ".join(res.output.split()), res.output
+
+
+def test_show_builder_help_lists_that_builders_options():
+    res = runner.invoke(app, ["show", "hinged-pair", "--help"])
+    assert res.exit_code == 0, res.output
+    text = " ".join(res.output.split())
+    assert "What the model is" in text and "--hinge-mass 0.0" in text and "--link-mass 0.0" in text
+    assert "--moments" not in text                                  # only this builder's options
+    res = runner.invoke(app, ["show", "rigid-body", "--moments", "1e-6,1e-6,0", "--help"])
+    assert res.exit_code == 0 and "--moments" in res.output and "--points" in res.output
+    res = runner.invoke(app, ["show", "--help"])
+    assert res.exit_code == 0 and "What the model is" in res.output and "--link-mass" not in res.output
+    res = runner.invoke(app, ["show"])
+    assert res.exit_code == 2 and "show needs a MODEL" in " ".join(res.output.split())

@@ -140,28 +140,44 @@ def models(builder: str = typer.Argument(None, help="one builder (default: all o
         names = [name]
     con = Console()
     for name in names:
-        fn = BUILDERS[name]
-        doc = inspect.getdoc(fn) or ""
-        con.print(f"[bold]{name.replace('_', '-')}[/]: {doc.splitlines()[0] if doc else ''}", highlight=False)
-        t = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
-        t.add_column("option")
-        t.add_column("default")
-        for p in inspect.signature(fn).parameters.values():
-            default = "" if p.default is inspect.Parameter.empty else repr(p.default)
-            t.add_row("--" + p.name.replace("_", "-"), default)
-        con.print(t)
-        con.print(f"  e.g. routhlab show {name.replace('_', '-')}"
-                  + {"hinged_pair": " --hinge-mass 0.1", "dumbbell": " --wheel 0.01",
-                     "chain": " --masses 1,1,1 --lengths 0.005", "point_mass": "",
-                     "rigid_body": " --moments 2e-6,5e-7,0"}.get(name, ""), highlight=False)
+        _print_builder(con, name)
 
 
-@app.command(context_settings=_EXTRA)
-def show(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file")):
+def _print_builder(con, name: str) -> None:
+    fn = BUILDERS[name]
+    doc = inspect.getdoc(fn) or ""
+    con.print(f"[bold]{name.replace('_', '-')}[/]: {doc.splitlines()[0] if doc else ''}", highlight=False)
+    t = Table(show_header=True, header_style="bold", box=None, pad_edge=False)
+    t.add_column("option")
+    t.add_column("default")
+    for p in inspect.signature(fn).parameters.values():
+        default = "" if p.default is inspect.Parameter.empty else repr(p.default)
+        t.add_row("--" + p.name.replace("_", "-"), default)
+    con.print(t)
+    con.print(f"  e.g. routhlab show {name.replace('_', '-')}"
+              + {"hinged_pair": " --hinge-mass 0.1", "dumbbell": " --wheel 0.01",
+                 "chain": " --masses 1,1,1 --lengths 0.005", "point_mass": "",
+                 "rigid_body": " --moments 2e-6,5e-7,0"}.get(name, ""), highlight=False)
+
+
+@app.command(context_settings={**_EXTRA, "help_option_names": []})
+def show(ctx: typer.Context, model: str = typer.Argument(None, help="builder name with options, or a TOML file"),
+         help_: bool = typer.Option(False, "--help", "-h", help="show this help; after a builder name, also that "
+                                                                "builder's options")):
     """What the model is: coordinates, parts, parameters.
 
-    Example: routhlab show hinged-pair --hinge-mass 0.1   (or a file: routhlab show examples/three_link_chain.toml)
+    Example: routhlab show hinged-pair --hinge-mass 0.1   (or a file: routhlab show examples/three_link_chain.toml;
+    a builder's options: routhlab show hinged-pair --help)
     """
+    if help_ or "--help" in ctx.args or "-h" in ctx.args:
+        typer.echo(ctx.get_help())
+        name = (model or "").replace("-", "_")
+        if name in BUILDERS:
+            typer.echo("")
+            _print_builder(Console(), name)
+        raise typer.Exit()
+    if model is None:
+        _fail("show needs a MODEL: a builder name (routhlab models lists them) or a TOML file")
     m = _model(ctx, model)
     con = Console()
     con.print(f"[bold]{m.name}[/]  μ = {m.mu:g}   reduced coordinates x = ({', '.join(m.coordinates)}),"
