@@ -91,6 +91,25 @@ def test_files_follow_the_umask(tmp_path):
         sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ["hinge_mass=0.05:0.1:2"], "equilibria", out,
               scheduler="serial", radius=1.0)
         assert out.stat().st_mode & 0o777 == 0o644
+        # the report's files, a continuation's CSV and a plot: written all at once, with the umask's mode
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from routhlab.analysis.plots import save_png
+        from routhlab.equilibria.continuation import write_csv
+        from routhlab.report.sanyal2004 import _write
+        _write(tmp_path / "report.html", "<html></html>")
+        write_csv([], tmp_path / "c.csv", ("r",))
+        fig = plt.figure()
+        save_png(fig, tmp_path / "p.png")
+        plt.close(fig)
+        for name in ("report.html", "c.csv", "p.png"):
+            assert (tmp_path / name).stat().st_mode & 0o777 == 0o644, name
+        assert not list(tmp_path.glob("*.tmp"))
+        os.umask(0o077)
+        _write(tmp_path / "private.html", "x")
+        assert (tmp_path / "private.html").stat().st_mode & 0o777 == 0o600
     finally:
         os.umask(old)
 

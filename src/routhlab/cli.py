@@ -674,7 +674,8 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     fig.suptitle(f"{tr.method}, dt={tr.dt:g}: {tr.status}")
     fig.tight_layout()
     target = out or run_file.with_suffix(".png")
-    fig.savefig(target, dpi=100)
+    from .analysis.plots import save_png
+    save_png(fig, target)
     Console().print(f"wrote {target}")
 
 

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum", "output_lock", "umask_mode"]
+__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum", "output_lock", "umask_mode",
+           "write_atomic"]
 
 KEY = "sha256"
 
@@ -32,6 +33,23 @@ def umask_mode(path) -> None:
     mask = os.umask(0)
     os.umask(mask)
     os.chmod(path, 0o666 & ~mask)
+
+
+def write_atomic(path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` all at once: a temporary file beside it, renamed over it (no half-written
+    file survives a crash), with the permissions a plain open() would give."""
+    import os
+    import tempfile
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data if isinstance(data, bytes) else data.encode())
+        umask_mode(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def _update(h, name: str, a) -> None:

@@ -49,7 +49,7 @@ def plot_atlas(ds, label: str = "x1", mark: dict | None = None, path=None):
     ax.set_title(f"stability atlas of {label}")
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=100)
+        save_png(fig, path)
     return fig
 
 
@@ -75,7 +75,7 @@ def plot_bifurcation(ds, quantity: str = "max_real_part", path=None):
     ax.legend(fontsize=7)
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=100)
+        save_png(fig, path)
     return fig
 
 
@@ -94,7 +94,7 @@ def plot_ensemble(ds, path=None):
     ax[1].set_xlabel("FTLE")
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=100)
+        save_png(fig, path)
     return fig
 
 
@@ -111,3 +111,15 @@ def plot_any(ds, path, label="x1"):
             mark = {n: PAPER_POINT[n] for n in names[:2]}
         return plot_atlas(ds, label, mark=mark, path=path)
     return plot_bifurcation(ds, path=path)
+
+
+def save_png(fig, path, dpi: int = 100) -> None:
+    """``fig`` written to ``path`` as PNG all at once (no half-written file on a crash), with the
+    permissions of a plain open() (not mkstemp's 0600)."""
+    import io
+    from pathlib import Path
+
+    from ..integrity import write_atomic
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    write_atomic(Path(path), buf.getvalue())

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..integrity import CorruptFileError, output_lock, stamp, umask_mode, verify
+from ..integrity import CorruptFileError, output_lock, stamp, umask_mode, verify, write_atomic
 from ..model import Model
 from ..model.builders import BUILDERS, builder_of
 from ..paper import LABELS
@@ -290,11 +290,7 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
 
 
 def _atomic_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    umask_mode(tmp)
-    os.replace(tmp, path)
+    write_atomic(path, text)
 
 
 def merge(root: Path, definition: dict, total: int):

@@ -286,17 +286,16 @@ def _bisect(fam, za, zb, t, lam_scale, cs, verdict_a, record, iters=30):
 
 def write_csv(branches: list[Continuation], path: str | Path, coordinates) -> None:
     """One row per point: label, parameter value, x…, ω, p, verdict (written atomically)."""
-    import os
-    import tempfile
+    import io
 
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".tmp")
-    with os.fdopen(fd, "w", newline="") as f:
-        w = csv.writer(f)
-        if branches:
-            w.writerow(["equilibrium", branches[0].parameter, *coordinates, "orbital_rate", "momentum", "verdict"])
-        for b in branches:
-            for p in b.points:
-                w.writerow([b.label, repr(float(p.value)), *[repr(float(v)) for v in p.x], repr(float(p.orbital_rate)),
-                            repr(float(p.momentum)), p.verdict])
-    os.replace(tmp, path)
+    from ..integrity import write_atomic
+
+    f = io.StringIO(newline="")
+    w = csv.writer(f)
+    if branches:
+        w.writerow(["equilibrium", branches[0].parameter, *coordinates, "orbital_rate", "momentum", "verdict"])
+    for b in branches:
+        for p in b.points:
+            w.writerow([b.label, repr(float(p.value)), *[repr(float(v)) for v in p.x], repr(float(p.orbital_rate)),
+                        repr(float(p.momentum)), p.verdict])
+    write_atomic(Path(path), f.getvalue())

@@ -13,8 +13,6 @@ import html
 import io
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -382,10 +380,8 @@ def _fig(fig) -> str:
 
 
 def _write(path: Path, text: str | bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(text if isinstance(text, bytes) else text.encode())
-    os.replace(tmp, path)
+    from ..integrity import write_atomic
+    write_atomic(path, text)
 
 
 def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
