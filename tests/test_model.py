@@ -159,3 +159,15 @@ def test_builder_of_recognises_only_models_its_builder_rebuilds(tmp_path):
     from routhlab.analysis import Param, SweepError, sweep
     with pytest.raises(SweepError, match="not made by a builder"):
         sweep(impostor, [Param("length", (0.01, 0.02))], out=tmp_path / "a.nc")
+
+
+def test_examples_ship_inside_the_package():
+    """rl.examples.path finds the example files in the installed package (the checkout's examples/ is a link
+    to them), and they load."""
+    import routhlab as rl
+    assert rl.examples.names() == ["hinged_pair_paper.toml", "three_link_chain.toml", "tour.ipynb"]
+    p = rl.examples.path("three_link_chain.toml")
+    assert p.is_file() and p.resolve() == (Path(__file__).resolve().parents[1] / "examples" / p.name).resolve()
+    assert rl.load_model(p).name == "three_link_chain"
+    with pytest.raises(FileNotFoundError, match=r"no such example; the examples are \['hinged_pair_paper.toml'"):
+        rl.examples.path("rocket.toml")

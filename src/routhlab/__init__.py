@@ -23,6 +23,7 @@ from .equilibria import EquilibriumError, EquilibriumFamily, EquilibriumSet, Rel
 from . import integrators
 from .integrators import Trajectory, load_trajectory, simulate, simulate_ensemble
 from . import control
+from . import examples
 
 __all__ = [
     "__version__",
@@ -36,5 +37,5 @@ __all__ = [
     "relative_equilibria", "RelativeEquilibrium", "EquilibriumFamily", "EquilibriumSet", "EquilibriumError",
     "stability",
     # integrators
-    "integrators", "control", "simulate", "simulate_ensemble", "Trajectory", "load_trajectory",
+    "integrators", "control", "examples", "simulate", "simulate_ensemble", "Trajectory", "load_trajectory",
 ]
