@@ -199,3 +199,31 @@ def test_one_bad_value_per_new_simulate_option():
     res = CliRunner().invoke(app, ["simulate", "point-mass", "--x0", "1", "--xdot0", "0", "--nu-dot0", "1",
                                    "--t-end", "1", "--dt", "0.1", "--out", "/tmp/never.nc", "--energy-limit", "-1"])
     assert res.exit_code == 2 and "energy_limit=-1.0" in " ".join(res.output.split())
+
+
+def test_a_missing_extra_is_named(tmp_path, monkeypatch):
+    """matplotlib, dask.distributed and CasADi are extras ([plot], [dask], [control]): without one, what
+    needs it says which extra to install; everything else imports and runs (a serial sweep needs no dask)."""
+    import sys
+
+    from typer.testing import CliRunner
+
+    from routhlab.cli import app
+    from routhlab.extras import MissingExtraError
+
+    run = tmp_path / "r.nc"
+    simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=0.05, dt=0.01, out=run)
+    for name in ("matplotlib", "matplotlib.pyplot", "distributed", "dask", "dask.distributed", "casadi"):
+        monkeypatch.setitem(sys.modules, name, None)
+    res = CliRunner().invoke(app, ["plot", str(run)])
+    assert res.exit_code == 2 and "pip install 'routhlab[plot]'" in " ".join(res.output.split())
+    from routhlab.control.dmoc import casadi
+    with pytest.raises(MissingExtraError, match=r"optimal control .* needs casadi.*routhlab\[control\]"):
+        casadi()
+    with pytest.raises(MissingExtraError, match=r"a parallel sweep .* needs dask.*routhlab\[dask\]"):
+        sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ["hinge_mass=0.05:0.1:2"], "equilibria",
+              tmp_path / "d.nc", radius=1.0)
+    out = tmp_path / "s.nc"
+    sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ["hinge_mass=0.05:0.1:2"], "equilibria", out,
+          scheduler="serial", radius=1.0)
+    assert out.is_file()

@@ -114,7 +114,9 @@ def parse_model(spec: str, options: list[str]) -> Model:
 
 
 def _fail(msg: str, code: int = 2):
-    Console(stderr=True).print(f"[bold red]error:[/] {msg}", highlight=False)
+    from rich.markup import escape
+    # escaped: a message's own brackets ("routhlab[plot]", "masses[0]") are text, not rich markup
+    Console(stderr=True).print(f"[bold red]error:[/] {escape(msg)}", highlight=False)
     raise typer.Exit(code)
 
 
@@ -625,12 +627,13 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
 
     Example: routhlab plot run.nc --out run.png
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from .extras import MissingExtraError, pyplot
     from .integrators import load_trajectory
+
+    try:
+        plt = pyplot("routhlab plot")
+    except MissingExtraError as exc:
+        _fail(str(exc))
 
     if not run_file.is_file():
         _fail(f"plot: no such file {run_file}")

@@ -15,17 +15,15 @@ COLOURS = {-1: "#ffffff", 0: "#999999", 1: "#d62728", 2: "#2ca02c", 3: "#98df8a"
 
 
 def _mpl():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    from ..extras import pyplot
+    return pyplot("plotting")
 
 
 def plot_atlas(ds, label: str = "x1", mark: dict | None = None, path=None):
     """Verdict of equilibrium ``label`` over the first two swept parameters (``mark``: a point to mark)."""
+    plt = _mpl()
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
-    plt = _mpl()
     axes, V = grid_of(ds, "verdict_by_label")
     names = list(axes)
     if len(names) < 2:

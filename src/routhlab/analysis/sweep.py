@@ -247,7 +247,9 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
             run_chunk(definition, k, chunks[k], str(root))
             say(len(chunks) - len(todo) + i + 1, len(chunks))
     elif todo:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from ..extras import require
+        dd = require("dask.distributed", "a parallel sweep (scheduler='serial' needs nothing more)")
+        Client, LocalCluster, as_completed = dd.Client, dd.LocalCluster, dd.as_completed
         cluster = None
         if scheduler is None:
             cluster = LocalCluster(n_workers=nworkers, threads_per_worker=1, processes=True,

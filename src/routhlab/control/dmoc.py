@@ -27,13 +27,9 @@ __all__ = ["casadi", "routhian", "Transcription", "Solution"]
 
 
 def casadi():
-    """The casadi module, or an error that names the extra to install."""
-    try:
-        import casadi as ca
-    except ImportError:  # pragma: no cover - casadi is installed by bootstrap.sh
-        raise ImportError("optimal control (routhlab.control.transfer) needs CasADi: pip install 'routhlab[control]' "
-                          "(or pip install casadi; its wheels bundle IPOPT)") from None
-    return ca
+    """The casadi module (its wheels bundle IPOPT), or an error that names the extra to install."""
+    from ..extras import require
+    return require("casadi", "optimal control (routhlab.control.transfer)")
 
 
 _CASADI_FUNCS = ("sin", "cos", "tan", "sqrt", "exp", "log", "atan2", "asin", "acos", "atan", "sinh", "cosh", "tanh",

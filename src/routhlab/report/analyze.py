@@ -29,10 +29,8 @@ def analyze(model: Model, out: str | Path, radius: float = 1.0, orbits: float = 
     degenerate one gets its normal form, centre potential and nonlinear verdict (order
     ``normal_form_order``).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..extras import pyplot
+    plt = pyplot("routhlab analyze (its figures)")
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -390,10 +390,8 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     quick: shorter simulations (the CI mode); the tables are the same.
     Returns the dict of everything written (tables, errata, simulation summaries).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ..extras import pyplot
+    plt = pyplot("routhlab reproduce (its figures)")
 
     out = Path(out)
     (out / "data").mkdir(parents=True, exist_ok=True)
