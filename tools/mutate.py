@@ -123,6 +123,7 @@ def _copy(dst: Path) -> None:
     for d in ("src", "tests"):
         shutil.copytree(ROOT / d, dst / d, ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
     shutil.copy(ROOT / "pyproject.toml", dst / "pyproject.toml")
+    (dst / "examples").symlink_to("src/routhlab/examples")     # as in the checkout
 
 
 def _apply(dst: Path, m: Mutation) -> None:
