@@ -217,6 +217,11 @@ def test_a_missing_extra_is_named(tmp_path, monkeypatch):
         monkeypatch.setitem(sys.modules, name, None)
     res = CliRunner().invoke(app, ["plot", str(run)])
     assert res.exit_code == 2 and "pip install 'routhlab[plot]'" in " ".join(res.output.split())
+    res = CliRunner().invoke(app, ["reproduce", "sanyal2004", "--out", str(tmp_path / "rep"), "--quick"])
+    assert res.exit_code == 2 and "pip install 'routhlab[plot]'" in " ".join(res.output.split()), res.output
+    res = CliRunner().invoke(app, ["sweep", "hinged-pair", "--hinge-mass", "0.1", "--param", "hinge_mass=0.05:0.1:2",
+                                   "--task", "equilibria", "--radius", "1", "--out", str(tmp_path / "cli.nc")])
+    assert res.exit_code == 2 and "pip install 'routhlab[dask]'" in " ".join(res.output.split()), res.output
     from routhlab.control.dmoc import casadi
     with pytest.raises(MissingExtraError, match=r"optimal control .* needs casadi.*routhlab\[control\]"):
         casadi()

@@ -707,6 +707,7 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from .analysis import SweepError, sweep as run_sweep
+    from .extras import MissingExtraError
 
     m = _model(ctx, model)
     if radius is not None and momentum is not None:
@@ -732,7 +733,7 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
         try:
             ds = run_sweep(m, param, task, out, chunk_size=chunk_size, scheduler=scheduler, workers=workers,
                            resume=resume, progress=say, **opts)
-        except (SweepError, ModelError, ValueError) as exc:
+        except (SweepError, ModelError, ValueError, MissingExtraError) as exc:
             _fail(str(exc))
     Console().print(f"wrote {out}: {ds.sizes['point']} grid points, {ds.attrs['chunks_run']} of {ds.attrs['chunks']} "
                     f"chunks run in {ds.attrs['wall_s']:.1f} s", highlight=False)
@@ -754,8 +755,12 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
 
     con = Console(stderr=True)
     t0 = time.perf_counter()
-    with con.status("reproducing") as st:
-        res = run(out, quick=quick, progress=lambda msg: st.update(f"reproducing: {msg}"))
+    from .extras import MissingExtraError
+    try:
+        with con.status("reproducing") as st:
+            res = run(out, quick=quick, progress=lambda msg: st.update(f"reproducing: {msg}"))
+    except MissingExtraError as exc:
+        _fail(str(exc))
     bad = [e for e in res["errata"] if not e["agrees"]]
     Console().print(f"wrote {out}/report.html, {out}/report.md and {out}/data/ in {time.perf_counter() - t0:.0f} s; "
                     f"{len(res['errata'])} statements checked, {len(bad)} where the paper is wrong", highlight=False)
@@ -771,6 +776,7 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
     Example: routhlab analyze examples/three_link_chain.toml --out chain-study/
     """
     from .equilibria import EquilibriumError
+    from .extras import MissingExtraError
     from .report import analyze as run
 
     m = _model(ctx, model)
@@ -778,7 +784,7 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
     try:
         with con.status("analysing") as st:
             doc = run(m, out, radius=radius, orbits=orbits, progress=lambda msg: st.update(f"analysing: {msg}"))
-    except (EquilibriumError, ModelError, ValueError) as exc:
+    except (EquilibriumError, ModelError, ValueError, MissingExtraError) as exc:
         _fail(str(exc))
     Console().print(f"wrote {out}/report.md and {out}/analysis.json: {len(doc['equilibria'])} equilibria, "
                     f"{len(doc['simulations'])} simulations", highlight=False)
