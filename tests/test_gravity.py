@@ -259,6 +259,13 @@ def test_shapes_survive_files_locking_and_scaling(tmp_path):
     bad.write_text('coordinates = ["r"]\n[[masses]]\nmass = 1.0\nshape = {kind = "disc"}\n')
     with pytest.raises(rl.ModelFileError, match=r"masses\[0\]\.shape\.kind must be 'rod' or 'lamina'"):
         load_model(bad)
+    bad.write_text('coordinates = ["r", "alpha"]\n[[masses]]\nmass = 1.0\n'
+                   'shape = {kind = "lamina", moments = [1e-6, "x", 0.0], angle = {alpha = 1}}\n')
+    with pytest.raises(rl.ModelFileError, match=r"masses\[0\]\.shape\.moments\[1\] must be a number \(got 'x'\)"):
+        load_model(bad)
+    bad.write_text('coordinates = ["r", "alpha"]\n[[masses]]\nmass = 1.0\nshape = {kind = "rod", angle = {alpha = 1}}\n')
+    with pytest.raises(rl.ModelFileError, match=r"masses\[0\]\.shape is missing the required key 'length'"):
+        load_model(bad)
 
 
 def test_atanh_series_matches_mpmath_taylor():
