@@ -345,7 +345,8 @@ def generate_source(model: Model, symbolic=None) -> str:
         f"PERIODIC = np.array({list(model.periodic)!r}, dtype=np.bool_)",
         "",
     ]
-    return "\n".join(header) + "\n\n".join(parts) + "\n\n" + _kernel_text()
+    text = "\n".join(header) + "\n\n".join(parts)
+    return (text if _no_nrt_supported() else text.replace(NO_NRT, "")) + "\n\n" + _kernel_text()
 
 
 def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/kernels",)) -> ModuleType:

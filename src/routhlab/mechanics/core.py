@@ -414,7 +414,6 @@ class Reduced:
 
 
 _CACHE: dict[str, Mechanics] = {}
-_WARMED: set[str] = set()
 
 
 def mechanics(model: Model) -> Mechanics:
@@ -424,34 +423,11 @@ def mechanics(model: Model) -> Mechanics:
                          f"build one with rl.models.hinged_pair(...) or rl.load_model(path)")
     key = model.key
     if key not in _CACHE:
-        fresh = model.structure_key not in _WARMED
+        # the kernels compile (or load their cached machine code) on first use, each one: a
+        # model used only for its potential or its equilibria compiles only those (compiling all
+        # thirteen entry points up front cost the hinged pair 8 s before its first result)
         mech = Mechanics(model, kernel_module(model))
-        if fresh:
-            _warm(mech)
-            _WARMED.add(model.structure_key)
         if len(_CACHE) > 256:  # sweeps build many models; keep memory bounded
             _CACHE.clear()
         _CACHE[key] = mech
     return _CACHE[key]
-
-
-def _warm(mech: Mechanics) -> None:
-    """Trigger compilation (or loading of cached machine code) of every kernel."""
-    k, P = mech.kernels, mech.P
-    n = mech.model.n
-    x = np.zeros(n)
-    x[0] = 1.0 + 10 * mech.model.extent
-    M, dM = np.empty((n + 1, n + 1)), np.empty((n, n + 1, n + 1))
-    k.metric(x, P, M)
-    k.metric_d1(x, P, dM)
-    k.potential(x, P)
-    k.potential_d1(x, P, np.empty(n))
-    k.potential_d2(x, P, np.empty((n, n)))
-    k.radii2(x, P, np.empty(k.NMASS))
-    k.reduced_basic(x, P, 1.0, np.empty((n, n)), np.empty(n), np.empty(n))
-    k.reduced_geometry(x, P, np.empty((n, n)), np.empty((n, n, n)), np.empty(n), np.empty((n, n)))
-    k.amended_hessian(x, P, 1.0, np.empty((n, n)))
-    k.routh_accel(x, P, np.zeros(n), 1.0, np.empty(n), SINGULAR_TOL)
-    k.full_accel(x, P, np.zeros(n + 1), np.empty(n + 1), SINGULAR_TOL)
-    k.radius_system(x, P, 1.0, np.empty(n), np.empty((n, n)))
-    k.momentum_system(x, P, 1.0, np.empty(n), np.empty((n, n)))

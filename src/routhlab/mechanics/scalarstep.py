@@ -15,6 +15,18 @@ generic pivoted solve.
 
 from __future__ import annotations
 
+#: the straight-line step kernels are compiled as functions of their own and called, not inlined
+#: by Numba: an ``inline='always'`` kernel is typed and lowered again inside each caller (the loop
+#: of the scheme, unforced and forced, and any direct call). Measured on the N = 3 hinged pair:
+#: ``advance_midpoint`` took 16 s to compile with the kernel inlined, 2.6 s calling it, the kernel
+#: itself 10 s once for every caller; the call costs the step 0–30 ns (368 → 383 ns discrete
+#: Routh). They allocate nothing, so they run without reference counting, as the stepping
+#: functions do (codegen.NO_NRT).
+SCALAR_DECORATOR = "cache=True, nogil=True, _nrt=False"
+#: the point terms stay inlined into gauss's residual (called once per stage and Newton pass, as a call they
+#: cost gauss8 on the 3-link chain 21.3 µs a step instead of 13.6, measured)
+POINT_TERMS_DECORATOR = "cache=True, nogil=True, inline='always'"
+
 
 def _sym(name):
     import sympy as sp
@@ -210,7 +222,7 @@ def _emit(S, slot_symbols, lang) -> str:
         else:
             L.append(f"{ind * level}{'double ' if new else ''}{name} = {text};")
     if lang == "py":
-        L.append("@njit(cache=True, nogil=True, inline='always')")
+        L.append(f"@njit({SCALAR_DECORATOR})")
         L.append("def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):")
         L.append(f'{ind}"""The paper\'s discrete Routh step as scalar code (routhlab.mechanics.scalarstep)."""')
         L += [f"{ind}x_{i} = x[{i}]" for i in range(n)] + _periodic_lines(n, ind)
@@ -358,13 +370,13 @@ def _emit(S, slot_symbols, lang) -> str:
     return "\n".join(L) + "\n"
 
 
-def _scalar_kernel_head(S, slot_symbols, pos, name, args, doc):
+def _scalar_kernel_head(S, slot_symbols, pos, name, args, doc, decorator=SCALAR_DECORATOR):
     """The common start of a generated scalar kernel: the substitution of the model's symbols
     (coordinates → ``pos``_i, parameters → P_k, p), and the decorated signature."""
     sub = {s: _sym(f"{pos}_{i}") for i, s in enumerate(S.x)}
     sub.update({s: _sym(f"P_{k}") for k, s in enumerate(slot_symbols)})
     sub[S.p] = _sym("p")
-    return sub, ["@njit(cache=True, nogil=True, inline='always')", f"def {name}({args}):", f'    """{doc}"""']
+    return sub, [f"@njit({decorator})", f"def {name}({args}):", f'    """{doc}"""']
 
 
 def midpoint_python_source(S, slot_symbols) -> str:
@@ -502,7 +514,8 @@ def point_terms_python_source(S, slot_symbols) -> str:
     sym = _sym
     py, _ = _printers()
     sub, L = _scalar_kernel_head(S, slot_symbols, "m", "point_terms_s", "X, V, i, P, p, out",
-                                 "The terms at one point as scalar code (routhlab.mechanics.scalarstep).")
+                                 "The terms at one point as scalar code (routhlab.mechanics.scalarstep).",
+                                 POINT_TERMS_DECORATOR)
     ind = "    "
     L += [f"{ind}m_{k} = X[{k}]" for k in range(n)]
     L += [f"{ind}v_{k} = V[i * {n} + {k}]" for k in range(n)]
