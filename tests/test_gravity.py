@@ -197,6 +197,22 @@ def test_body_given_as_point_masses_is_exactly_those_point_masses(rng):
         assert np.array_equal(body.accelerations(q, qd), bell.accelerations(q, qd))
 
 
+def test_a_rod_whose_end_reaches_the_centre_is_a_collision():
+    """A rod falling end first: the collision check looked at its centre only, so the run went on past the
+    instant its end reached the centre of attraction (where its potential is singular) and stopped as
+    "non-finite" or a failed Newton solve. Its reach counts: the status is "collision", at its end."""
+    L = 0.5
+    rod = _rod_model(L)
+    tr = rl.simulate(rod, [1.0, 0.0], [-0.5, 0.0], nu_dot0=0.0, t_end=3.0, dt=1e-3, method="midpoint",
+                     energy_limit=np.inf)
+    # the step cannot follow the end into the singular potential (Newton fails within ~0.01 of it) or a
+    # saved row finds it inside the collision radius: either way the message names the rod's end
+    assert tr.status in ("collision", "newton failed") and "the rod of rod (an end)" in tr.message, tr.message
+    assert tr.x[:, 0].min() > L / 2 and tr.x[-1, 0] - L / 2 < 0.05
+    with pytest.raises(ValueError, match=r"the rod of rod \(an end\) starts 0 from the centre"):
+        rl.simulate(rod, [0.2, 0.0], [0.0, 0.0], nu_dot0=0.0, t_end=1.0, dt=1e-3)
+
+
 def test_rod_links_keep_momentum_and_energy_in_a_run():
     """The hinged pair with massive links (rods) integrates with p exact and energy bounded (gauss8)."""
     model = rl.models.hinged_pair(length=0.05, link_mass=0.3)

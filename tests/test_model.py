@@ -140,6 +140,31 @@ def test_expression_positions_escape_hatch(rng):
         np.testing.assert_allclose(mech.accelerations(q, qd), ref.accelerations(q, qd), rtol=1e-10)
 
 
+def test_locked_keeps_expression_positions_and_the_motors_of_moving_joints(rng):
+    """Model.locked substitutes the eliminated coordinate into expression positions (they were dropped:
+    the masses then sat at the base point) and keeps the actuators of the joints that still move."""
+    import sympy as sp
+
+    l = 0.05
+    a, b = sp.symbols("alpha beta")
+    custom = rl.Model("custom_pair", ("r", "alpha", "beta"),
+                      (PointMass(1.0, expression=(l * sp.cos(a), -l * sp.sin(a))),
+                       PointMass(1.0, expression=(l * sp.cos(b), l * sp.sin(b)))))
+    bent = 2.0
+    mine = rl.mechanics(custom.locked("alpha+beta", bent))
+    ref = rl.mechanics(rl.models.hinged_pair(length=l).locked("alpha+beta", bent))
+    assert custom.locked("alpha+beta", bent).coordinates == ("r", "alpha")
+    for _ in range(3):
+        q = np.array([rng.uniform(0.8, 1.2), 0.0, rng.uniform(-3, 3)])
+        np.testing.assert_allclose(mine.inertia(q), ref.inertia(q), rtol=1e-13, atol=1e-16)
+        assert mine.potential(q) == pytest.approx(ref.potential(q), rel=1e-14)
+    chain = rl.models.chain(masses=[1.0, 1.0, 1.0], lengths=0.01, actuators={"hinge1": 0.1, "hinge2": 0.2})
+    assert dict(chain.locked("hinge1", 0.0).actuators) == {"hinge2": 0.2}
+    assert dict(chain.locked("hinge2", 0.0).actuators) == {"hinge1": 0.1}
+    x = [1.0, 0.3, 0.2, -0.7]
+    assert chain.lock_value("hinge2", x) == -0.7 and chain.lock_value("alpha+s1", x) == pytest.approx(0.5, abs=1e-15)
+
+
 def test_builder_of_recognises_only_models_its_builder_rebuilds(tmp_path):
     """Continuation and sweeps vary builder keywords; a model that merely borrows a builder's name
     (written by hand, or edited) must not be rebuilt by that builder — it would silently become

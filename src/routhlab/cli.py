@@ -584,8 +584,7 @@ def _locked(m, lock: str, x0: list, xdot0: list):
     except ModelError as exc:
         _fail(f"--lock {lock}: {exc}")
     coords = m.coordinates
-    value = angle.offset + sum(c * x0[coords.index(k)] for k, c in angle.coefficients.items())
-    rate = sum(c * xdot0[coords.index(k)] for k, c in angle.coefficients.items())
+    value, rate = angle.value(coords, x0), angle.rate(coords, xdot0)
     if abs(rate) > 1e-12 * max(1.0, max(abs(v) for v in xdot0)):
         _fail(f"--lock {lock}: its rate from --xdot0 is {rate:.6g}, but a locked joint does not move; give rates "
               f"with ({lock})' = 0")

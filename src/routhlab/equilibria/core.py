@@ -285,9 +285,7 @@ def analyse_equilibrium(mech: Mechanics, x, p: float, family: str = "", residual
     st = linear_stability(h, B, K, p, omega, scale, tangents, branch, sing, hint)
     locked = None
     if sing and lock:
-        ang = mech.model.lock_angle(lock)
-        val = sum(c * x[mech.model.coordinates.index(k)] for k, c in ang.coefficients.items()) + ang.offset
-        lm = mech.model.locked(lock, float(val))
+        lm = mech.model.locked(lock, mech.model.lock_value(lock, x))
         keep = [i for i, c in enumerate(mech.model.coordinates) if c in lm.coordinates]
         locked = analyse_equilibrium(mechanics(lm), x[keep], p, f"{family} locked", residual)
     return RelativeEquilibrium(mech.model, x, omega, p, family, st, residual, on_family, branch,

@@ -145,6 +145,12 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if not (collision_radius >= 0 and collision_radius < rad0.min()):
         raise ValueError(f"simulate(collision_radius={collision_radius!r}): must be >= 0 and below the smallest "
                          f"starting distance of a mass from the centre ({rad0.min():.6g})")
+    gap = rad0 - _reaches(model)
+    if gap.min() <= collision_radius:
+        j = int(np.argmin(gap))
+        raise ValueError(f"simulate(x0={x0.tolist()}): {_body_name(model, j, _reaches(model)[j])} starts "
+                         f"{max(gap[j], 0.0):.3g} from the centre of attraction (collision_radius {collision_radius:.3g}); "
+                         "start it farther out")
     definition = {"x0": x0.tolist(), "xdot0": xd0.tolist(), given[0]: float(given[1]), "nu0": nu0,
                   "method": m.name, "dt": dt, "save_every": save_every, "tol": tol, "max_newton": max_newton,
                   "collision_radius": collision_radius, "energy_limit": energy_limit}
@@ -168,7 +174,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
                          "size of the orbit's (p ≈ M r² ω)")
     meta = dict(model=model, method=m, dt=dt, p=p, save_every=save_every, nsteps=nsteps, tol=tol,
                 max_newton=max_newton, force=force, definition=definition,
-                energy_scale=max(abs(e0), abs(mech.potential(np.insert(x0, 1, 0.0)))), start_radius=float(rad0.min()))
+                energy_scale=max(abs(e0), abs(mech.potential(np.insert(x0, 1, 0.0)))), start_radius=float(gap.min()))
     if out is None:
         return _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, None, chunk_steps,
                       progress, raise_on_failure)
@@ -297,14 +303,16 @@ def _check_rows(mech, meta, piece):
     extent = mech.model.extent
     near = np.nonzero((X[:, 0] <= rc + extent) | ~np.isfinite(X[:, 0]))[0]     # only these can have a mass near 0
     out = np.empty(k.NMASS)
+    reach = _reaches(mech.model)
     for i in near:
         if not X[i, 0] > 0:
             bad[i], body[i] = True, ("the reference point", float(X[i, 0]))
             continue
         k.radii2(np.ascontiguousarray(X[i]), mech.P, out)
-        j = int(np.argmin(out))
-        if out[j] <= rc * rc:
-            bad[i], body[i] = True, (mech.model.masses[j].name or f"mass {j}", float(np.sqrt(max(out[j], 0.0))))
+        dist = np.sqrt(np.maximum(out, 0.0)) - reach     # an extended body: its centre's distance less its reach
+        j = int(np.argmin(dist))
+        if dist[j] <= rc:
+            bad[i], body[i] = True, (_body_name(mech.model, j, reach[j]), float(max(dist[j], 0.0)))
     limit = d.get("energy_limit", math.inf)
     scale = meta.get("energy_scale")
     e_bad = np.zeros(len(X), dtype=bool)
@@ -373,15 +381,35 @@ def _explain_newton_failure(mech, m, meta, state):
     return 1, (f"Newton's iteration did not converge; reduce dt or use a higher-order method{near}" if near else "")
 
 
+def _reaches(model) -> np.ndarray:
+    """How far each point mass's body reaches beyond its centre: half a rod; a lamina's radius of
+    gyration (where its expansion stops meaning anything); 0 for a point mass."""
+    from ..model.core import _reach
+    return np.array([_reach(pm) for pm in model.masses])
+
+
+def _body_name(model, j: int, reach: float) -> str:
+    pm = model.masses[j]
+    name = pm.name or f"mass {j}"
+    if not reach:
+        return name
+    return f"the rod of {name} (an end)" if type(pm.shape).__name__ == "Rod" else \
+        f"the body {name} (its radius of gyration {reach:.3g})"
+
+
 def _near_centre(mech, meta, x) -> str:
     """A phrase for a failure close to the centre of attraction ("" when every mass is at more than
     half its starting distance)."""
     out = np.empty(mech.kernels.NMASS)
     mech.kernels.radii2(np.ascontiguousarray(x, dtype=float), mech.P, out)
-    r_near, r_start = float(np.sqrt(max(out.min(), 0.0))), meta.get("start_radius", math.inf)
+    reach = _reaches(mech.model)
+    gap = np.sqrt(np.maximum(out, 0.0)) - reach
+    j = int(np.argmin(gap))
+    r_near, r_start = float(max(gap[j], 0.0)), meta.get("start_radius", math.inf)
     if not r_near < 0.5 * r_start:
         return ""
-    return (f" — a mass is at {r_near:.3g} from the centre (it started at {r_start:.3g}): a close approach or a "
+    who = "a mass" if not reach[j] else _body_name(mech.model, j, reach[j])
+    return (f" — {who} is at {r_near:.3g} from the centre (it started at {r_start:.3g}): a close approach or a "
             "fall into the centre that the step cannot resolve")
 
 

@@ -40,6 +40,7 @@ from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
 
+from ..integrity import write_atomic
 from ..model.core import Model
 from . import scalarstep
 from .printing import python_printer
@@ -97,28 +98,11 @@ def _verified(path: Path) -> bool:
     """True when the cached module's first line carries the checksum of the rest (an empty,
     truncated or edited file is not)."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError):
         return False
     first, _, body = text.partition("\n")
     return first == _CHECKSUM + _checksum(body)
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename (never half a file), with the
-    permissions a plain ``open`` would give (mkstemp's 0600 widened to 0666 & ~umask)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(tmp, 0o666 & ~mask)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def source_location(path, line: int) -> tuple[str, int]:
@@ -404,6 +388,7 @@ def kernel_module(model: Model, symbolic=None) -> ModuleType:
         for stale in (d / "__pycache__").glob(f"{modname}.*"):
             stale.unlink(missing_ok=True)
         src = generate_source(model, symbolic)
+        d.mkdir(parents=True, exist_ok=True)
         write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
         write_atomic(d / f"{modname}.json", json.dumps(model.to_data(), indent=1, default=repr))
     spec = importlib.util.spec_from_file_location(modname, path)

@@ -84,6 +84,14 @@ class Angle:
     def to_data(self) -> dict:
         return {"coefficients": dict(self.coefficients), "offset": self.offset}
 
+    def value(self, coordinates, x) -> float:
+        """Σ c·x_name + offset at the reduced state ``x`` (ordered as ``coordinates``)."""
+        return self.offset + self.rate(coordinates, x)
+
+    def rate(self, coordinates, xdot) -> float:
+        """Σ c·ẋ_name: the angle's rate (the offset does not move)."""
+        return float(sum(c * xdot[list(coordinates).index(k)] for k, c in self.coefficients.items()))
+
 
 @dataclass(frozen=True)
 class Segment:
@@ -127,8 +135,6 @@ class Rod:
         object.__setattr__(self, "length", _positive(self.length, "Rod(length)"))
         if not isinstance(self.angle, Angle):
             raise ModelError(f"Rod(angle) must be an Angle (got {type(self.angle).__name__})")
-
-    order = None   # exact
 
     def to_data(self) -> dict:
         return {"kind": "rod", "length": self.length, "angle": self.angle.to_data()}
@@ -580,15 +586,28 @@ class Model:
                                  "when one other coordinate remains in the combination")
             (other, c), = coeffs.items()
             ci[other] = ci.get(other, 0.0) + ci.pop(elim) * (c / ce) ** 2
+        def subst_expr(e):      # an expression position: x_e written in the remaining coordinates
+            import sympy
+            rest = sum((c * sympy.Symbol(name) for name, c in coeffs.items()), sympy.Integer(0))
+            return sympy.sympify(e).xreplace({sympy.Symbol(elim): (value - angle.offset - rest) / ce})
+
         masses = tuple(PointMass(pm.mass, tuple(Segment(s.length, subst(s.angle)) for s in pm.path), pm.name,
+                                 tuple(subst_expr(e) for e in pm.expression) if pm.expression is not None else None,
                                  shape=_with_angle(pm.shape, subst))
                        for pm in self.masses)
         bodies = tuple(RigidBody(b.inertia, subst(b.angle), b.name) for b in self.bodies)
         springs = tuple(TorsionSpring(s.stiffness, subst(s.angle), s.rest_angle, s.name) for s in self.springs
                         if subst(s.angle).coefficients)
         hinges = {k: subst(a) for k, a in self.hinges.items() if subst(a).coefficients}
+        # the motors of the joints that still move stay; a locked joint's motor acts on nothing
+        actuators = {k: b for k, b in self.actuators.items() if k in hinges}
         return Model(f"{self.name}_locked", tuple(c for c in self.coordinates if c != elim), masses, self.mu, bodies,
-                     springs, ci, {**self.parameters, "locked": {lock: value}}, hinges)
+                     springs, ci, {**self.parameters, "locked": {lock: value}}, hinges, actuators)
+
+    def lock_value(self, lock: str, x) -> float:
+        """The value at the reduced state ``x`` of the angle named by ``lock`` (:meth:`lock_angle`):
+        the value :meth:`locked` holds it at to lock the model where it is."""
+        return self.lock_angle(lock).value(self.coordinates, x)
 
     def scaled(self, length: float, mass: float | None = None) -> "Model":
         """The nondimensional model of paper §6.4: lengths / ``length`` (ρ = r/R, ε = l/R),
