@@ -40,7 +40,6 @@ from functools import lru_cache
 from pathlib import Path
 from types import ModuleType
 
-from ..integrity import write_atomic
 from ..model.core import Model
 from . import scalarstep
 from .printing import python_printer
@@ -103,6 +102,25 @@ def _verified(path: Path) -> bool:
         return False
     first, _, body = text.partition("\n")
     return first == _CHECKSUM + _checksum(body)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` through a temporary file and a rename (never half a file), with the
+    permissions a plain ``open`` would give (mkstemp's 0600 widened to 0666 & ~umask). The same as
+    ``routhlab.integrity.write_atomic``, kept here because everything this module imports is hashed into
+    the cache key (tests/test_codegen.py)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def source_location(path, line: int) -> tuple[str, int]:
@@ -388,7 +406,6 @@ def kernel_module(model: Model, symbolic=None) -> ModuleType:
         for stale in (d / "__pycache__").glob(f"{modname}.*"):
             stale.unlink(missing_ok=True)
         src = generate_source(model, symbolic)
-        d.mkdir(parents=True, exist_ok=True)
         write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
         write_atomic(d / f"{modname}.json", json.dumps(model.to_data(), indent=1, default=repr))
     spec = importlib.util.spec_from_file_location(modname, path)
