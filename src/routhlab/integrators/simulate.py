@@ -145,10 +145,11 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if not (collision_radius >= 0 and collision_radius < rad0.min()):
         raise ValueError(f"simulate(collision_radius={collision_radius!r}): must be >= 0 and below the smallest "
                          f"starting distance of a mass from the centre ({rad0.min():.6g})")
-    gap = rad0 - _reaches(model)
+    reach0 = _reaches(model)
+    gap = rad0 - reach0
     if gap.min() <= collision_radius:
         j = int(np.argmin(gap))
-        raise ValueError(f"simulate(x0={x0.tolist()}): {_body_name(model, j, _reaches(model)[j])} starts "
+        raise ValueError(f"simulate(x0={x0.tolist()}): {_body_name(model, j, reach0[j])} starts "
                          f"{max(gap[j], 0.0):.3g} from the centre of attraction (collision_radius {collision_radius:.3g}); "
                          "start it farther out")
     definition = {"x0": x0.tolist(), "xdot0": xd0.tolist(), given[0]: float(given[1]), "nu0": nu0,
@@ -393,7 +394,8 @@ def _body_name(model, j: int, reach: float) -> str:
     name = pm.name or f"mass {j}"
     if not reach:
         return name
-    return f"the rod of {name} (an end)" if type(pm.shape).__name__ == "Rod" else \
+    from ..model.core import Rod
+    return f"the rod of {name} (an end)" if isinstance(pm.shape, Rod) else \
         f"the body {name} (its radius of gyration {reach:.3g})"
 
 
