@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,9 @@ from conftest import lock_held_by_a_live_process
 from routhlab.paper import SECTION7_CASES
 from routhlab.integrators import (METHODS, Composition, DiscreteRouth, Force, GaussLegendre, Midpoint, Trapezoid,
                                   get_method, load_trajectory, simulate)
+from routhlab.integrators.trajectory import Trajectory
+
+DATA = Path(__file__).parent / "data"
 
 PAPER = rl.models.hinged_pair(length=0.005, metric="paper")
 HINGE = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
@@ -198,22 +202,100 @@ def test_hinge_mass_model_agrees_with_reference():
     assert ex < 1e-9 and ev < 1e-8 * np.abs(ref.xdot).max(), (ex, ev)
 
 
+def _cf_problems(ds, where="") -> list[str]:
+    """What a CF-1.10 reader would miss: long_name and units on every variable and coordinate, units
+    from the set routhlab writes ("1" nondimensional, "rad"), time as the CF coordinate."""
+    bad = []
+    for name, v in ds.variables.items():
+        if v.dtype.kind in "OUS":            # the names of coordinates (labels): no units
+            continue
+        if not v.attrs.get("long_name"):
+            bad.append(f"{where}{name}: no long_name")
+        if v.attrs.get("units") not in ("1", "rad"):
+            bad.append(f"{where}{name}: units {v.attrs.get('units')!r}")
+    return bad
+
+
 def test_netcdf_file_layout(tmp_path):
+    """netCDF-4 through h5netcdf, CF-1.10, one variable per coordinate; the integrator's variables and
+    the checkpoint in groups, apart from the data; no dummy dimensions (issue 14)."""
     m, x0, xd0, nd = PROBLEMS["paper"]
     f = tmp_path / "run.nc"
     tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", save_every=10, out=f)
     import xarray as xr
 
-    with xr.open_dataset(f, engine="scipy") as ds:
-        assert ds["x"].dims == ("time", "coord") and list(ds["coord"].values) == ["r", "alpha", "beta"]
-        for v in ("xdot", "nu", "nu_dot", "energy", "momentum"):
+    assert f.read_bytes()[:4] == b"\x89HDF"
+    with xr.open_dataset(f) as ds:          # the engine xarray picks itself: a file like any other
+        assert ds.attrs["Conventions"] == "CF-1.10"
+        assert set(ds.dims) == {"time"}
+        assert ds["time"].attrs["standard_name"] == "time" and ds["time"].attrs["axis"] == "T"
+        assert ds["alpha"].attrs["units"] == "rad" and ds["r"].attrs["units"] == "1"
+        assert _cf_problems(ds) == []
+        for v in ("r_dot", "alpha_dot", "beta_dot", "nu", "nu_dot", "energy", "momentum"):
             assert v in ds
-        for a in ("model", "method", "dt", "status", "routhlab_version"):
+        assert "work" not in ds and "force_r" not in ds          # no force: no columns of zeros
+        for a in ("model", "method", "dt", "status", "routhlab_version", "command", "p", "tol"):
             assert a in ds.attrs
         assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "midpoint"   # as the CLI spells it
-        np.testing.assert_array_equal(ds["x"].values, tr.x)
+        np.testing.assert_array_equal(ds["beta"].values, tr.x[:, 2])
+        enc = ds["alpha"].encoding
+        assert enc.get("compression") == "gzip" or enc.get("zlib"), enc
+        assert enc.get("fletcher32") and enc.get("shuffle")
+    with xr.open_dataset(f, group="checkpoint") as ck:
+        assert set(ck.data_vars) == {"x", "y", "nu", "work", "acc"} and int(ck.attrs["steps_done"]) == 100
+        assert set(ck.dims) <= {"coordinate"}
+    with xr.open_dataset(f, group="integrator") as g:
+        assert g["y"].dims == ("time", "coordinate") and _cf_problems(g) == []
+    forced = simulate(m, x0, xd0, nu_dot0=nd, t_end=0.2, dt=0.01, method="midpoint", out=tmp_path / "f.nc",
+                      force=rl.integrators.forces.piecewise([0.0], [[0.0, 0.0, 1e-6]]))
+    with xr.open_dataset(tmp_path / "f.nc") as ds:
+        assert _cf_problems(ds) == []
+        np.testing.assert_array_equal(ds["work"].values, forced.work)
+        np.testing.assert_array_equal(ds["force_beta"].values, forced.force[:, 2])
     assert len(tr.time) == 11
     assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_run_files_of_routhlab_0_1_still_read_and_resume(tmp_path):
+    """tests/data/run_v1_netcdf3.nc: written by routhlab 0.1 (netCDF-3, scipy) with
+    simulate(hinged_pair(length=0.005, metric="paper"), [1, 0, π], [0, 0.3, -0.2], nu_dot0=1.0000375,
+    t_end=0.5, dt=0.01, method="midpoint", save_every=5)."""
+    import shutil
+    m = rl.models.hinged_pair(length=0.005, metric="paper")
+    kw = dict(nu_dot0=1.0000375, dt=0.01, method="midpoint", save_every=5)
+    old = load_trajectory(DATA / "run_v1_netcdf3.nc")
+    now = simulate(m, [1, 0, np.pi], [0, 0.3, -0.2], t_end=0.5, **kw)
+    for name in ("time", "x", "xdot", "nu", "nu_dot", "energy", "momentum"):
+        np.testing.assert_array_equal(getattr(old, name), getattr(now, name))
+    f = tmp_path / "old.nc"
+    shutil.copy(DATA / "run_v1_netcdf3.nc", f)
+    longer = simulate(m, [1, 0, np.pi], [0, 0.3, -0.2], t_end=1.0, out=f, resume=True, **kw)
+    fresh = simulate(m, [1, 0, np.pi], [0, 0.3, -0.2], t_end=1.0, **kw)
+    np.testing.assert_array_equal(longer.x, fresh.x)
+    assert f.read_bytes()[:4] == b"\x89HDF"      # the continued run is written in the current format
+    np.testing.assert_array_equal(load_trajectory(f).x, fresh.x)
+
+
+def test_a_long_run_writes_each_chunk_once_at_constant_cost(tmp_path):
+    """No whole-file rewrite per chunk: between the first chunk and the end run.nc is not touched,
+    and every chunk adds one part of the same size (issue 14: "append without rewrite")."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "long.nc"
+    seen = []
+
+    def watch(done, total):
+        parts = sorted(Trajectory.parts_dir(f).glob("part-*.npz")) if Trajectory.parts_dir(f).is_dir() else []
+        seen.append((f.stat().st_mtime_ns, f.stat().st_ino, [p.stat().st_size for p in parts]))
+
+    simulate(m, x0, xd0, nu_dot0=nd, t_end=12.0, dt=0.01, method="midpoint", save_every=2, chunk_steps=100,
+             out=f, progress=watch)
+    assert len(seen) == 12
+    assert len({(t, i) for t, i, _ in seen[:-1]}) == 1       # run.nc: written after chunk 1, then left alone
+    sizes = seen[-2][2]
+    # one part per chunk, each the same size (but the digits of the step count in its attributes)
+    assert len(sizes) == 10 and max(sizes) - min(sizes) < 64, sizes
+    assert not Trajectory.parts_dir(f).exists()                 # merged at the end
+    assert len(load_trajectory(f).time) == 601
 
 
 def test_interrupt_and_resume_are_bitwise_identical(tmp_path):

@@ -634,12 +634,11 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     except MissingExtraError as exc:
         _fail(str(exc))
 
-    if not run_file.is_file():
+    if not run_file.exists():
         _fail(f"plot: no such file {run_file}")
-    import xarray as xr
+    from .ncfile import kind as file_kind
     try:
-        with xr.open_dataset(run_file, engine="scipy") as probe:
-            kind = probe.attrs.get("routhlab_kind", "")
+        kind = file_kind(run_file)
     except Exception as exc:        # not netCDF, empty, cut
         _fail(f"plot {run_file}: not a routhlab run or atlas file ({type(exc).__name__}: {exc})")
     if kind.startswith("atlas"):

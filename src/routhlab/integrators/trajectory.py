@@ -1,20 +1,30 @@
 """What a simulation returns: states, reconstructed ν, energy, momentum, the force and its work,
-status; netCDF files written chunk by chunk.
+status; run files (netCDF-4, CF-1.10) written chunk by chunk.
+
+A run file reads like a dataset written by hand: ``xr.open_dataset("run.nc")`` shows one
+variable per coordinate and rate (``r``, ``alpha``, ``alpha_dot``, …), ``nu``, ``nu_dot``,
+``energy``, ``momentum`` (and ``work``, ``force_<coordinate>`` when a force acts) along
+``time``, each with ``long_name`` and ``units``; the run's definition (model as data, method as
+the CLI spells it, dt, momentum, tolerances, version, command) as attributes. The integrator's
+own saved variables and the resume checkpoint are the groups ``integrator`` and ``checkpoint``.
 
 A file-backed run (``simulate(..., out="run.nc")``) writes each finished chunk once, as its own
-small file in ``run.nc.parts/`` (NumPy ``.npz``, atomic: temporary file + rename; a netCDF write
-costs ~5 ms of fixed overhead, an ``.npz`` ~0.3 ms); ``run.nc`` itself is written after the first
-chunk and at the end, when the parts are merged into it and removed. So the
-cost of the files grows linearly with the run (no whole-file rewrite per chunk), an interrupt
-leaves every finished chunk on disk, and :func:`load_trajectory` reads ``run.nc`` plus any
-parts not yet merged, as one trajectory.
+small file in ``run.nc.parts/`` (NumPy ``.npz`` with its SHA-256, atomic: temporary file +
+rename, ~0.3 ms), the journal of the run; ``run.nc`` is written after the first chunk and once
+at the end, when the parts are merged into it and removed. The cost of the files per chunk is
+constant (no whole-file rewrite per chunk); an interrupt at any instant leaves every finished
+chunk on disk — an HDF5 file appended in place is not safe against a kill in the middle of an
+append (docs/integrators.md "Run files") — and :func:`load_trajectory` reads ``run.nc`` plus any
+parts not yet merged, as one trajectory. Run files of routhlab 0.1 (netCDF-3) still read.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -111,6 +121,7 @@ class Trajectory:
             "nsteps": meta["nsteps"], "order": method.order, "symmetric": int(method.symmetric),
             "symplectic": int(method.symplectic), "tol": meta.get("tol", 0.0),
             "force": describe(meta.get("force")),
+            "command": shlex.join(sys.argv), "date_created": _now(),
         }
         if "definition" in meta:        # what a resumed run must repeat (simulate._DEFINITION)
             attrs["definition"] = json.dumps(meta["definition"])
@@ -126,34 +137,83 @@ class Trajectory:
         """A trajectory from the integrator's own variables (one piece)."""
         return cls.build(mech, method, meta, [cls.derive(mech, meta, cat)], status, message, steps_done, checkpoint)
 
-    def _dataset(self):
+    def _datasets(self):
+        """The run as CF-1.10 datasets: the root (one variable per coordinate and rate, ν, ν̇,
+        energy, momentum, and the force's work and components when a force acts), the group
+        ``integrator`` (the scheme's own saved variables) and the group ``checkpoint`` (the exact
+        state a resumed run continues from)."""
         import xarray as xr
 
-        coords = {"time": self.time, "coord": list(self.coordinates)}
-        n = len(self.coordinates)
+        from ..ncfile import CONVENTIONS, cf
+
+        names = list(self.coordinates)
         nt = len(self.time)
-        data = {
-            "x": (("time", "coord"), self.x), "xdot": (("time", "coord"), self.xdot), "nu": ("time", self.nu),
-            "nu_dot": ("time", self.nu_dot), "energy": ("time", self.energy), "momentum": ("time", self.momentum),
-            "work": ("time", self.work if self.work is not None else np.zeros(nt)),
-            "force": (("time", "coord"), self.force if self.force is not None else np.zeros((nt, n))),
-        }
+        T = "time in the model's units (√(L³/μ) for lengths L and μ as given; τ = ω̄t for a scaled model)"
+        coords = {"time": ("time", self.time, cf("time", "1", "time", axis="T", comment=T))}
+        data = {}
+        for i, c in enumerate(names):
+            unit = "1" if c == "r" else "rad"
+            what = "distance of the centre of mass from the attracting centre" if c == "r" else f"angle {c}"
+            data[c] = ("time", self.x[:, i], cf(what, unit, comment="in the model's length unit" if c == "r" else
+                                                "orbit-frame angle of the model's chart"))
+            data[f"{c}_dot"] = ("time", self.xdot[:, i], cf(f"rate of {c} (d{c}/dt)", unit,
+                                                            comment="per unit of time"))
+        data["nu"] = ("time", self.nu, cf("true anomaly ν of the centre of mass (cyclic)", "rad"))
+        data["nu_dot"] = ("time", self.nu_dot, cf("orbital rate dν/dt", "rad", comment="per unit of time"))
+        data["energy"] = ("time", self.energy, cf("total energy T + V", "1", comment="in the model's units"))
+        data["momentum"] = ("time", self.momentum,
+                            cf("angular momentum p about the centre, recomputed from the saved state", "1",
+                               comment="in the model's units; exact for the reduced schemes"))
+        if self.attrs.get("force", "{}") not in ("{}", "", None):
+            data["work"] = ("time", self.work if self.work is not None else np.zeros(nt),
+                            cf("work done by the force, the discrete integral of Q·dx/dt", "1"))
+            F = self.force if self.force is not None else np.zeros((nt, len(names)))
+            for i, c in enumerate(names):
+                data[f"force_{c}"] = ("time", F[:, i], cf(f"generalised force on {c} at the saved rows", "1"))
+        attrs = {"Conventions": CONVENTIONS, "title": f"routhlab run: {_model_name(self.attrs)} by {self.method}",
+                 "source": f"routhlab {self.attrs.get('routhlab_version', '')}",
+                 "references": "Sanyal, Bloch & McClamroch, Dynamical Systems 19(4), 2004",
+                 "routhlab_kind": "trajectory", "coordinates_order": " ".join(names),
+                 **{k: v for k, v in self.attrs.items() if k != "sha256"}}
+        root = xr.Dataset(data, coords=coords, attrs=attrs)
+        integ = {}
+        qn = names[:1] + ["nu"] + names[1:]
         for key, v in self.rows.items():
             if key in ("time", "x", "nu"):
                 continue
-            dim = "coord" if key == "y" else "qcoord"
-            data[f"state_{key}"] = (("time", dim), v)
-        for key, v in self.checkpoint.items():
-            v = np.atleast_1d(v)
-            dim = {1: "one", n: "coord", n + 1: "qcoord"}.get(len(v), f"{key}_size")
-            data[f"checkpoint_{key}"] = ((dim,), v)
-        return xr.Dataset(data, coords=coords, attrs={k: v for k, v in self.attrs.items()})
+            dim, labels = ("coordinate", names) if key == "y" else ("q_coordinate", qn)
+            what = {"y": "momenta conjugate to the reduced coordinates (the scheme's own variable)",
+                    "q": "full configuration q = (r, ν, attitude, shape…)",
+                    "pi": "momenta conjugate to q"}[key]
+            integ[key] = (("time", dim), v, cf(what, "1"))
+        icoords = {"coordinate": ("coordinate", names), "q_coordinate": ("q_coordinate", qn)}
+        groups = {}
+        if integ:
+            used = {d for v in integ.values() for d in v[0]}
+            groups["integrator"] = xr.Dataset(integ, coords={"time": coords["time"],
+                                                               **{k: v for k, v in icoords.items() if k in used}},
+                                              attrs={"long_name": "the integrator's own saved variables"})
+        if self.checkpoint:
+            ck = {}
+            sizes = {len(names): "coordinate", len(qn): "q_coordinate"}
+            for key, v in self.checkpoint.items():
+                v = np.atleast_1d(np.asarray(v, dtype=float))
+                if v.size == 1:
+                    ck[key] = ((), v[0])
+                else:
+                    ck[key] = ((sizes.get(v.size, f"{key}_size"),), v)
+            used = {d for v in ck.values() for d in v[0]}
+            groups["checkpoint"] = xr.Dataset(ck, coords={k: v for k, v in icoords.items() if k in used},
+                                              attrs={"long_name": "the exact integrator state after step steps_done "
+                                                     "(what a resumed run continues from); not data",
+                                                     "steps_done": int(self.attrs.get("steps_done", 0))})
+        return root, groups
 
     def to_netcdf(self, path) -> Path:
         """Write the trajectory (and its checkpoint) to netCDF atomically."""
-        path = Path(path)
-        _write(self._dataset(), path)
-        return path
+        from ..ncfile import write
+        root, groups = self._datasets()
+        return write(path, root, groups)
 
     # ---------------------------------------------------------------- chunked files
     @staticmethod
@@ -185,39 +245,62 @@ class Trajectory:
     def write_merged(self, path, parts_merged: int) -> Path:
         """Write the whole run to ``path`` (recording that parts up to ``parts_merged`` are in it),
         then remove the parts."""
+        from ..ncfile import write
         path = Path(path)
-        ds = self._dataset()
-        ds.attrs["parts_merged"] = int(parts_merged)
-        _write(ds, path)
+        root, groups = self._datasets()
+        root.attrs["parts_merged"] = int(parts_merged)
+        write(path, root, groups)
         d = self.parts_dir(path)
         if d.is_dir():
             shutil.rmtree(d, ignore_errors=True)
         return path
 
 
-def _write(ds, path: Path) -> None:
-    from ..integrity import stamp, umask_mode
+def _now() -> str:
+    import datetime
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
+
+def _model_name(attrs) -> str:
     try:
-        stamp(ds).to_netcdf(tmp, engine="scipy")
-        umask_mode(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+        return str(json.loads(attrs.get("model", "{}")).get("name", "a model"))
+    except (ValueError, AttributeError):
+        return "a model"
 
 
 def _read(path) -> Trajectory:
-    import xarray as xr
+    from ..ncfile import groups, is_netcdf3, read
 
-    from ..integrity import verify
+    if is_netcdf3(path):
+        return _read_netcdf3(path)
+    ds = read(path)
+    present = groups(path)
+    integ = read(path, "integrator") if "integrator" in present else None
+    ckds = read(path, "checkpoint") if "checkpoint" in present else None
+    attrs = dict(ds.attrs)
+    names = attrs["coordinates_order"].split()
+    nt = ds.sizes["time"]
+    x = np.stack([ds[c].values for c in names], axis=1) if nt else np.empty((0, len(names)))
+    xd = np.stack([ds[f"{c}_dot"].values for c in names], axis=1) if nt else np.empty((0, len(names)))
+    rows = {"time": ds["time"].values}
+    if integ is not None and "y" in integ:
+        rows.update(x=x, y=integ["y"].values, nu=ds["nu"].values)
+    elif integ is not None and "q" in integ:
+        rows.update(q=integ["q"].values, pi=integ["pi"].values)
+    ck = {k: np.atleast_1d(ckds[k].values) for k in ckds.data_vars} if ckds is not None else {}
+    work = ds["work"].values if "work" in ds else np.zeros(nt)
+    force = np.stack([ds[f"force_{c}"].values for c in names], axis=1) if "work" in ds and nt else \
+        np.zeros((nt, len(names)))
+    return Trajectory(ds["time"].values, x, xd, ds["nu"].values, ds["nu_dot"].values, ds["energy"].values,
+                      ds["momentum"].values, attrs["status"], attrs["message"], attrs["method"], float(attrs["dt"]),
+                      tuple(names), attrs, ck, rows, work, force)
 
-    with xr.open_dataset(path, engine="scipy") as ds:
-        ds = ds.load()
-    verify(ds, path)
+
+def _read_netcdf3(path) -> Trajectory:
+    """A run file of routhlab 0.1 (netCDF-3: x(time, coord), state_* and checkpoint_* variables)."""
+    from ..ncfile import read
+
+    ds = read(path)
     attrs = dict(ds.attrs)
     rows = {"time": ds["time"].values}
     if "state_y" in ds:
