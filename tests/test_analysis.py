@@ -52,22 +52,23 @@ def test_param_parsing_and_errors(tmp_path):
 
 def test_serial_atlas_content(serial):
     ds = serial
-    assert ds.sizes["point"] == 12 and ds.attrs["routhlab_kind"] == "atlas-equilibria"
+    assert (ds.sizes["hinge_mass"], ds.sizes["length"]) == (4, 3) and ds.attrs["routhlab_kind"] == "atlas-equilibria"
     axes, V = grid_of(ds, "verdict_by_label")
     assert V.shape == (4, 3, len(LABELS))
     # with a hinge mass x1, x2, x3 are strict minima; x4 and x5 unstable (issue 3's verdicts)
     stable, unstable = VERDICTS.index("nonlinearly stable"), VERDICTS.index("unstable")
     assert (V[..., :3] == stable).all() and (V[..., 3:] == unstable).all()
     # every stored record is the library's own analysis at that point
-    i = 7
-    pt = {"hinge_mass": float(ds["param_hinge_mass"][i]), "length": float(ds["param_length"][i])}
+    pt = {"hinge_mass": 0.07, "length": 0.006}
+    here = ds.sel(hinge_mass=0.07, length=0.006, method="nearest")
+    assert float(here["hinge_mass"]) == pytest.approx(0.07, abs=1e-15) and float(here["length"]) == 0.006
     eqs = rl.relative_equilibria(rl.models.hinged_pair(**pt), radius=1.0, samples=1)
-    lab = list(ds["label"].values[i])
+    lab = list(here["label"].values)
     x2 = [e for e in eqs if e.family == "x2"][0]
     j = lab.index("x2")
-    assert ds["x"].values[i, j] == pytest.approx(x2.x, abs=1e-9)
-    assert ds["orbital_rate"].values[i, j] == pytest.approx(x2.orbital_rate, rel=1e-10)
-    assert int(ds["n_equilibria"][i]) == len(eqs)
+    assert here["x"].values[j] == pytest.approx(x2.x, abs=1e-9)
+    assert here["orbital_rate"].values[j] == pytest.approx(x2.orbital_rate, rel=1e-10)
+    assert int(here["n_equilibria"]) == len(eqs)
 
 
 def test_local_cluster_matches_serial(serial, tmp_path):
@@ -81,7 +82,7 @@ def load_worker_pids(root):
     import xarray as xr
     out = []
     for f in sorted(Path(root).glob("chunk-*.nc")):
-        with xr.open_dataset(f, engine="scipy") as c:
+        with xr.open_dataset(f) as c:
             out.append(c.attrs["worker_pid"])
     return out
 
@@ -118,7 +119,7 @@ def test_killed_worker_loses_nothing(tmp_path):
     assert killed_at < ds.attrs["chunks"]                      # the kill happened mid-sweep
     with pytest.raises(ProcessLookupError, match="No such process"):
         os.kill(pids[0], 0)
-    assert sorted(ds["point"].values.tolist()) == list(range(24))
+    assert (ds.sizes["hinge_mass"], ds.sizes["length"]) == (6, 4) and (ds["status"] == "ok").all()
     same(ref, ds)
     # a chunk's temporary file is gone once the sweep is back: removed at its end, or — when a duplicate
     # run of a chunk on the killed worker's replacement was cut off by the cluster's shutdown (seen
@@ -199,3 +200,87 @@ def test_cli_sweep_errors_are_explained(tmp_path):
     assert r.exit_code == 2 and "choose equilibria or ensemble" in r.output
     r = CliRunner().invoke(app, base + ["--param", "hinge_mass=0:1:2", "--mode", "fast"])
     assert r.exit_code == 2 and "continuation or full" in r.output
+
+
+def test_gridded_atlas_opens_lazily_and_selects_without_load(serial, tmp_path):
+    """Issue 14: every swept parameter is a dimension with its values; xr.open_dataset / xr.open_zarr
+    open the atlas lazily and .sel works before anything is loaded; verdicts are CF flags."""
+    import xarray as xr
+    m = rl.models.hinged_pair(**MODEL)
+    z = sweep(m, GRID, "equilibria", tmp_path / "atlas.zarr", scheduler="serial", radius=1.0)
+    same(serial, z)                                            # the Zarr store holds the netCDF atlas's values
+    nc_path = tmp_path / "atlas.nc"
+    sweep(m, GRID, "equilibria", nc_path, scheduler="serial", radius=1.0)
+    for ds in (xr.open_dataset(nc_path), xr.open_zarr(tmp_path / "atlas.zarr"),
+               xr.open_dataset(tmp_path / "atlas.zarr", engine="zarr")):
+        with ds:
+            assert ds["hinge_mass"].dims == ("hinge_mass",) and ds["verdict"].dims == ("hinge_mass", "length", "slot")
+            assert not ds["verdict_by_label"].variable._in_memory           # nothing read yet
+            one = ds["verdict_by_label"].sel(hinge_mass=0.1, length=0.005)
+            assert not one.variable._in_memory
+            want = serial["verdict_by_label"].values[3, 1]
+            np.testing.assert_array_equal(one.values, want)
+            att = ds["verdict"].attrs
+            meanings = att["flag_meanings"].split()
+            assert list(np.asarray(att["flag_values"])) == list(range(-1, len(VERDICTS)))
+            assert meanings[1:] == [v.replace(" ", "_") for v in VERDICTS] and meanings[0] == "absent"
+            assert ds.attrs["Conventions"] == "CF-1.10"
+            for v in ds.data_vars:
+                assert ds[v].attrs.get("long_name"), v
+    enc = xr.open_zarr(tmp_path / "atlas.zarr")["x"].encoding
+    assert any("Crc32c" in type(c).__name__ for c in enc["compressors"])   # every Zarr chunk checksummed
+
+
+def test_zarr_regions_with_a_killed_worker_lose_nothing_and_resume(tmp_path):
+    """Each Dask task writes its own region of the store (no merge); a killed worker's block is re-run;
+    an interrupted sweep resumed by region runs only the blocks not marked in point_done."""
+    from dask.distributed import Client, LocalCluster
+    import zarr
+    grid = ["hinge_mass=0.01:0.1:6", "length=0.004:0.006:4"]
+    m = rl.models.hinged_pair(**MODEL)
+    ref = sweep(m, grid, "equilibria", tmp_path / "ref.nc", scheduler="serial", radius=1.0, mode="full",
+                starts=64, chunk_size=2)
+    out = tmp_path / "atlas.zarr"
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0", silence_logs=50)
+    client = Client(cluster)
+    try:
+        pids = list(client.run(os.getpid).values())
+        result = {}
+
+        def run():
+            result["ds"] = sweep(m, grid, "equilibria", out, scheduler=cluster.scheduler_address, radius=1.0,
+                                 mode="full", starts=64, chunk_size=2)
+        th = threading.Thread(target=run)
+        th.start()
+        t0 = time.time()
+        done_at = 0
+        while time.time() - t0 < 120:
+            try:
+                done_at = int(zarr.open_group(str(out), mode="r")["point_done"][...].sum())
+            except Exception:
+                done_at = 0
+            if done_at >= 2:
+                break
+            time.sleep(0.05)
+        os.kill(pids[0], signal.SIGKILL)
+        th.join(300)
+        assert not th.is_alive()
+    finally:
+        client.close()
+        cluster.close()
+    ds = result["ds"]
+    assert 2 <= done_at < 24                                   # the kill happened mid-sweep
+    assert ds.attrs["chunks"] == 12 and not Path(str(out) + ".chunks").exists()   # no chunk files, no merge
+    same(ref, ds)
+    # resume by region: forget four blocks' marks, as if the sweep had been killed before writing them
+    g = zarr.open_group(str(out), mode="a")
+    pd = g["point_done"][...]
+    pd[:2, :] = 0
+    g["point_done"][...] = pd
+    again = sweep(m, grid, "equilibria", out, scheduler="serial", radius=1.0, mode="full", starts=64, chunk_size=2,
+                  resume=True)
+    assert again.attrs["chunks_run"] == 4
+    same(ref, again)
+    with pytest.raises(SweepError, match="different sweep"):
+        sweep(m, ["hinge_mass=0.01:0.1:5", "length=0.004:0.006:4"], "equilibria", out, scheduler="serial",
+              radius=1.0, resume=True)

@@ -684,7 +684,8 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
 def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
           param: list[str] = typer.Option(..., "--param", help="NAME=START:STOP:COUNT[:log] (repeat for a grid)"),
           task: str = typer.Option("equilibria", "--task", help="equilibria | ensemble"),
-          out: Path = typer.Option(..., "--out", help="the atlas (netCDF); chunks go to OUT.chunks/"),
+          out: Path = typer.Option(..., "--out", help="the atlas: OUT.nc (netCDF-4; blocks go to OUT.nc.chunks/ "
+                                   "and are merged) or OUT.zarr (a Zarr store, each block written in place)"),
           radius: float = typer.Option(None, "--radius", help="orbit radius (unless swept; default 1)"),
           momentum: float = typer.Option(None, "--momentum", help="momentum instead of a radius"),
           scheduler: str = typer.Option(None, "--scheduler", help="tcp://HOST:PORT of a Dask cluster, or 'serial'"),
@@ -733,7 +734,9 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
                            resume=resume, progress=say, **opts)
         except (SweepError, ModelError, ValueError, MissingExtraError) as exc:
             _fail(str(exc))
-    Console().print(f"wrote {out}: {ds.sizes['point']} grid points, {ds.attrs['chunks_run']} of {ds.attrs['chunks']} "
+    import math
+    npts = math.prod(len(ds[n]) for n, _ in json.loads(ds.attrs["sweep"])["params"])
+    Console().print(f"wrote {out}: {npts} grid points, {ds.attrs['chunks_run']} of {ds.attrs['chunks']} "
                     f"chunks run in {ds.attrs['wall_s']:.1f} s", highlight=False)
 
 

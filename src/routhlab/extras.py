@@ -1,5 +1,6 @@
 """The optional dependencies, by extra: ``plot`` (matplotlib: figures, reports), ``dask``
-(dask.distributed: parallel sweeps), ``control`` (CasADi/IPOPT: optimal control). A missing one is
+(dask.distributed: parallel sweeps), ``control`` (CasADi/IPOPT: optimal control), ``zarr`` (atlases as
+Zarr stores). A missing one is
 named with the extra that brings it, instead of a bare ImportError."""
 
 from __future__ import annotations
@@ -8,7 +9,7 @@ import importlib
 
 __all__ = ["MissingExtraError", "pyplot", "require"]
 
-EXTRAS = {"matplotlib": "plot", "dask": "dask", "distributed": "dask", "casadi": "control"}
+EXTRAS = {"matplotlib": "plot", "dask": "dask", "distributed": "dask", "casadi": "control", "zarr": "zarr"}
 
 
 class MissingExtraError(ImportError):

@@ -1,16 +1,24 @@
-"""Parameter sweeps on Dask: a grid of builder parameters, split into chunks, each chunk run
-by a worker and written to its own netCDF file, merged into one atlas.
+"""Parameter sweeps on Dask: a grid of builder parameters, split into rectangular blocks, each
+block run by a worker; the result is a gridded atlas — every swept parameter a dimension with its
+values, so ``atlas.sel(hinge_mass=0.1, length=0.005)`` works — written as netCDF-4 (``.nc``) or
+as a Zarr store (``.zarr``).
 
 - ``scheduler=None``: an embedded ``LocalCluster`` (worker processes = cores, one thread
   each); ``"tcp://host:port"``: an existing cluster; ``"serial"``: in this process (the
   baseline and the reference for tests).
-- Chunks are contiguous runs of grid points (the last axis fastest), sized to amortise the
+- Blocks are rectangular pieces of the grid (the last axes whole first), sized to amortise the
   per-worker start (each worker compiles a model's kernels once or loads them from the disk
-  cache) and, for equilibria, to let grid continuation warm-start Newton.
-- Nothing lost: a chunk file is written atomically (temporary file + rename) with the sweep's
-  metadata; ``resume=True`` skips chunks whose files are complete; a worker that dies has its
-  chunk re-run by the scheduler (the rename makes a re-run overwrite, never duplicate); the
-  merge checks that every grid point appears exactly once.
+  cache) and, for equilibria, to let grid continuation warm-start Newton (a block's points run
+  in grid order, the last axis fastest).
+- ``.zarr``: the store's arrays are created first, chunked exactly by the blocks; each task writes
+  its own region (no merge step) and then marks it in ``point_done``; ``resume=True`` runs the
+  blocks not marked. Every Zarr chunk carries a CRC-32C checksum.
+- ``.nc``: each block is written atomically to its own netCDF file in ``OUT.chunks/`` and the
+  blocks are merged into the atlas at the end (netCDF-4 has no safe concurrent writers);
+  ``resume=True`` skips the blocks whose files are complete; the merge checks that every grid
+  point appears exactly once.
+- Nothing lost: a worker that dies has its block re-run by the scheduler (a rename or a region
+  rewrite makes a re-run overwrite, never duplicate).
 """
 
 from __future__ import annotations
@@ -19,14 +27,13 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..integrity import CorruptFileError, output_lock, stamp, umask_mode, verify, write_atomic
+from ..integrity import CorruptFileError, output_lock, verify, write_atomic
 from ..model import Model
 from ..model.builders import BUILDERS, builder_of
 from ..paper import LABELS
@@ -106,9 +113,36 @@ def grid_points(params: list[Param]) -> list[dict]:
 def _definition(spec, params, task, opts, chunk_size):
     d = {"spec": spec, "params": [[p.name, list(p.values)] for p in params], "task": task,
          "options": {k: v for k, v in sorted(opts.items()) if k != "threads"}, "chunk_size": chunk_size,
-         "format": 1}
+         "format": 2}
     d["id"] = hashlib.sha256(json.dumps(d, sort_keys=True).encode()).hexdigest()[:16]
     return d
+
+
+def block_shape(shape: tuple, chunk_size: int) -> tuple:
+    """The largest block of at most ``chunk_size`` points that takes the last axes whole first."""
+    b, budget = [], int(chunk_size)
+    for n in reversed(shape):
+        if budget >= n:
+            b.append(n)
+            budget //= n
+        else:
+            b.append(max(1, budget))
+            budget = 1
+    return tuple(reversed(b))
+
+
+def blocks(shape: tuple, chunk_size: int) -> list[tuple]:
+    """The grid's blocks in order, each a tuple of (start, stop) per axis."""
+    import itertools
+    bs = block_shape(shape, chunk_size)
+    starts = [range(0, n, b) for n, b in zip(shape, bs)]
+    return [tuple((s0, min(s0 + b, n)) for s0, b, n in zip(st, bs, shape)) for st in itertools.product(*starts)]
+
+
+def block_points(pts: list[dict], shape: tuple, region) -> list[dict]:
+    """The grid points of one block, in grid order."""
+    idx = np.arange(len(pts)).reshape(shape)[tuple(slice(a, b) for a, b in region)].ravel()
+    return [pts[i] for i in idx]
 
 
 def _chunk_path(root: Path, k: int) -> Path:
@@ -116,7 +150,9 @@ def _chunk_path(root: Path, k: int) -> Path:
 
 
 def run_chunk(definition: dict, k: int, points: list[dict], root: str) -> str:
-    """Compute chunk ``k`` and write it atomically; returns the file name. (Runs on a worker.)"""
+    """Compute block ``k`` and write it atomically to its own netCDF file; returns the file name.
+    (Runs on a worker.)"""
+    from ..ncfile import write
     task = TASKS[definition["task"]]
     t0 = time.perf_counter()
     data = task(definition["spec"], points, dict(definition["options"]))
@@ -125,12 +161,31 @@ def run_chunk(definition: dict, k: int, points: list[dict], root: str) -> str:
     ds.attrs.update({"chunk": k, "complete": 1, "sweep_id": definition["id"], "wall_s": wall,
                      "worker_pid": os.getpid()})
     path = _chunk_path(Path(root), k)
-    fd, tmp = tempfile.mkstemp(dir=root, suffix=".tmp")
-    os.close(fd)
-    stamp(ds).to_netcdf(tmp, engine="scipy")
-    umask_mode(tmp)
-    os.replace(tmp, path)
+    write(path, ds)
     return path.name
+
+
+def run_region(definition: dict, k: int, points: list[dict], store: str, region) -> int:
+    """Compute block ``k`` and write it into its own region of the Zarr store, then mark the
+    region done. (Runs on a worker.)"""
+    task = TASKS[definition["task"]]
+    data = task(definition["spec"], points, dict(definition["options"]))
+    ds = _grid(_to_dataset(data, points, definition), definition, region)
+    reg = {name: slice(a, b) for (name, _), (a, b) in zip(definition["params"], region)}
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")         # zarr's note that its string dtype is not yet in the v3 spec
+        ds.drop_vars(list(ds.coords)).to_zarr(store, region=reg, consolidated=False)
+        names = [n for n, _ in definition["params"]]
+        shape = tuple(b - a for a, b in region)
+        done = xr_dataset({"point_done": (names, np.ones(shape, np.int8))})
+        done.to_zarr(store, region=reg, consolidated=False)
+    return k
+
+
+def xr_dataset(vars_, coords=None, attrs=None):
+    import xarray as xr
+    return xr.Dataset(vars_, coords=coords, attrs=attrs)
 
 
 #: the trailing dimensions of each task variable (the first is always "point")
@@ -142,13 +197,13 @@ _DIMS = {**{v: ("slot",) for v in ("label", "orbital_rate", "momentum", "verdict
 
 
 def _to_dataset(data: dict, points: list[dict], definition: dict):
-    import xarray as xr
+    """A block's results along ``point`` (the grid's flat index)."""
     vars_ = {}
     for name, arr in data.items():
         arr = np.asarray(arr)
-        if arr.dtype == object:
-            width = max([len(str(v)) for v in arr.ravel()] + [1])
-            arr = arr.astype(f"S{width}") if width else arr.astype("S1")
+        if arr.dtype == object or arr.dtype.kind in "SU":
+            arr = np.array([v.decode() if isinstance(v, bytes) else str(v) for v in arr.ravel()],
+                           dtype=object).reshape(arr.shape)
         if arr.dtype == bool:
             arr = arr.astype(np.int8)
         dims = ["point", *_DIMS.get(name, [f"{name}_dim{j}" for j in range(1, arr.ndim)])]
@@ -156,17 +211,85 @@ def _to_dataset(data: dict, points: list[dict], definition: dict):
     coords = {"point": np.array([p["_index"] for p in points], np.int64)}
     for pname, _ in definition["params"]:
         vars_[f"param_{pname}"] = (["point"], np.array([p[pname] for p in points], float))
-    return xr.Dataset(vars_, coords=coords)
+    return xr_dataset(vars_, coords=coords)
+
+
+def _grid(ds, definition: dict, region=None):
+    """Results along ``point`` (in grid order over ``region``, default the whole grid) → along the
+    swept parameters, with their values as coordinates."""
+    names = [n for n, _ in definition["params"]]
+    axes = [np.asarray(v, float) for _, v in definition["params"]]
+    region = region or [(0, len(a)) for a in axes]
+    shape = tuple(b - a for a, b in region)
+    vars_ = {}
+    for v in ds.data_vars:
+        if v.startswith("param_"):
+            continue
+        a = ds[v].values
+        vars_[v] = ([*names, *ds[v].dims[1:]], a.reshape(shape + a.shape[1:]))
+    coords = {n: (n, ax[a:b]) for n, ax, (a, b) in zip(names, axes, region)}
+    return xr_dataset(vars_, coords=coords, attrs=dict(ds.attrs))
+
+
+def _flags(names) -> dict:
+    return {"flag_values": np.arange(-1, len(names), dtype=np.int8),
+            "flag_meanings": " ".join(["absent"] + [n.replace(" ", "_") for n in names])}
+
+
+def _annotate(ds, definition: dict):
+    """CF-1.10 attributes: long_name and units on every variable, verdicts as flags."""
+    from ..ncfile import CONVENTIONS, cf
+    from .tasks import build_model
+    builder = definition["spec"]["builder"]
+    for n, _ in definition["params"]:
+        ds[n].attrs.update(cf(f"{n} (keyword of {builder}, swept)" if n not in ("radius", "momentum") else
+                              f"orbit {n} (swept)", "1"))
+    flags = _flags(VERDICTS)
+    meta = {
+        "n_equilibria": cf("number of relative equilibria found at the grid point", "1"),
+        "status": cf("what happened at the grid point: ok, or the error"),
+        "label": cf("family of each equilibrium found (x1…x5 for the hinged pair; empty slot: '')"),
+        "x": cf("configuration of each equilibrium (r, attitude, shape…)", "1",
+                comment="r in the model's length unit, angles in rad"),
+        "orbital_rate": cf("orbital rate ω of each equilibrium", "rad", comment="per unit of time"),
+        "momentum": cf("angular momentum p of each equilibrium", "1"),
+        "verdict": cf("verdict of each equilibrium (routhlab.stability.linear.VERDICTS)", **flags),
+        "max_real_part": cf("largest real part of the linearised spectrum", "1", comment="per unit of time"),
+        "min_hessian_eigenvalue": cf("smallest eigenvalue of the amended potential's Hessian", "1"),
+        "spectrum_real": cf("real parts of the linearised spectrum", "1"),
+        "spectrum_imag": cf("imaginary parts of the linearised spectrum", "1"),
+        "verdict_by_label": cf("verdict of each paper family (the least stable member)", **flags),
+        "x_e": cf("the equilibrium perturbed", "1"),
+        "max_deviation": cf("largest deviation of each member from the equilibrium (|δr|/r, |δangle|)", "1"),
+        "energy_error": cf("relative energy error of each member at the end", "1"),
+        "ftle": cf("finite-time Lyapunov exponent of each member", "1", comment="per unit of time"),
+        "ok": cf("whether the member ran to the end", flag_values=np.array([0, 1], np.int8),
+                 flag_meanings="failed ok"),
+        "point_done": cf("whether the grid point has been computed", flag_values=np.array([0, 1], np.int8),
+                         flag_meanings="pending computed"),
+    }
+    for v in ds.data_vars:
+        ds[v].attrs.update(meta.get(v, cf(v, "1")))
+    if "coordinate" in ds.dims:
+        ds.coords["coordinate"] = ("coordinate", list(build_model(definition["spec"], {}).coordinates))
+    if "paper_label" in ds.dims:
+        ds.coords["paper_label"] = ("paper_label", list(LABELS))
+    from .. import __version__
+    import shlex
+    import sys
+    ds.attrs.update({"Conventions": CONVENTIONS, "title": f"routhlab atlas: {definition['task']} of {builder} over "
+                     + " × ".join(n for n, _ in definition["params"]),
+                     "source": f"routhlab {__version__}", "routhlab_kind": f"atlas-{definition['task']}",
+                     "sweep": json.dumps(definition), "verdicts": json.dumps(VERDICTS),
+                     "paper_labels": json.dumps(LABELS), "command": shlex.join(sys.argv)})
+    return ds
 
 
 def _complete(path: Path, sweep_id: str) -> bool:
-    import xarray as xr
+    from ..ncfile import read
     try:
-        with xr.open_dataset(path, engine="scipy") as ds:
-            if not (int(ds.attrs.get("complete", 0)) == 1 and ds.attrs.get("sweep_id") == sweep_id):
-                return False
-            verify(ds.load(), path)     # a damaged chunk is not complete: --resume computes it again
-            return True
+        ds = read(path)     # the checksum verified: a damaged chunk is not complete, --resume computes it again
+        return int(ds.attrs.get("complete", 0)) == 1 and ds.attrs.get("sweep_id") == sweep_id
     except Exception:
         return False
 
@@ -217,34 +340,29 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
         raise SweepError(f"sweep(chunk_size={chunk_size!r}): must be a positive integer")
     definition = _definition(spec, params, task, options, chunk_size)
     out = Path(out)
+    shape = tuple(len(p.values) for p in params)
+    regions = blocks(shape, chunk_size)
+    chunks = [block_points(pts, shape, r) for r in regions]
+    zarr_out = out.suffix == ".zarr"
+    if zarr_out:
+        from ..extras import require
+        require("zarr", f"an atlas written as a Zarr store (--out {out.name}; an .nc atlas needs nothing more)")
+        todo = _zarr_prepare(out, definition, regions, resume)
+    else:
+        todo = _netcdf_prepare(out, definition, len(chunks), resume)
     root = Path(str(out) + ".chunks")
-    root.mkdir(parents=True, exist_ok=True)
-    for f in root.glob("*.tmp"):        # left by a writer killed mid-chunk (this sweep holds the output lock)
-        f.unlink(missing_ok=True)
-    meta = root / "sweep.json"
-    if meta.exists():
-        old = json.loads(meta.read_text())
-        if old.get("id") != definition["id"]:
-            if not resume:
-                for f in root.glob("chunk-*.nc"):
-                    f.unlink()
-            else:
-                raise SweepError(f"--resume: {root} holds a different sweep (id {old.get('id')}, this one "
-                                 f"{definition['id']}); use a new --out or drop --resume to start over")
-    elif resume and any(root.glob("chunk-*.nc")):
-        raise SweepError(f"--resume: {root} has chunks but no sweep.json; start over without --resume")
-    if not resume:
-        for f in root.glob("chunk-*.nc"):
-            f.unlink()
-    _atomic_text(meta, json.dumps(definition, indent=1))
-    chunks = [pts[i:i + chunk_size] for i in range(0, total, chunk_size)]
-    todo = [k for k in range(len(chunks)) if not (resume and _complete(_chunk_path(root, k), definition["id"]))]
+
+    def job(k):     # what one block's task is, for either output
+        if zarr_out:
+            return run_region, (definition, k, chunks[k], str(out), regions[k])
+        return run_chunk, (definition, k, chunks[k], str(root))
     say = progress or (lambda done, n: None)
     say(len(chunks) - len(todo), len(chunks))
     t0 = time.perf_counter()
     if scheduler == "serial":
         for i, k in enumerate(todo):
-            run_chunk(definition, k, chunks[k], str(root))
+            fn, args = job(k)
+            fn(*args)
             say(len(chunks) - len(todo) + i + 1, len(chunks))
     elif todo:
         from ..extras import require
@@ -265,8 +383,11 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
         try:
             dist_def = dict(definition)
             dist_def["options"] = dict(definition["options"]) | {"threads": 1}
-            futs = [client.submit(run_chunk, dist_def, k, chunks[k], str(root), key=f"routhlab-{definition['id']}-{k}",
-                                  pure=False, retries=2) for k in todo]
+            futs = []
+            for k in todo:
+                fn, args = job(k)
+                futs.append(client.submit(fn, dist_def, *args[1:], key=f"routhlab-{definition['id']}-{k}",
+                                          pure=False, retries=2))
             done = len(chunks) - len(todo)
             for f in as_completed(futs):
                 f.result()
@@ -277,18 +398,126 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
             if cluster is not None:
                 cluster.close()
     wall = time.perf_counter() - t0
+    info = {"wall_s": wall, "chunks_run": len(todo), "chunks": len(chunks)}
+    if zarr_out:
+        return _zarr_finish(out, definition, info)
     for f in root.glob("*.tmp"):          # left by a worker killed while writing; its chunk was re-run
         f.unlink()
-    ds = merge(root, definition, total)
-    ds.attrs.update({"routhlab_kind": f"atlas-{task}", "sweep": json.dumps(definition), "wall_s": wall,
-                     "chunks_run": len(todo), "chunks": len(chunks), "verdicts": json.dumps(VERDICTS),
-                     "paper_labels": json.dumps(LABELS)})
-    fd, tmp = tempfile.mkstemp(dir=out.parent if str(out.parent) else ".", suffix=".tmp")
-    os.close(fd)
-    stamp(ds).to_netcdf(tmp, engine="scipy")
-    umask_mode(tmp)
-    os.replace(tmp, out)
+    ds = _annotate(_grid(merge(root, definition, total), definition), definition)
+    ds.attrs.update(info)
+    from ..ncfile import write
+    write(out, ds)
     return ds
+
+
+def _netcdf_prepare(out: Path, definition: dict, nchunks: int, resume: bool) -> list[int]:
+    """The chunk folder of a netCDF atlas made ready; the blocks still to run."""
+    root = Path(str(out) + ".chunks")
+    root.mkdir(parents=True, exist_ok=True)
+    for f in root.glob("*.tmp"):        # left by a writer killed mid-chunk (this sweep holds the output lock)
+        f.unlink(missing_ok=True)
+    meta = root / "sweep.json"
+    if meta.exists():
+        old = json.loads(meta.read_text())
+        if old.get("id") != definition["id"]:
+            if not resume:
+                for f in root.glob("chunk-*.nc"):
+                    f.unlink()
+            else:
+                raise SweepError(f"--resume: {root} holds a different sweep (id {old.get('id')}, this one "
+                                 f"{definition['id']}); use a new --out or drop --resume to start over")
+    elif resume and any(root.glob("chunk-*.nc")):
+        raise SweepError(f"--resume: {root} has chunks but no sweep.json; start over without --resume")
+    if not resume:
+        for f in root.glob("chunk-*.nc"):
+            f.unlink()
+    _atomic_text(meta, json.dumps(definition, indent=1))
+    return [k for k in range(nchunks) if not (resume and _complete(_chunk_path(root, k), definition["id"]))]
+
+
+_FILL = {"f": np.nan, "i": -1, "O": ""}
+
+
+def _zarr_prepare(out: Path, definition: dict, regions, resume: bool) -> list[int]:
+    """The Zarr store of an atlas: its arrays created (chunked by the blocks, filled with NaN, −1 or
+    ''), or, with ``resume``, an existing store of the same sweep; the blocks still to run."""
+    import shutil
+    import warnings
+
+    import xarray as xr
+    import zarr
+    from zarr.codecs import Crc32cCodec, ZstdCodec
+
+    names = [n for n, _ in definition["params"]]
+    if out.exists():
+        try:
+            old = json.loads(dict(zarr.open_group(str(out), mode="r").attrs).get("sweep", "{}"))
+        except Exception:
+            raise SweepError(f"--out {out}: exists and is not a routhlab atlas store; give a new --out") from None
+        if old.get("id") == definition["id"] and resume:
+            done = zarr.open_group(str(out), mode="r")["point_done"][...]
+            return [k for k, r in enumerate(regions) if not done[tuple(slice(a, b) for a, b in r)].all()]
+        if resume:
+            raise SweepError(f"--resume: {out} holds a different sweep (id {old.get('id')}, this one "
+                             f"{definition['id']}); use a new --out or drop --resume to start over")
+        shutil.rmtree(out)
+    elif resume:
+        pass        # nothing to resume: a fresh store
+    task = TASKS[definition["task"]]
+    empty = task(definition["spec"], [], dict(definition["options"]))      # the variables, their trailing shapes
+    shape = tuple(len(v) for _, v in definition["params"])
+    bshape = block_shape(shape, definition["chunk_size"])
+    probe = _to_dataset({k: np.zeros((1,) + np.shape(v)[1:], np.asarray(v).dtype) for k, v in empty.items()},
+                        [{"_index": 0, **{n: 0.0 for n in names}}], definition)
+    probe = _annotate(_grid(probe, definition, [(0, 1)] * len(names)), definition)
+    coords = xr.Dataset(coords={n: (n, np.asarray(v, float), probe[n].attrs) for n, v in definition["params"]},
+                        attrs={**probe.attrs, "status": "running"})
+    for c in ("coordinate", "paper_label"):
+        if c in probe.coords:
+            coords.coords[c] = probe.coords[c]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # zarr: "string dtype not yet in the v3 spec", "consolidated metadata"
+        coords.to_zarr(str(out), mode="w", consolidated=False, zarr_format=3)
+        g = zarr.open_group(str(out), mode="a")
+        for v in list(probe.data_vars) + ["point_done"]:
+            if v == "point_done":
+                dims, dtype, trail, attrs = names, np.dtype(np.int8), (), _annotate(
+                    xr.Dataset({"point_done": (names, np.zeros((1,) * len(names), np.int8))},
+                               coords={n: [0.0] for n in names}), definition)["point_done"].attrs
+                fill = 0
+            else:
+                var = probe[v]
+                dims, dtype, trail, attrs = list(var.dims), var.dtype, var.shape[len(names):], dict(var.attrs)
+                fill = _FILL[dtype.kind if dtype.kind in "fO" else "i"]
+            attrs = {k: (a.tolist() if isinstance(a, np.ndarray) else a) for k, a in attrs.items()}
+            g.create_array(v, shape=shape + tuple(trail), chunks=bshape + tuple(trail),
+                           dtype=str if dtype.kind == "O" else dtype, fill_value=fill, dimension_names=dims,
+                           attributes=attrs, compressors=[ZstdCodec(level=3), Crc32cCodec()])
+        zarr.consolidate_metadata(str(out))
+    return list(range(len(regions)))
+
+
+def _zarr_finish(out: Path, definition: dict, info: dict):
+    """Every point computed (else SweepError), the run's attributes and checksum set, the metadata
+    consolidated; the atlas, loaded."""
+    import warnings
+
+    import xarray as xr
+    import zarr
+
+    from ..integrity import checksum
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        g = zarr.open_group(str(out), mode="a")
+        done = g["point_done"][...]
+        if not done.all():
+            raise SweepError(f"sweep: {int((done == 0).sum())} grid points of {out} were not computed; run again "
+                             "with --resume")
+        g.attrs.update({**info, "status": "complete"})
+        ds = xr.open_zarr(str(out), consolidated=False).load()
+        g.attrs.update({"sha256": checksum(ds)})
+        zarr.consolidate_metadata(str(out))
+    return load_atlas(out)
 
 
 def _atomic_text(path: Path, text: str) -> None:
@@ -298,13 +527,14 @@ def _atomic_text(path: Path, text: str) -> None:
 def merge(root: Path, definition: dict, total: int):
     """All chunk files → one dataset ordered by grid point; every point exactly once."""
     import xarray as xr
+
+    from ..ncfile import read
     parts = []
     for f in sorted(Path(root).glob("chunk-*.nc")):
-        with xr.open_dataset(f, engine="scipy") as ds:
+        try:
+            ds = read(f, check=False)
             if ds.attrs.get("sweep_id") != definition["id"]:
                 continue
-            ds = ds.load()
-        try:
             verify(ds, f)
         except CorruptFileError as exc:
             raise SweepError(f"merge: {exc}") from None
@@ -317,31 +547,40 @@ def merge(root: Path, definition: dict, total: int):
         missing = sorted(set(range(total)) - set(idx.tolist()))[:10]
         raise SweepError(f"merge: the chunks cover {len(np.unique(idx))} of {total} grid points "
                          f"({len(idx) - len(np.unique(idx))} duplicated; first missing: {missing})")
-    ds = ds.sortby("point")
-    for v in list(ds.data_vars):
-        if ds[v].dtype.kind == "S":
-            ds[v] = ds[v].astype(str)
-    return ds
+    return ds.sortby("point")
 
 
 def load_atlas(path: str | Path):
+    """An atlas (``.nc`` or ``.zarr``), loaded and its checksum verified; atlases of routhlab 0.1
+    (along ``point``) come back gridded."""
+    import warnings
+
     import xarray as xr
-    with xr.open_dataset(path, engine="scipy") as ds:
-        ds = ds.load()
-    verify(ds, path)
+    path = Path(path)
+    if path.is_dir():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ds = xr.open_zarr(str(path)).load()
+        verify(ds, path)
+    else:
+        from ..ncfile import read
+        ds = read(path)
     for v in list(ds.data_vars):
-        if ds[v].dtype.kind == "S":
-            ds[v] = ds[v].astype(str)
+        if ds[v].dtype.kind in "ST" or (ds[v].dtype.kind == "O"):
+            ds[v] = ds[v].astype(object).astype(str) if ds[v].dtype.kind != "S" else ds[v].astype(str)
+    if "point" in ds.dims:          # routhlab 0.1: one row per grid point
+        ds = _grid(ds.sortby("point"), json.loads(ds.attrs["sweep"]))
     return ds
 
 
 def grid_of(ds, var: str):
-    """Reshape a per-point variable onto the sweep grid: returns (axes dict, array)."""
+    """A variable on the sweep grid: returns (axes dict {parameter: values}, array with the swept
+    parameters first)."""
     d = json.loads(ds.attrs["sweep"])
-    axes = {name: np.array(vals) for name, vals in d["params"]}
-    shape = tuple(len(v) for v in axes.values())
-    a = ds[var].values
-    return axes, a.reshape(shape + a.shape[1:])
+    names = [n for n, _ in d["params"]]
+    axes = {n: np.asarray(ds[n].values) for n in names}
+    da = ds[var].transpose(*names, ...)
+    return axes, da.values
 
 
 sweep.__doc__ = _sweep.__doc__

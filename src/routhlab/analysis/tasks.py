@@ -241,7 +241,7 @@ def ensemble_chunk(spec: dict, points: list[dict], opts: dict) -> dict:
         summary["x_e"].append(np.asarray(e.x, float))
         summary["status"].append("ok")
     out = {k: v for k, v in res.items()}
-    out["x_e"] = np.array(summary["x_e"]) if summary["x_e"] else np.zeros((K, n or 1))
+    out["x_e"] = np.array(summary["x_e"]) if summary["x_e"] else np.zeros((K, n or _size(spec)))
     out["status"] = np.array(summary["status"], dtype=object)
     return out
 
