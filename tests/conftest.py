@@ -55,3 +55,19 @@ def lock_held_by_a_live_process(out):
     finally:
         holder.kill()
         holder.wait()
+
+
+def envelope(stdout: str, command: str):
+    """The result of a ``--json`` document, after checking its envelope (docs/cli.md "JSON output"):
+    strict JSON (no NaN/Infinity literals), schema, version, command."""
+    import json
+
+    import routhlab
+
+    def strict(tok):
+        raise AssertionError(f"non-standard JSON literal {tok!r} in --json output")
+    doc = json.loads(stdout, parse_constant=strict)
+    assert set(doc) >= {"routhlab_version", "schema", "command", "argv", "result"}, sorted(doc)
+    assert doc["schema"] == "routhlab.cli/1" and doc["routhlab_version"] == routhlab.__version__
+    assert doc["command"] == command, (doc["command"], command)
+    return doc["result"]

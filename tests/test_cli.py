@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ from typer.testing import CliRunner
 
 import routhlab as rl
 from routhlab.cli import app
+from conftest import envelope
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 runner = CliRunner()
@@ -32,7 +34,7 @@ def test_show_toml_file():
 def test_formulas_json_is_one_document():
     res = runner.invoke(app, ["formulas", "hinged-pair", "--length", "0.005", "--json"])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    doc = envelope(res.stdout, "formulas")
     assert doc["coordinates"] == ["r", "alpha", "beta"]
     assert set(doc["formulas"]) >= {"M", "V", "p", "A", "h", "B", "V_p"}
     assert doc["parameters"] == {"l": 0.005, "m": 1.0, "mu": 1.0}
@@ -72,7 +74,7 @@ def test_equilibria_json_fields():
     res = runner.invoke(app, ["equilibria", "hinged-pair", "--length", "0.005", "--metric", "paper", "--radius", "1",
                               "--json"])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    doc = envelope(res.stdout, "equilibria")["equilibria"]
     need = {"family", "x", "orbital_rate", "momentum", "hessian_eigenvalues", "spectrum", "metric_rank", "verdict",
             "reason"}
     assert all(need <= set(d) for d in doc)
@@ -92,6 +94,19 @@ def test_equilibria_table_and_errors():
     assert res.exit_code == 2 and "no circular orbit exists" in " ".join(res.output.split())
     res = runner.invoke(app, ["equilibria", "hinged-pair"])
     assert res.exit_code == 2 and "exactly one of --radius" in res.output
+
+
+@pytest.mark.parametrize("columns", [None, "80", "50"])
+def test_tables_are_not_cut_off_in_a_pipe(columns):
+    """Issue 14: in an 80-column non-terminal the verdicts ended in "degener…". Now every cell is
+    whole: wide output in a pipe, and cells folded onto the next line at any COLUMNS."""
+    env = {k: v for k, v in os.environ.items() if k != "COLUMNS"} | ({"COLUMNS": columns} if columns else {})
+    out = subprocess.run([sys.executable, "-m", "routhlab.cli", "equilibria", "hinged-pair", "--metric", "paper",
+                          "--radius", "1"], capture_output=True, text=True, env=env, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert "…" not in out.stdout
+    text = "".join(ch for ch in out.stdout if ch not in "│┃ \n")
+    assert "degenerate" in text and "nonlinearlystable" in text     # folded cells read whole, row by row
 
 
 def test_continue_command(tmp_path):
@@ -127,6 +142,66 @@ def test_analyze_command(tmp_path):
     assert res.exit_code == 0, res.output
     doc = json.loads((tmp_path / "analysis.json").read_text())
     assert {e["verdict"] for e in doc["equilibria"]} == {"nonlinearly stable", "unstable"}
+    res = runner.invoke(app, ["analyze", "dumbbell", "--length", "0.01", "--out", str(tmp_path / "j"), "--orbits",
+                              "0.5", "--json"])
+    got = envelope(res.stdout, "analyze")
+    assert [e["verdict"] for e in got["equilibria"]] == [e["verdict"] for e in doc["equilibria"]]
+    assert got["out"] == str(tmp_path / "j")
+
+
+def test_every_command_answers_json_in_one_envelope(tmp_path, monkeypatch):
+    """Issue 14: --json on every command gives one envelope {routhlab_version, schema, command, argv,
+    result} (docs/cli.md), strict JSON (complex numbers as [re, im], non-finite numbers as "inf",
+    "-inf", "nan"); an error under --json is an envelope too (result null, error), with the exit code.
+    formulas, equilibria, normal-form, control lqr and control transfer are checked where their
+    results are (test_cli, test_normalform, test_control, test_transfer); analyze above."""
+    import numpy as np
+    got = envelope(runner.invoke(app, ["models", "--json"]).stdout, "models")
+    assert {b["name"] for b in got["builders"]} == {n.replace("_", "-") for n in rl.models.BUILDERS}
+    hp = next(b for b in got["builders"] if b["name"] == "hinged-pair")
+    assert {"option": "--hinge-mass", "keyword": "hinge_mass", "default": "0.0"} in hp["options"]
+    got = envelope(runner.invoke(app, ["show", "hinged-pair", "--hinge-mass", "0.1", "--json"]).stdout, "show")
+    assert got["coordinates"] == ["r", "alpha", "beta"] and got["key"] == rl.models.hinged_pair(hinge_mass=0.1).key
+    assert rl.Model.from_data(got["model"]).key == got["key"]
+    res = runner.invoke(app, ["continue", "hinged-pair", "--metric", "paper", "--param", "length", "--from", "0.005",
+                              "--to", "0.01", "--steps", "10", "--equilibrium", "x2", "--json"])
+    got = envelope(res.stdout, "continue")
+    assert got["parameter"] == "length" and got["branches"][0]["equilibrium"] == "x2"
+    run = tmp_path / "run.nc"
+    args = ["simulate", "hinged-pair", "--metric", "paper", "--x0", "1,0,3.141592653589793", "--xdot0", "0,0.01,-0.01",
+            "--nu-dot0", "1.0000375", "--t-end", "1", "--dt", "0.01", "--out", str(run), "--json"]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    got = envelope(res.stdout, "simulate")
+    tr = rl.load_trajectory(run)
+    assert got["status"] == "ok" and got["saved_states"] == 101 and got["steps_done"] == 100
+    np.testing.assert_array_equal(got["final"]["x"], tr.x[-1])
+    assert got["energy_error"] == pytest.approx(float(abs(tr.energy - tr.energy[0]).max() / abs(tr.energy[0])))
+    got = envelope(runner.invoke(app, ["plot", str(run), "--out", str(tmp_path / "r.png"), "--json"]).stdout, "plot")
+    assert got == {"wrote": str(tmp_path / "r.png"), "kind": "trajectory"}
+    res = runner.invoke(app, ["sweep", "hinged-pair", "--hinge-mass", "0.1", "--param", "hinge_mass=0.05,0.1",
+                              "--scheduler", "serial", "--out", str(tmp_path / "a.nc"), "--json"])
+    got = envelope(res.stdout, "sweep")
+    assert got["points"] == 2 and got["params"] == {"hinge_mass": [0.05, 0.1]} and got["chunks"] >= 1
+    # reproduce: its computation is test_report's; here the command's envelope around it
+    import routhlab.report as report
+
+    def fake(out, quick, progress):
+        (out / "report.md").parent.mkdir(parents=True, exist_ok=True)
+        (out / "report.md").write_text("x")
+        return {"errata": [{"statement": "s", "agrees": False, "value": float("inf")}]}
+    monkeypatch.setattr(report, "reproduce", fake)
+    got = envelope(runner.invoke(app, ["reproduce", "sanyal2004", "--out", str(tmp_path / "rep"), "--quick",
+                                       "--json"]).stdout, "reproduce")
+    assert got["files"] == ["report.md"] and got["paper_wrong"] == 1 and got["errata"][0]["value"] == "inf"
+    # an error: an envelope with result null, the message, the exit code
+    res = runner.invoke(app, ["equilibria", "hinged-pair", "--json"])
+    assert res.exit_code == 2
+    doc = json.loads(res.stdout)
+    assert doc["result"] is None and "exactly one of --radius" in doc["error"] and doc["command"] == "equilibria"
+    # complex numbers as [re, im]
+    from routhlab.cli import jsonable
+    assert jsonable({"s": 1 + 2j, "v": np.array([np.nan, -np.inf])}) == {"s": [1.0, 2.0], "v": ["nan", "-inf"]}
 
 
 def test_simulate_bad_steps_and_outputs_fail_first_in_one_line(tmp_path):
@@ -201,7 +276,7 @@ def test_equilibria_family_member_at_a_value_and_wrapped_ends():
     res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1", "--family", "x4",
                               "--at", "alpha=pi/6", "--json"])
     assert res.exit_code == 0, res.output
-    (doc,) = json.loads(res.stdout)
+    (doc,) = envelope(res.stdout, "equilibria")["equilibria"]
     assert doc["x"][1] == pytest.approx(3.141592653589793 / 6, abs=1e-12)
     assert doc["orbital_rate"] == pytest.approx(0.9935351719, abs=1e-10)
     res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1"])

@@ -9,6 +9,7 @@ import pytest
 import routhlab as rl
 from routhlab import control
 from routhlab.control.linear import PBH_TOL, first_order, kalman_rank, modes
+from conftest import envelope
 
 EPS = 0.005
 
@@ -155,7 +156,7 @@ def test_cli_control_lqr(paper_pair):
             "--at", "alpha=pi/6", "--inputs", "hinge"]
     res = runner.invoke(app, args + ["--json"])
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    doc = envelope(res.stdout, "control lqr")
     ctl = control.lqr(paper_pair, _family_point(paper_pair, "x4"), "hinge")
     assert doc["controllable"] is True and doc["inputs"] == ["hinge"]
     np.testing.assert_allclose(doc["gain"], ctl.gain, rtol=1e-8, atol=1e-12)
@@ -257,8 +258,8 @@ def test_cli_simulate_with_feedback_from_an_lqr_document(tmp_path, paper_pair):
     runner = CliRunner()
     res = runner.invoke(app, ["control", "lqr", "hinged-pair", "--metric", "paper", "--radius", "1", "--equilibrium",
                               "x4", "--at", "alpha=pi/6", "--json"])
-    doc = json.loads(res.stdout)
-    (tmp_path / "lqr.json").write_text(res.stdout)
+    doc = envelope(res.stdout, "control lqr")
+    (tmp_path / "lqr.json").write_text(res.stdout)          # the envelope itself: --feedback reads it
     x0 = np.array(doc["x"]) + [0.0, 1e-3, -5e-4]
     T = 2 * math.pi / doc["orbital_rate"]
     res = runner.invoke(app, ["simulate", "hinged-pair", "--metric", "paper", "--x0", ",".join(f"{v:.17g}" for v in x0),

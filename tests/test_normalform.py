@@ -16,6 +16,7 @@ from routhlab.normalform.birkhoff import birkhoff
 from routhlab.normalform.linear import J_matrix, linear_normal_form
 from routhlab.normalform.poly import QI
 from routhlab.normalform.stability import centre_potential, corollary1
+from conftest import envelope
 
 
 def henon_heiles(order, exact=True, w2=1):
@@ -446,7 +447,7 @@ def test_cli_normal_form_json():
     r = CliRunner().invoke(app, ["normal-form", "hinged-pair", "--length", "0.005", "--metric", "paper",
                                  "--radius", "1", "--equilibrium", "x3", "--order", "4", "--json"])
     assert r.exit_code == 0, r.output
-    doc = json.loads(r.stdout)
+    doc = envelope(r.stdout, "normal-form")
     for k in ("order", "frequencies", "resonances", "terms", "verdict", "reason"):
         assert k in doc
     assert doc["verdict"] == "unstable (suggested)" and doc["degree_of_resonance"] == 2

@@ -13,6 +13,7 @@ from routhlab import control
 from routhlab.control import ControlError
 from routhlab.control.dmoc import Transcription, casadi
 from routhlab.integrators.methods import gauss_legendre_tableau
+from conftest import envelope
 
 ca = casadi()
 
@@ -271,7 +272,7 @@ def test_cli_transfer_json_and_failure_exit(tmp_path):
             "--json", "--out", str(tmp_path / "p.nc")]
     res = CliRunner().invoke(app, args)
     assert res.exit_code == 0, res.output
-    doc = json.loads(res.stdout)
+    doc = envelope(res.stdout, "control transfer")
     assert doc["converged"] and doc["target"] == {"radius": 1.0002}
     assert doc["achieved"]["radius"] == pytest.approx(1.0002, abs=1e-12)
     assert set(doc) >= {"cost", "max_input", "momentum_error", "iterations", "solve_seconds"}

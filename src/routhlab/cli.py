@@ -113,11 +113,79 @@ def parse_model(spec: str, options: list[str]) -> Model:
     return fn(**kwargs)
 
 
+def _console(stderr: bool = False) -> Console:
+    """A console whose tables are never cut: at a terminal its own width; elsewhere (a pipe, a file,
+    CI) 200 columns unless COLUMNS says otherwise (rich's default of 80 cut cells to "degener…")."""
+    import os
+    con = Console(stderr=stderr)
+    if not con.is_terminal and "COLUMNS" not in os.environ:
+        con = Console(stderr=stderr, width=200)
+    return con
+
+
+def _fold(t: Table) -> Table:
+    """Cells too wide for their column wrap onto the next line instead of ending in "…"."""
+    for c in t.columns:
+        c.overflow = "fold"
+    return t
+
+
 def _fail(msg: str, code: int = 2):
     from rich.markup import escape
     # escaped: a message's own brackets ("routhlab[plot]", "masses[0]") are text, not rich markup
-    Console(stderr=True).print(f"[bold red]error:[/] {escape(msg)}", highlight=False)
+    _console(stderr=True).print(f"[bold red]error:[/] {escape(msg)}", highlight=False)
+    if _JSON["command"] is not None:    # --json: the error is a document too (result null), stdout stays JSON
+        _emit(None, error=msg)
     raise typer.Exit(code)
+
+
+#: the version of the --json envelope (docs/cli.md "JSON output")
+SCHEMA = "routhlab.cli/1"
+_JSON: dict = {"command": None}
+
+
+def _json_mode(command: str, on: bool) -> None:
+    """Start a command: with ``--json`` its result and any error go to stdout as one envelope."""
+    _JSON["command"] = command if on else None
+
+
+def jsonable(v):
+    """A value as strict JSON: complex numbers as [re, im], non-finite floats as the strings "inf",
+    "-inf", "nan", arrays as lists, paths as text."""
+    import numpy as np
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [jsonable(x) for x in v]
+    if isinstance(v, np.ndarray):
+        return jsonable(v.tolist())
+    if isinstance(v, (complex, np.complexfloating)):
+        return [jsonable(float(v.real)), jsonable(float(v.imag))]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return v if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
+    if isinstance(v, Path):
+        return str(v)
+    return v
+
+
+def _emit(result, error: str | None = None) -> None:
+    """The one --json envelope: {routhlab_version, schema, command, argv, result[, error]}."""
+    from . import __version__
+    doc = {"routhlab_version": __version__, "schema": SCHEMA, "command": _JSON["command"], "argv": sys.argv[1:],
+           "result": result}
+    if error is not None:
+        doc["error"] = error
+    _JSON["command"] = None
+    sys.stdout.write(json.dumps(jsonable(doc), indent=1, allow_nan=False, ensure_ascii=False) + "\n")
+
+
+def _json_option():
+    return typer.Option(False, "--json", help="one JSON document on stdout (the envelope of docs/cli.md)")
 
 
 def _model(ctx: typer.Context, spec: str) -> Model:
@@ -128,21 +196,36 @@ def _model(ctx: typer.Context, spec: str) -> Model:
 
 
 @app.command()
-def models(builder: str = typer.Argument(None, help="one builder (default: all of them)")):
+def models(builder: str = typer.Argument(None, help="one builder (default: all of them)"),
+        as_json: bool = _json_option()):
     """The model builders and their options (the MODEL argument of every command; a TOML file is
     the other way to give a model, see docs/model-files.md).
 
     Example: routhlab models hinged-pair
     """
+    _json_mode("models", as_json)
     names = list(BUILDERS)
     if builder is not None:
         name = builder.replace("-", "_")
         if name not in BUILDERS:
             _fail(f"unknown model {builder!r}: choose one of {', '.join(b.replace('_', '-') for b in BUILDERS)}")
         names = [name]
-    con = Console()
+    if as_json:
+        _emit({"builders": [_builder_data(n) for n in names]})
+        return
+    con = _console()
     for name in names:
         _print_builder(con, name)
+
+
+def _builder_data(name: str) -> dict:
+    fn = BUILDERS[name]
+    doc = inspect.getdoc(fn) or ""
+    return {"name": name.replace("_", "-"), "function": f"routhlab.models.{name}",
+            "summary": doc.splitlines()[0] if doc else "",
+            "options": [{"option": "--" + p.name.replace("_", "-"), "keyword": p.name,
+                         "default": None if p.default is inspect.Parameter.empty else repr(p.default)}
+                        for p in inspect.signature(fn).parameters.values()]}
 
 
 def _print_builder(con, name: str) -> None:
@@ -155,7 +238,7 @@ def _print_builder(con, name: str) -> None:
     for p in inspect.signature(fn).parameters.values():
         default = "" if p.default is inspect.Parameter.empty else repr(p.default)
         t.add_row("--" + p.name.replace("_", "-"), default)
-    con.print(t)
+    con.print(_fold(t))
     con.print(f"  e.g. routhlab show {name.replace('_', '-')}"
               + {"hinged_pair": " --hinge-mass 0.1", "dumbbell": " --wheel 0.01",
                  "chain": " --masses 1,1,1 --lengths 0.005", "point_mass": "",
@@ -165,23 +248,34 @@ def _print_builder(con, name: str) -> None:
 @app.command(context_settings={**_EXTRA, "help_option_names": []})
 def show(ctx: typer.Context, model: str = typer.Argument(None, help="builder name with options, or a TOML file"),
          help_: bool = typer.Option(False, "--help", "-h", help="show this help; after a builder name, also that "
-                                                                "builder's options")):
+                                                                "builder's options"),
+        as_json: bool = _json_option()):
     """What the model is: coordinates, parts, parameters.
 
     Example: routhlab show hinged-pair --hinge-mass 0.1   (or a file: routhlab show examples/three_link_chain.toml;
     a builder's options: routhlab show hinged-pair --help)
     """
+    _json_mode("show", as_json)
     if help_ or "--help" in ctx.args or "-h" in ctx.args:
         typer.echo(ctx.get_help())
         name = (model or "").replace("-", "_")
         if name in BUILDERS:
             typer.echo("")
-            _print_builder(Console(), name)
+            _print_builder(_console(), name)
         raise typer.Exit()
     if model is None:
         _fail("show needs a MODEL: a builder name (routhlab models lists them) or a TOML file")
     m = _model(ctx, model)
-    con = Console()
+    rows, gravity = _parts(m)
+    if as_json:
+        _emit({"name": m.name, "mu": m.mu, "coordinates": list(m.coordinates), "q": list(m.q_names),
+               "parameters": {k: (v if isinstance(v, (int, float, str, bool, list)) or v is None else repr(v))
+                              for k, v in m.parameters.items()},
+               "parts": [dict(zip(("kind", "name", "value", "where"), r)) for r in rows],
+               "gravity": ["point masses exact", *gravity], "total_mass": m.total_mass, "extent": m.extent,
+               "key": m.key, "model": m.to_data()})
+        return
+    con = _console()
     con.print(f"[bold]{m.name}[/]  μ = {m.mu:g}   reduced coordinates x = ({', '.join(m.coordinates)}),"
               f" full q = ({', '.join(m.q_names)})", highlight=False)
     if m.parameters:
@@ -189,16 +283,26 @@ def show(ctx: typer.Context, model: str = typer.Argument(None, help="builder nam
     t = Table(title="parts")
     for col in ("kind", "name", "value", "where (orbit frame, from the base point)"):
         t.add_column(col)
-    gravity = []
+    for r in rows:
+        t.add_row(*r)
+    con.print(_fold(t))
+    con.print("gravity: point masses exact" + "".join(f"; {g}" for g in gravity), highlight=False)
+    con.print(f"total mass {m.total_mass:g}, extent {m.extent:g}, model key {m.key}", highlight=False)
+
+
+def _parts(m):
+    """The rows of ``show``'s parts table and how each extended part feels gravity."""
+    rows, gravity = [], []
+    row = lambda *r: rows.append(r)     # noqa: E731
     for pm in m.masses:
         path = " + ".join(f"{s.length:g}·u({_angle(s.angle)})" for s in pm.path) or "base point"
         if isinstance(pm.shape, Rod):
-            t.add_row("uniform rod", pm.name, f"m = {pm.mass:g}, length {pm.shape.length:g}",
+            row("uniform rod", pm.name, f"m = {pm.mass:g}, length {pm.shape.length:g}",
                       f"centre {path}, along u({_angle(pm.shape.angle)})")
             gravity.append(f"{pm.name or 'rod'}: exact (closed-form potential of a uniform segment)")
         elif isinstance(pm.shape, Lamina):
             jxx, jyy, jxy = pm.shape.moments
-            t.add_row("rigid body", pm.name, f"m = {pm.mass:g}, J = ({jxx:g}, {jyy:g}, {jxy:g})",
+            row("rigid body", pm.name, f"m = {pm.mass:g}, J = ({jxx:g}, {jyy:g}, {jxy:g})",
                       f"centre {path}, ξ axis along u({_angle(pm.shape.angle)})")
             rho = (pm.inertia / pm.mass) ** 0.5
             gravity.append(
@@ -208,18 +312,16 @@ def show(ctx: typer.Context, model: str = typer.Argument(None, help="builder nam
                 if pm.shape.order == 2 else
                 f"{pm.name or 'body'}: point mass at its centre (order 0: no gravity-gradient torque)")
         else:
-            t.add_row("point mass", pm.name, f"m = {pm.mass:g}", path)
+            row("point mass", pm.name, f"m = {pm.mass:g}", path)
     for b in m.bodies:
-        t.add_row("rotational inertia", b.name, f"I = {b.inertia:g}", f"angle {_angle(b.angle)}")
+        row("rotational inertia", b.name, f"I = {b.inertia:g}", f"angle {_angle(b.angle)}")
         gravity.append(f"{b.name or 'inertia'}: rotational inertia only (its mass, if any, is a point mass: "
                        "no gravity-gradient torque)")
     for s in m.springs:
-        t.add_row("torsion spring", s.name, f"k = {s.stiffness:g}", f"½k({_angle(s.angle)} − {s.rest_angle:g})²")
+        row("torsion spring", s.name, f"k = {s.stiffness:g}", f"½k({_angle(s.angle)} − {s.rest_angle:g})²")
     for k, v in m.coordinate_inertia.items():
-        t.add_row("coordinate inertia", k, f"{v:g}", f"½·{v:g}·{k}'² (paper-printed metric)")
-    con.print(t)
-    con.print("gravity: point masses exact" + "".join(f"; {g}" for g in gravity), highlight=False)
-    con.print(f"total mass {m.total_mass:g}, extent {m.extent:g}, model key {m.key}", highlight=False)
+        row("coordinate inertia", k, f"{v:g}", f"½·{v:g}·{k}'² (paper-printed metric)")
+    return rows, gravity
 
 
 def _angle(a) -> str:
@@ -235,12 +337,13 @@ def _angle(a) -> str:
 @app.command(context_settings=_EXTRA)
 def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
              latex: bool = typer.Option(False, "--latex", help="print LaTeX"),
-             as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout"),
+             as_json: bool = _json_option(),
              simplify: bool = typer.Option(True, "--simplify/--no-simplify", help="simplify the closed forms")):
     """Closed forms: M, V, p, g_νν, and the Routh-reduced h, A, B, V_p.
 
     Example: routhlab formulas hinged-pair --metric paper --latex
     """
+    _json_mode("formulas", as_json)
     import sympy as sp
 
     from .mechanics.symbolic import derive
@@ -253,13 +356,13 @@ def formulas(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         doc = {"model": m.name, "coordinates": list(m.coordinates), "q": list(m.q_names),
                "parameters": {str(k): v for k, v in S.display_values.items()},
                "formulas": {k: {"latex": sp.latex(v), "text": str(v)} for k, v in forms.items()}}
-        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        _emit(doc)
         return
     if latex:
         for k, v in forms.items():
             sys.stdout.write(f"{names[k]} = {sp.latex(v)}\n\n")
         return
-    con = Console()
+    con = _console()
     con.print(f"[bold]{m.name}[/]: q = ({', '.join(m.q_names)}); parameters "
               + ", ".join(f"{k} = {v:g}" for k, v in S.display_values.items()), highlight=False)
     for k, v in forms.items():
@@ -288,12 +391,13 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
                family: str = typer.Option(None, "--family", help="with --at: one member of this family (e.g. x4)"),
                at: str = typer.Option(None, "--at", help="with --family: the member where COORD=VALUE "
                                                          "(e.g. alpha=pi/6)"),
-               as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+               as_json: bool = _json_option()):
     """Every relative equilibrium with its spectrum and stability verdict.
 
     Example: routhlab equilibria hinged-pair --hinge-mass 0.1 --radius 1
     (one member of a family: routhlab equilibria hinged-pair --metric paper --radius 1 --family x4 --at alpha=pi/6)
     """
+    _json_mode("equilibria", as_json)
     import numpy as np
 
     from .equilibria import EquilibriumError, relative_equilibria
@@ -325,9 +429,9 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
             _fail(f"--at {at!r}: {exc}")
         eqs = [member]
     if as_json:
-        sys.stdout.write(json.dumps([e.to_dict() for e in eqs], indent=1) + "\n")
+        _emit({"model": m.name, "coordinates": list(m.coordinates), "equilibria": [e.to_dict() for e in eqs]})
         return
-    con = Console()
+    con = _console()
     if family is None:
         con.print(f"[bold]{m.name}[/] at {eqs.problem} {eqs.value:g}: {eqs.message}", highlight=False)
     else:
@@ -343,7 +447,7 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
                          + ([f"undetermined×{nund}"] if nund else []))
         t.add_row(e.family, ", ".join(f"{v:.6g}" for v in e.x), f"{e.orbital_rate:.10g}", f"{e.momentum:.10g}",
                   ", ".join(f"{v:.3g}" for v in e.hessian_eigenvalues), spec, e.verdict)
-    con.print(t)
+    con.print(_fold(t))
     for f in getattr(eqs, "families", ()):
         # angles wrapped into (−π, π], as the equilibria themselves are printed
         ends = "; ".join("(" + ", ".join(f"{v:.6g}" for v in np.concatenate([x[:1], _wrap(x[1:])])) + ")"
@@ -376,11 +480,12 @@ def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="buil
                  equilibrium: str = typer.Option(..., "--equilibrium", help="family label (x1…x5 for the hinged pair)"),
                  index: int = typer.Option(0, "--index", help="which member when the label has several"),
                  order: int = typer.Option(4, "--order", min=2, max=10, help="normalisation order N (2 … 10; the work grows like the number of monomials of degree ≤ N in 2n variables)"),
-                 as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+                 as_json: bool = _json_option()):
     """Birkhoff(–Gustavson) normal form at one relative equilibrium: Z, resonances, verdict.
 
     Example: routhlab normal-form hinged-pair --metric paper --radius 1 --equilibrium x3 --order 4
     """
+    _json_mode("normal-form", as_json)
     from .equilibria import EquilibriumError, relative_equilibria
     from .normalform import NormalFormError
     from .normalform.stability import nonlinear_stability
@@ -403,15 +508,15 @@ def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="buil
     doc = {"model": m.name, "equilibrium": equilibrium, "x": e.x.tolist(), "momentum": e.momentum,
            **ns.to_dict(), "terms": nf.terms()}
     if as_json:
-        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        _emit(doc)
         return
-    con = Console()
+    con = _console()
     con.print(f"[bold]{m.name}[/] {equilibrium} at x = ({', '.join(f'{v:.8g}' for v in e.x)}), p = {e.momentum:.10g}",
               highlight=False)
     t = Table("pair", "kind", "frequency", "Krein / σ")
     for j, (k, w, sg) in enumerate(zip(nf.kinds, nf.frequencies, nf.linear.signs)):
         t.add_row(str(j + 1), k, f"{w:.10g}", f"{sg:+.0f}" if k in ("elliptic", "nilpotent") else "")
-    con.print(t)
+    con.print(_fold(t))
     con.print(f"resonances up to order {order}: {nf.resonances() or 'none'}; degree of resonance {nf.degree_of_resonance()}",
               highlight=False)
     con.print(f"Z (real normal coordinates Q, P) = {nf.format(max_terms=40)}", highlight=False)
@@ -432,11 +537,12 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
               steps: int = typer.Option(200, "--steps", min=1, help="nominal number of points"),
               equilibrium: str = typer.Option(None, "--equilibrium", help="follow only this label"),
               out: Path = typer.Option(None, "--out", help="CSV file of every point"),
-              as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+              as_json: bool = _json_option()):
     """Follow relative equilibria in a parameter; report folds, branch points, verdict changes.
 
     Example: routhlab continue hinged-pair --hinge-mass 0.1 --param hinge_mass --from 0.1 --to 0.01 --out x.csv
     """
+    _json_mode("continue", as_json)
     from .equilibria import EquilibriumError
     from .equilibria.continuation import continue_equilibria, write_csv
 
@@ -454,9 +560,9 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
         doc = [{"equilibrium": b.label, "parameter": b.parameter, "status": b.status, "message": b.message,
                 "events": b.events, "values": b.values.tolist(), "x": b.x.tolist(),
                 "verdicts": [p.verdict for p in b.points]} for b in branches]
-        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        _emit({"model": m.name, "parameter": param, "branches": doc, "out": out})
         return
-    con = Console()
+    con = _console()
     t = Table(title=f"{m.name}: continuation in {param} from {start:g} to {stop:g}")
     for c in ("equilibrium", "points", "status", f"{param} reached", "verdict at start → end", "events"):
         t.add_column(c)
@@ -466,7 +572,7 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
         v = f"{b.points[0].verdict} → {b.points[-1].verdict}" if b.points else "—"
         reached = f"{b.points[-1].value:.6g}" if b.points else "—"
         t.add_row(b.label, str(len(b.points)), b.status if b.points else b.message, reached, v, ev)
-    con.print(t)
+    con.print(_fold(t))
     if out is not None:
         con.print(f"wrote {out}")
 
@@ -505,12 +611,14 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
              lock: str = typer.Option(None, "--lock",
                                       help="hold this hinge (or angle combination such as alpha+beta) at its value in "
                                            "--x0 (its rate in --xdot0 must be 0): the rigid model of a singular chart; "
-                                           "--x0/--xdot0 keep the unlocked coordinates, the run file the locked ones")):
+                                           "--x0/--xdot0 keep the unlocked coordinates, the run file the locked ones"),
+        as_json: bool = _json_option()):
     """Integrate the reduced dynamics and write a netCDF trajectory.
 
     Example: routhlab simulate hinged-pair --hinge-mass 0.1 --x0 1,0,3.1416 --xdot0 0,0.01,-0.01
     --nu-dot0 1 --t-end 62.83 --dt 0.01 --method gauss8 --out run.nc
     """
+    _json_mode("simulate", as_json)
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from .integrators import simulate as run
@@ -543,7 +651,7 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         except ControlError as exc:
             _fail(f"--control {control}: {exc}")
         force = plan_force if force is None else force + plan_force
-    con = Console(stderr=True)
+    con = _console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                   TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:
         task = bar.add_task(f"{method}", total=max(1, int(round(t_end / dt))))
@@ -562,12 +670,19 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                 con.print(f"interrupted before the first chunk was finished: nothing was written to {out}")
             raise typer.Exit(130)
     e = traj.energy
-    forced = traj.force is not None and len(e)
+    forced = force is not None and len(e)
     bal = e - e[0] - (traj.work if forced else 0.0)     # with a force: the energy balance E − E₀ − W
     drift = float(abs(bal).max() / abs(e[0])) if len(e) else float("nan")
     what = "max relative energy-balance error |E − E₀ − W|/|E₀|" if forced else "max relative energy error"
-    Console().print(f"{traj.status}: {traj.message}\nwrote {out}: {len(traj.time)} saved states, "
-                    f"{what} {drift:.3e}", highlight=False)
+    if as_json:
+        last = {k: (getattr(traj, k)[-1] if len(traj.time) else None) for k in ("x", "xdot", "nu", "nu_dot")}
+        _emit({"status": traj.status, "message": traj.message, "out": out, "method": traj.method, "dt": traj.dt,
+               "saved_states": len(traj.time), "steps_done": int(traj.attrs.get("steps_done", 0)),
+               "t_reached": float(traj.time[-1]) if len(traj.time) else None, "coordinates": list(traj.coordinates),
+               "final": last, ("energy_balance_error" if forced else "energy_error"): drift})
+    else:
+        _console().print(f"{traj.status}: {traj.message}\nwrote {out}: {len(traj.time)} saved states, "
+                        f"{what} {drift:.3e}", highlight=False)
     if traj.status != "ok":
         raise typer.Exit(1)
 
@@ -593,7 +708,7 @@ def _locked(m, lock: str, x0: list, xdot0: list):
     except ModelError as exc:
         _fail(f"--lock {lock}: {exc}")
     keep = [i for i, c in enumerate(coords) if c in locked.coordinates]
-    Console(stderr=True).print(f"locked {lock} = {value:.10g}: coordinates ({', '.join(locked.coordinates)})",
+    _console(stderr=True).print(f"locked {lock} = {value:.10g}: coordinates ({', '.join(locked.coordinates)})",
                                highlight=False)
     return locked, [x0[i] for i in keep], [xdot0[i] for i in keep]
 
@@ -620,12 +735,14 @@ def _check_out(option: str, out: Path, resume: bool = False) -> None:
 @app.command()
 def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by routhlab simulate or sweep"),
          out: Path = typer.Option(None, "--out", help="image file (default: next to the run, .png)"),
-         label: str = typer.Option("x1", "--label", help="atlases: the equilibrium whose verdicts are mapped")):
+         label: str = typer.Option("x1", "--label", help="atlases: the equilibrium whose verdicts are mapped"),
+        as_json: bool = _json_option()):
     """A run: states, energy and momentum error against time. An atlas: verdict map (two
     parameters), bifurcation diagram (one), or ensemble histograms.
 
     Example: routhlab plot run.nc --out run.png
     """
+    _json_mode("plot", as_json)
     from .extras import MissingExtraError, pyplot
     from .integrators import load_trajectory
 
@@ -653,7 +770,7 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
         if kind == "atlas-equilibria" and labels and label not in labels:
             _fail(f"plot --label {label}: not an equilibrium of this atlas; choose one of {', '.join(labels)}")
         plot_any(atlas, target, label=label)
-        Console().print(f"wrote {target}")
+        _done_plot(target, kind, as_json)
         return
     try:
         tr = load_trajectory(run_file)
@@ -677,7 +794,14 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     target = out or run_file.with_suffix(".png")
     from .analysis.plots import save_png
     save_png(fig, target)
-    Console().print(f"wrote {target}")
+    _done_plot(target, "trajectory", as_json)
+
+
+def _done_plot(target, kind, as_json):
+    if as_json:
+        _emit({"wrote": target, "kind": kind})
+    else:
+        _console().print(f"wrote {target}")
 
 
 @app.command(context_settings=_EXTRA)
@@ -698,11 +822,13 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
           orbits: float = typer.Option(100, "--orbits", min=0.0, help="ensemble: orbits integrated"),
           amplitude: float = typer.Option(1e-3, "--amplitude", help="ensemble: perturbation size (scaled)"),
           method: str = typer.Option("midpoint", "--method", help="ensemble: integrator"),
-          seed: int = typer.Option(0, "--seed", help="ensemble: random seed")):
+          seed: int = typer.Option(0, "--seed", help="ensemble: random seed"),
+        as_json: bool = _json_option()):
     """A parameter sweep on Dask: stability atlas (equilibria) or Monte-Carlo ensembles.
 
     Example: routhlab sweep hinged-pair --param hinge_mass=0.01:0.1:8 --param length=0.004:0.006:4 --out atlas.nc
     """
+    _json_mode("sweep", as_json)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeElapsedColumn
 
     from .analysis import SweepError, sweep as run_sweep
@@ -722,7 +848,7 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
         opts["momentum"] = momentum
     else:
         opts["radius"] = 1.0 if radius is None else radius
-    con = Console(stderr=True)
+    con = _console(stderr=True)
     with Progress("[progress.description]{task.description}", BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=con, transient=False) as prog:
         bar = prog.add_task(f"{task} sweep", total=None)
@@ -736,25 +862,33 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
             _fail(str(exc))
     import math
     npts = math.prod(len(ds[n]) for n, _ in json.loads(ds.attrs["sweep"])["params"])
-    Console().print(f"wrote {out}: {npts} grid points, {ds.attrs['chunks_run']} of {ds.attrs['chunks']} "
+    if as_json:
+        _emit({"out": out, "task": task, "points": npts, "params": {n: ds[n].values for n, _ in
+                                                                     json.loads(ds.attrs["sweep"])["params"]},
+               "chunks": int(ds.attrs["chunks"]), "chunks_run": int(ds.attrs["chunks_run"]),
+               "wall_s": float(ds.attrs["wall_s"])})
+        return
+    _console().print(f"wrote {out}: {npts} grid points, {ds.attrs['chunks_run']} of {ds.attrs['chunks']} "
                     f"chunks run in {ds.attrs['wall_s']:.1f} s", highlight=False)
 
 
 @app.command()
 def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
               out: Path = typer.Option(..., "--out", help="directory for report.md, report.html and data/"),
-              quick: bool = typer.Option(False, "--quick", help="shorter simulations (same tables)")):
+              quick: bool = typer.Option(False, "--quick", help="shorter simulations (same tables)"),
+        as_json: bool = _json_option()):
     """Re-derive the paper's results with routhlab, side by side with what it printed.
 
     Example: routhlab reproduce sanyal2004 --out results/ --quick
     """
+    _json_mode("reproduce", as_json)
     import time
 
     if paper != "sanyal2004":
         _fail(f"reproduce: unknown paper {paper!r}; available: sanyal2004")
     from .report import reproduce as run
 
-    con = Console(stderr=True)
+    con = _console(stderr=True)
     t0 = time.perf_counter()
     from .extras import MissingExtraError
     try:
@@ -763,7 +897,12 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
     except MissingExtraError as exc:
         _fail(str(exc))
     bad = [e for e in res["errata"] if not e["agrees"]]
-    Console().print(f"wrote {out}/report.html, {out}/report.md and {out}/data/ in {time.perf_counter() - t0:.0f} s; "
+    if as_json:
+        _emit({"out": out, "quick": quick, "seconds": time.perf_counter() - t0,
+               "files": sorted(str(p.relative_to(out)) for p in Path(out).rglob("*") if p.is_file()),
+               "statements_checked": len(res["errata"]), "paper_wrong": len(bad), "errata": res["errata"]})
+        return
+    _console().print(f"wrote {out}/report.html, {out}/report.md and {out}/data/ in {time.perf_counter() - t0:.0f} s; "
                     f"{len(res['errata'])} statements checked, {len(bad)} where the paper is wrong", highlight=False)
 
 
@@ -771,23 +910,28 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
 def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
             out: Path = typer.Option(..., "--out", help="directory for report.md, analysis.json and figures"),
             radius: float = typer.Option(1.0, "--radius"),
-            orbits: float = typer.Option(2.0, "--orbits", min=0.0, help="length of each simulation near a stable equilibrium")):
+            orbits: float = typer.Option(2.0, "--orbits", min=0.0, help="length of each simulation near a stable equilibrium"),
+        as_json: bool = _json_option()):
     """The paper's study for any model: equilibria, verdicts, simulations near the stable ones.
 
     Example: routhlab analyze examples/three_link_chain.toml --out chain-study/
     """
+    _json_mode("analyze", as_json)
     from .equilibria import EquilibriumError
     from .extras import MissingExtraError
     from .report import analyze as run
 
     m = _model(ctx, model)
-    con = Console(stderr=True)
+    con = _console(stderr=True)
     try:
         with con.status("analysing") as st:
             doc = run(m, out, radius=radius, orbits=orbits, progress=lambda msg: st.update(f"analysing: {msg}"))
     except (EquilibriumError, ModelError, ValueError, MissingExtraError) as exc:
         _fail(str(exc))
-    Console().print(f"wrote {out}/report.md and {out}/analysis.json: {len(doc['equilibria'])} equilibria, "
+    if as_json:
+        _emit({"out": out, **doc})
+        return
+    _console().print(f"wrote {out}/report.md and {out}/analysis.json: {len(doc['equilibria'])} equilibria, "
                     f"{len(doc['simulations'])} simulations", highlight=False)
 
 
@@ -857,13 +1001,14 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                      reference: bool = typer.Option(True, "--reference/--no-reference",
                                                     help="replay also with DOP853 on the unreduced equations"),
                      out: Path = typer.Option(None, "--out", help="the plan as netCDF (for simulate --control)"),
-                     as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+                     as_json: bool = _json_option()):
     """The minimum-∫|u|² manoeuvre to a target orbit by shape and attitude change (DMOC on IPOPT),
     replayed by the forced simulation. Exit 1 when IPOPT does not converge (its status named).
 
     Example: routhlab control transfer dumbbell --wheel 0.01 --radius 1 --equilibrium F1
     --target radius=1.0002 --orbits 4 --inputs wheel --out plan.nc
     """
+    _json_mode("control transfer", as_json)
     import warnings
 
     from .control import ControlError, transfer
@@ -890,9 +1035,9 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
            "momentum": plan.momentum, "duration": plan.duration,
            "reference": ref.to_data() if ref is not None else None, "out": str(out) if out else None}
     if as_json:
-        sys.stdout.write(json.dumps(doc, indent=1) + "\n")
+        _emit(doc)
     else:
-        con = Console()
+        con = _console()
         key = next(iter(plan.target))
         con.print(f"[bold]{m.name}[/] from {equilibrium}: {key} target {plan.target[key]:+.6g} in {orbits:g} orbits, "
                   f"inputs {', '.join(plan.inputs)}; IPOPT {plan.status} after {plan.iterations} iterations "
@@ -910,12 +1055,12 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                       f"{plan.momentum!r} --t-end {plan.duration!r} --dt {plan.dt!r} --method {plan.method} "
                       f"--control {out} --out run.nc", highlight=False)
     if not plan.converged:
-        Console(stderr=True).print(f"[bold red]not converged[/]: IPOPT {plan.status}; the plan is not a solution",
+        _console(stderr=True).print(f"[bold red]not converged[/]: IPOPT {plan.status}; the plan is not a solution",
                                    highlight=False)
         raise typer.Exit(1)
     for r_ in (rep, ref):
         if r_ is not None and not r_.trajectory.ok:
-            Console(stderr=True).print(f"[bold red]replay failed[/] ({r_.method}): {r_.trajectory.status}: "
+            _console(stderr=True).print(f"[bold red]replay failed[/] ({r_.method}): {r_.trajectory.status}: "
                                        f"{r_.trajectory.message}", highlight=False)
             raise typer.Exit(1)
 
@@ -928,11 +1073,12 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
                 at: str = typer.Option(None, "--at", help="a member of a family: COORDINATE=VALUE (e.g. alpha=0.5236)"),
                 index: int = typer.Option(0, "--index", help="which member when the label has several"),
                 inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges, comma-separated (default: all)"),
-                as_json: bool = typer.Option(False, "--json", help="one JSON document on stdout")):
+                as_json: bool = _json_option()):
     """Controllability (mode by mode) and the LQR feedback at one relative equilibrium.
 
     Example: routhlab control lqr hinged-pair --metric paper --radius 1 --equilibrium x4 --at alpha=pi/6
     """
+    _json_mode("control lqr", as_json)
     from .control import ControlError, controllability, lqr
 
     m = _model(ctx, model)
@@ -946,14 +1092,14 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
         except ControlError:
             _fail(str(exc))
         if as_json:
-            sys.stdout.write(json.dumps({**ctl.to_data(), "gain": None, "error": str(exc)}, indent=1) + "\n")
+            _emit({**ctl.to_data(), "gain": None}, error=str(exc))
         else:
-            Console().print(f"[bold red]no stabilising feedback[/]: {exc}", highlight=False)
+            _console().print(f"[bold red]no stabilising feedback[/]: {exc}", highlight=False)
         raise typer.Exit(1)
     if as_json:
-        sys.stdout.write(ctl.to_json() + "\n")
+        _emit(ctl.to_data())
         return
-    con = Console()
+    con = _console()
     con.print(f"[bold]{m.name}[/] {equilibrium} at x = ({', '.join(f'{v:.8g}' for v in e.x)}), p = {e.momentum:.10g}; "
               f"inputs {', '.join(ctl.inputs)}: {'controllable' if ctl.controllable else 'not controllable'} "
               f"(Kalman rank {ctl.kalman_rank} of {ctl.A.shape[0]})", highlight=False)
@@ -961,7 +1107,7 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
     for md in ctl.modes:
         t.add_row(_spec(md.eigenvalue), str(md.multiplicity), f"{md.index:.2e}", str(md.uncontrollable),
                   *[f"{md.reach[n]:.2e}" for n in ctl.inputs])
-    con.print(t)
+    con.print(_fold(t))
     con.print("closed loop: " + ", ".join(_spec(s) for s in sorted(ctl.closed_loop_spectrum, key=lambda s: s.real)),
               highlight=False)
     con.print("gain (u = −K·(x − x_e, ẋ)): " + "; ".join(", ".join(f"{v:.4g}" for v in row) for row in ctl.gain),

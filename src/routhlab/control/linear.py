@@ -515,6 +515,8 @@ def feedback_from_data(model, data: dict, bounds=None, saturate: bool = True):
     as a Force on ``model``: Q = −G K_x (x − x_e) − G K_v ẋ, G from the document's inputs, each input
     saturated at its bound (``bounds``, default the model's actuators; see ``LinearControl.as_force``)."""
     from ..integrators.forces import feedback
+    if isinstance(data, dict) and "schema" in data and "result" in data:    # the --json envelope (docs/cli.md)
+        data = data["result"]
     if not isinstance(data, dict) or data.get("gain") is None:
         raise ControlError("feedback: the document has no gain (write it with `routhlab control lqr ... --json` "
                            "for an equilibrium the inputs can stabilise)")

@@ -171,12 +171,18 @@ class Plan:
         t = self.times
         ds = xr.Dataset(
             {"u": (("time", "input"), self.u, {"long_name": "actuator torque, held on [time, time + dt)",
-                                               "units": "model torque unit"}),
-             "Q": (("time", "coord"), self.u @ self.G.T, {"long_name": "generalised force on the reduced coordinates"}),
-             "x": (("node_time", "coord"), self.x, {"long_name": "planned reduced coordinates at the nodes"})},
-            coords={"time": ("time", t[:-1], {"long_name": "start of each input interval"}),
-                    "node_time": ("node_time", t), "input": list(self.inputs), "coord": list(self.model.coordinates)},
-            attrs={"title": "routhlab optimal manoeuvre (DMOC)", "routhlab_plan": json.dumps(self.to_data()),
+                                               "units": "1", "comment": "in the model's units"}),
+             "Q": (("time", "coord"), self.u @ self.G.T, {"long_name": "generalised force on the reduced coordinates",
+                                                           "units": "1"}),
+             "x": (("node_time", "coord"), self.x, {"long_name": "planned reduced coordinates at the nodes",
+                                                    "units": "1", "comment": "r in the model's length unit, angles "
+                                                                            "in rad"})},
+            coords={"time": ("time", t[:-1], {"long_name": "start of each input interval", "units": "1",
+                                              "standard_name": "time"}),
+                    "node_time": ("node_time", t, {"long_name": "time of each node", "units": "1"}),
+                    "input": list(self.inputs), "coord": list(self.model.coordinates)},
+            attrs={"Conventions": "CF-1.10", "title": "routhlab optimal manoeuvre (DMOC)",
+                   "routhlab_kind": "plan", "routhlab_plan": json.dumps(self.to_data()),
                    "model": json.dumps(self.model.to_data()), "model_key": self.model.key,
                    "model_hinges": json.dumps({k: a.to_data() for k, a in dict(self.model.hinges).items()}),
                    "model_parameters": json.dumps(dict(self.model.parameters), default=repr),
@@ -185,23 +191,20 @@ class Plan:
         return ds
 
     def to_netcdf(self, path):
-        from ..integrators.trajectory import _write
-        from pathlib import Path
-        _write(self.to_dataset(), Path(path))
-        return Path(path)
+        from ..ncfile import write
+        return write(path, self.to_dataset())
 
 
 def load_plan(path, model=None) -> Plan:
     """A plan from its file (``Plan.to_netcdf``, ``routhlab control transfer --out``); ``model``
     (optional) must be the one it was made for (checked by content key)."""
-    import xarray as xr
     from pathlib import Path
 
     from ..model.core import Model
     p = Path(path)
     try:
-        with xr.open_dataset(p, engine="scipy") as ds:
-            ds = ds.load()
+        from ..ncfile import read
+        ds = read(p)
         meta = json.loads(ds.attrs["routhlab_plan"])
         mdl = Model.from_data(json.loads(ds.attrs["model"]), json.loads(ds.attrs.get("model_hinges", "{}")),
                               json.loads(ds.attrs.get("model_parameters", "{}")),
