@@ -284,3 +284,18 @@ def test_zarr_regions_with_a_killed_worker_lose_nothing_and_resume(tmp_path):
     with pytest.raises(SweepError, match="different sweep"):
         sweep(m, ["hinge_mass=0.01:0.1:5", "length=0.004:0.006:4"], "equilibria", out, scheduler="serial",
               radius=1.0, resume=True)
+
+
+def test_a_script_without_main_guard_fails_at_once_saying_what_to_add(tmp_path):
+    """Issue 14: sweep() at the top level of a script ended in "Nanny failed to start" (Dask's workers
+    import the script again and run the sweep once more). It fails at once, saying what to add."""
+    script = tmp_path / "s.py"
+    script.write_text("import routhlab as rl\nfrom routhlab.analysis import sweep\n"
+                      "sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ['hinge_mass=0.05,0.1'], "
+                      f"'equilibria', {str(tmp_path / 'a.nc')!r}, workers=1, radius=1.0)\n")
+    t0 = time.time()
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert res.returncode != 0 and time.time() - t0 < 120
+    last = res.stderr.strip().splitlines()
+    assert any("SweepError" in ln for ln in last[-6:]), res.stderr[-2000:]
+    assert 'if __name__ == "__main__":' in res.stderr and "scheduler='serial'" in res.stderr

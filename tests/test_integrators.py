@@ -355,8 +355,26 @@ def test_bad_arguments():
         simulate(m, x0, xd0, t_end=1.0, dt=0.1)
     with pytest.raises(ValueError, match=r"simulate\(x0=...\): x0 must have 3 entries"):
         simulate(m, [1, 0], xd0, nu_dot0=nd, t_end=1.0, dt=0.1)
-    with pytest.raises(ValueError, match=r"whole number of steps"):
-        simulate(m, x0, xd0, nu_dot0=nd, t_end=1.05, dt=0.1)
+
+
+def test_t_end_off_the_step_grid_shortens_the_step_with_a_notice(tmp_path):
+    """Issue 14: t_end that is not a whole number of steps was an error. Now: ceil(t_end/dt) steps of
+    dt' = t_end/ceil(t_end/dt) ≤ dt (never less accurate), a StepAdjusted warning saying so, the run
+    ending at t_end exactly; resume keeps the run's own dt."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    f = tmp_path / "adj.nc"
+    with pytest.warns(rl.integrators.StepAdjusted, match=r"integrating 11 steps of dt=0\.0954545"):
+        tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=1.05, dt=0.1, out=f)
+    same = simulate(m, x0, xd0, nu_dot0=nd, t_end=1.05, dt=1.05 / 11)
+    np.testing.assert_array_equal(tr.x, same.x)
+    assert tr.time[-1] == 1.05 and len(tr.time) == 12 and tr.dt == 1.05 / 11
+    longer = simulate(m, x0, xd0, nu_dot0=nd, t_end=2.1, dt=0.1, out=f, resume=True)   # the dt asked the first time
+    np.testing.assert_array_equal(longer.x, simulate(m, x0, xd0, nu_dot0=nd, t_end=2.1, dt=1.05 / 11).x)
+    with pytest.raises(ValueError, match=r"continues at its own dt=0\.0954.*not a whole number.*give t_end = k·dt"):
+        simulate(m, x0, xd0, nu_dot0=nd, t_end=3.0, dt=0.1, out=f, resume=True)
+    with pytest.warns(rl.integrators.StepAdjusted):
+        ens = rl.simulate_ensemble(m, np.array([x0]), np.array([xd0]), nu_dot0=nd, t_end=1.05, dt=0.1)
+    np.testing.assert_allclose(ens.x[0], tr.x[-1], rtol=0, atol=1e-14)
 
 
 def test_ensemble_matches_single_runs_and_reports_status_per_trajectory():
@@ -607,3 +625,19 @@ def test_tumbling_angles_enter_the_kernels_reduced():
         # the stored α carries ulp(55500) = 7e-12 per step, amplified by the chain's shape dynamics:
         # measured 1.2e-9 (gauss12, 200 steps) and 6.5e-8 (midpoint, 500 steps) at t = 10
         np.testing.assert_allclose(a.x - shift, b.x, rtol=0, atol=1e-6)
+
+
+def test_progress_moves_at_least_every_percent_and_changes_nothing():
+    """Issue 14: `simulate` progress jumped per 200 000-step chunk. With a progress callback a chunk is at
+    most 1 % of the run (and sized to ~0.5 s); the trajectory is bitwise the one without a callback."""
+    m, x0, xd0, nd = PROBLEMS["paper"]
+    seen = []
+    kw = dict(nu_dot0=nd, t_end=200.0, dt=0.002, method="midpoint", save_every=50)
+    tr = simulate(m, x0, xd0, progress=lambda done, total: seen.append((done, total)), **kw)
+    total = seen[-1][1]
+    assert total == 100_000 and seen[-1][0] == total
+    steps = np.diff([0] + [d for d, _ in seen])
+    assert steps.max() <= total // 100, steps.max()
+    ref = simulate(m, x0, xd0, **kw)
+    np.testing.assert_array_equal(tr.x, ref.x)
+    np.testing.assert_array_equal(tr.xdot, ref.xdot)

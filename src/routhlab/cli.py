@@ -123,6 +123,59 @@ def _console(stderr: bool = False) -> Console:
     return con
 
 
+def _compiled(m: Model, function: str | None = None) -> bool:
+    """Whether the kernel cache holds machine code of ``m``'s kernels (its entry point ``function``,
+    e.g. ``integrate_gauss``, or any) — a first call that finds none compiles."""
+    from .mechanics.codegen import _module_key, cache_dir
+    modname = f"routhlab_kernels_{_module_key(m).replace('-', '_')}"
+    d = cache_dir() / "kernels"
+    if not (d / f"{modname}.py").is_file():
+        return False
+    return any((d / "__pycache__").glob(f"{modname}.{function or '*'}-*.nbi"))
+
+
+#: measured on a 2-core machine (session 10): the first simulate of the hinged pair (3 coordinates)
+#: 39 s with an empty cache, a second scheme 25 s more; the 3-link chain (4 coordinates) 76 s
+_COMPILE_GUESS = {1: "10 s", 2: "20 s", 3: "30–60 s", 4: "1–2 min"}
+
+
+def _compile_notice(m: Model, function: str | None = None, what: str = "") -> None:
+    """Say on stderr, before a first use compiles, that it does and roughly how long it takes."""
+    try:
+        cold = not _compiled(m, function)
+    except Exception:       # an unreadable cache: the compile itself will say so
+        return
+    if cold:
+        from .mechanics.codegen import cache_dir
+        guess = _COMPILE_GUESS.get(m.n, "several minutes")
+        _console(stderr=True).print(f"compiling the kernels of {m.name}{what} (first use on this machine; roughly "
+                                    f"{guess}; kept in {cache_dir()}, later runs start at once)", highlight=False)
+
+
+class _stages:
+    """Report a long command's stages: a spinner line at a terminal; elsewhere (a log, CI) one line
+    per stage with the seconds since the start."""
+
+    def __init__(self, con, what: str):
+        self.con, self.what = con, what
+
+    def __enter__(self):
+        import time
+        self.t0 = time.perf_counter()
+        if self.con.is_terminal:
+            self.status = self.con.status(self.what)
+            self.status.__enter__()
+            return lambda msg: self.status.update(f"{self.what}: {msg}")
+        self.status = None
+        return lambda msg: self.con.print(f"{self.what}: {msg} ({time.perf_counter() - self.t0:.0f} s)",
+                                          highlight=False)
+
+    def __exit__(self, *exc):
+        if self.status is not None:
+            self.status.__exit__(*exc)
+        return False
+
+
 def _fold(t: Table) -> Table:
     """Cells too wide for their column wrap onto the next line instead of ending in "…"."""
     for c in t.columns:
@@ -409,6 +462,7 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
     if (family is None) != (at is None):
         _fail("--family and --at go together: --family x4 --at alpha=0.5236")
     try:
+        _compile_notice(m)
         eqs = relative_equilibria(m, radius=radius, momentum=momentum, lock=lock, samples=samples)
     except (EquilibriumError, ModelError, ValueError) as exc:
         _fail(str(exc))
@@ -550,6 +604,7 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
     if radius is None and momentum is None and param not in ("radius", "momentum"):
         radius = 1.0
     try:
+        _compile_notice(m)
         branches = continue_equilibria(m, param, start, stop, radius=radius, momentum=momentum, steps=steps,
                                        equilibrium=equilibrium)
     except (EquilibriumError, ModelError, ValueError) as exc:
@@ -651,16 +706,29 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         except ControlError as exc:
             _fail(f"--control {control}: {exc}")
         force = plan_force if force is None else force + plan_force
+    from .integrators import get_method
+    try:
+        scheme = get_method(method).scheme
+    except ValueError as exc:
+        _fail(str(exc))
+    _compile_notice(m, f"integrate_{scheme}" if scheme != "reference" else None, f" for {method}")
     con = _console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                   TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:
         task = bar.add_task(f"{method}", total=max(1, int(round(t_end / dt))))
+        import warnings
+
+        from .integrators import StepAdjusted
         try:
-            traj = run(m, x0v, xd0v, nu_dot0=nu_dot0,
-                       momentum=momentum if nu_dot0 is None else None, t_end=t_end, dt=dt, method=method,
-                       save_every=save_every, out=out, resume=resume, force=force, tol=tol,
-                       energy_limit=energy_limit, collision_radius=collision_radius,
-                       progress=lambda done, total: bar.update(task, completed=done))
+            with warnings.catch_warnings(record=True) as notes:
+                warnings.simplefilter("always", StepAdjusted)
+                traj = run(m, x0v, xd0v, nu_dot0=nu_dot0,
+                           momentum=momentum if nu_dot0 is None else None, t_end=t_end, dt=dt, method=method,
+                           save_every=save_every, out=out, resume=resume, force=force, tol=tol,
+                           energy_limit=energy_limit, collision_radius=collision_radius,
+                           progress=lambda done, total: bar.update(task, completed=done, total=total))
+            for w in notes:
+                con.print(f"note: {w.message}", highlight=False)
         except (ModelError, ValueError) as exc:
             _fail(str(exc))
         except KeyboardInterrupt:
@@ -892,8 +960,8 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
     t0 = time.perf_counter()
     from .extras import MissingExtraError
     try:
-        with con.status("reproducing") as st:
-            res = run(out, quick=quick, progress=lambda msg: st.update(f"reproducing: {msg}"))
+        with _stages(con, "reproducing") as say:
+            res = run(out, quick=quick, progress=say)
     except MissingExtraError as exc:
         _fail(str(exc))
     bad = [e for e in res["errata"] if not e["agrees"]]
@@ -922,10 +990,11 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
     from .report import analyze as run
 
     m = _model(ctx, model)
+    _compile_notice(m)
     con = _console(stderr=True)
     try:
-        with con.status("analysing") as st:
-            doc = run(m, out, radius=radius, orbits=orbits, progress=lambda msg: st.update(f"analysing: {msg}"))
+        with _stages(con, "analysing") as say:
+            doc = run(m, out, radius=radius, orbits=orbits, progress=say)
     except (EquilibriumError, ModelError, ValueError, MissingExtraError) as exc:
         _fail(str(exc))
     if as_json:

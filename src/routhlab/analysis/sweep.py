@@ -294,9 +294,28 @@ def _complete(path: Path, sweep_id: str) -> bool:
         return False
 
 
+#: why a script must guard its sweep() call, and how
+GUARD = ("Dask's local worker processes start by importing your script again (the 'spawn' start method), "
+         "and a sweep() at its top level then runs again in each of them. Put the call under\n"
+         "    if __name__ == \"__main__\":\n"
+         "        sweep(...)\n"
+         "or use scheduler='serial' (in this process) or a running cluster (scheduler='tcp://…')")
+
+
+def _spawned_reimport() -> bool:
+    """Whether this is a worker process importing the user's script again (multiprocessing spawn)."""
+    import multiprocessing
+    import sys
+    main = sys.modules.get("__main__")
+    return multiprocessing.parent_process() is not None and getattr(main, "__name__", "") == "__mp_main__"
+
+
 def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atlas.nc", *,
           chunk_size: int | None = None, scheduler: str | None = None, workers: int | None = None,
           resume: bool = False, progress=None, **options):
+    if _spawned_reimport():
+        raise SweepError(f"sweep() was called while a worker process imported the script that started the "
+                         f"sweep. {GUARD}")
     with output_lock(out, "sweep"):     # one sweep per --out: a second is refused (two used to delete each other's chunks)
         return _sweep(model, params, task, out, chunk_size=chunk_size, scheduler=scheduler, workers=workers,
                       resume=resume, progress=progress, **options)
@@ -370,8 +389,12 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
         Client, LocalCluster, as_completed = dd.Client, dd.LocalCluster, dd.as_completed
         cluster = None
         if scheduler is None:
-            cluster = LocalCluster(n_workers=nworkers, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0", silence_logs=40)
+            try:
+                cluster = LocalCluster(n_workers=nworkers, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0", silence_logs=40)
+            except RuntimeError as exc:     # "Nanny failed to start": most often an unguarded script
+                raise SweepError(f"sweep: the local Dask cluster's worker processes did not start ({exc}). "
+                                 f"If you called sweep() from a script: {GUARD}") from None
             client = Client(cluster)
         else:
             try:

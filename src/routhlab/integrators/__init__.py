@@ -7,9 +7,9 @@ from .methods import (METHODS, Composition, DiscreteRouth, GaussLegendre, Midpoi
 from . import forces
 from .forces import Force
 from .ensemble import Ensemble, simulate_ensemble
-from .simulate import SimulationError, simulate
+from .simulate import SimulationError, StepAdjusted, simulate
 from .trajectory import Trajectory, load_trajectory
 
 __all__ = ["STATUS", "Coefficients", "Method", "METHODS", "Composition", "DiscreteRouth", "GaussLegendre", "Midpoint",
            "Reference", "Trapezoid", "UnreducedMidpoint", "get_method", "forces", "Force", "SimulationError",
-           "simulate", "Trajectory", "load_trajectory", "Ensemble", "simulate_ensemble"]
+           "StepAdjusted", "simulate", "Trajectory", "load_trajectory", "Ensemble", "simulate_ensemble"]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from ..mechanics.core import mechanics
@@ -89,6 +91,15 @@ def simulate_ensemble(model: Model, x0, xdot0, nu_dot0=None, momentum=None, *, t
     with_fn = [f for f in forces if f is not None and f.function is not None]
     kern = kernels_for(base, with_fn[0]) if with_fn else k_
     nsteps = int(round(t_end / dt))
+    if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end):     # the rule of simulate: a little shorter steps
+        import warnings
+
+        from .simulate import StepAdjusted
+        asked, nsteps = dt, math.ceil(t_end / dt - 1e-9)
+        dt = t_end / nsteps
+        warnings.warn(f"simulate_ensemble: t_end={t_end!r} is not a whole number of steps of dt={asked!r}; "
+                      f"integrating {nsteps} steps of dt={dt!r} instead — give t_end = k·dt to keep dt exactly",
+                      StepAdjusted, stacklevel=2)
     X, Y, NU, ACC = X0.copy(), Y0.copy(), np.zeros((K, 1)), np.zeros((K, 1))
     PP.flags.writeable = False          # as a single run's mech.P: one compiled loop serves both
     W = np.ascontiguousarray(m.initial_work(XD0))

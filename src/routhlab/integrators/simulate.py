@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import json
 import math
+import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +27,10 @@ from .methods import get_method
 from .trajectory import Trajectory, load_trajectory
 
 __all__ = ["simulate", "SimulationError"]
+
+
+class StepAdjusted(UserWarning):
+    """t_end was not a whole number of steps: dt was shortened to t_end / ceil(t_end / dt)."""
 
 
 class SimulationError(RuntimeError):
@@ -125,9 +131,15 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if not energy_limit > 0:
         raise ValueError(f"simulate(energy_limit={energy_limit!r}): energy_limit must be > 0 (inf: no check)")
     nsteps = int(round(t_end / dt))
-    if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end):
-        raise ValueError(f"simulate(t_end={t_end}, dt={dt}): t_end must be a whole number of steps "
-                         f"(t_end/dt = {t_end / dt:.6g})")
+    dt_requested = dt
+    if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end) and not resume:
+        # not a whole number of steps: the next whole number, each step a little shorter than asked
+        # (never longer: no less accurate), with a notice; a resumed run keeps its stored dt (_resume)
+        nsteps = math.ceil(t_end / dt - 1e-9)
+        dt = t_end / nsteps
+        warnings.warn(f"simulate: t_end={t_end!r} is not a whole number of steps of dt={dt_requested!r} "
+                      f"(t_end/dt = {t_end / dt_requested:.6g}); integrating {nsteps} steps of dt={dt!r} instead "
+                      "— give t_end = k·dt to keep dt exactly", StepAdjusted, stacklevel=2)
     x0 = _vec("x0", x0, n, model.coordinates)
     xd0 = _vec("xdot0", xdot0, n, model.coordinates)
     if (nu_dot0 is None) == (momentum is None):
@@ -155,11 +167,13 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     definition = {"x0": x0.tolist(), "xdot0": xd0.tolist(), given[0]: float(given[1]), "nu0": nu0,
                   "method": m.name, "dt": dt, "save_every": save_every, "tol": tol, "max_newton": max_newton,
                   "collision_radius": collision_radius, "energy_limit": energy_limit}
+    if dt != dt_requested:
+        definition["dt_requested"] = dt_requested
     if resume:
         if out is None or not (Path(out).is_file() or Trajectory.parts_dir(out).is_dir()):
             raise ValueError(f"simulate(resume=True): needs an existing out= file (got {out!r})")
         with output_lock(out, "simulate"):
-            return _resume(mech, m, Path(out), nsteps, definition, force, chunk_steps, progress, raise_on_failure)
+            return _resume(mech, m, Path(out), t_end, definition, force, chunk_steps, progress, raise_on_failure)
     y0 = np.empty(n)
     if nu_dot0 is not None:   # p by eq. (47), in the kernel simulate_ensemble uses (bitwise the same runs)
         p, _ = mech.kernels.reduced_initial(x0, xd0, mech.P, float(nu_dot0), 0.0, True, y0)
@@ -212,9 +226,13 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
     k = kernels_for(mech, meta["force"])
     n = mech.model.n
     nsteps, save_every, dt = meta["nsteps"], meta["save_every"], meta["dt"]
+    adaptive = chunk_steps is None and progress is not None
     if chunk_steps is None:     # chunks also without a file: the checks of the saved rows stop a bad run early
         chunk_steps = max(save_every, (200_000 // save_every) * save_every)
-    chunk_steps = max(save_every, (int(chunk_steps) // save_every) * save_every)
+    # with a progress callback, a chunk is at most 1 % of the run and sized to take ~0.5 s (a bar moves
+    # at least every second); chunk boundaries do not change the result (the exact state is carried)
+    largest = min(chunk_steps, max(save_every, nsteps // 100)) if adaptive else chunk_steps
+    chunk_steps = max(save_every, (int(min(chunk_steps, largest)) // save_every) * save_every)
     pieces = [] if previous is None else [previous]
     integrate = m.entry(k, forced=meta["force"] is not None)
     co = m.coefficients
@@ -230,9 +248,14 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
         steps = min(chunk_steps, nsteps - done)
         nrow = steps // save_every + 1
         X, Y, NU, W = np.empty((nrow, nx)), np.empty((nrow, nx)), np.empty(nrow), np.empty(nrow)
+        t_chunk = time.perf_counter()
         st, step, res, written = integrate(co, state[xk], state[yk], nu, state["acc"], mech.P, meta["p"], done,
                                              dt, steps, save_every, X, Y, NU, W, meta["tol"], meta["max_newton"],
                                              state["work"], frc)
+        if adaptive and steps:
+            took = max(time.perf_counter() - t_chunk, 1e-6)
+            want = min(largest, 4 * steps, int(steps * 0.5 / took))
+            chunk_steps = max(save_every, (want // save_every) * save_every)
         chunk = {xk: X[:written], yk: Y[:written], "work": W[:written]}
         if m.kind == "reduced":
             chunk["nu"] = NU[:written]
@@ -441,7 +464,7 @@ _DEFINITION = ("x0", "xdot0", "nu_dot0", "momentum", "nu0", "method", "dt", "sav
                "collision_radius", "energy_limit")
 
 
-def _resume(mech, m, path, nsteps, definition, force, chunk_steps, progress, raise_on_failure):
+def _resume(mech, m, path, t_end, definition, force, chunk_steps, progress, raise_on_failure):
     try:
         prev = load_trajectory(path)
     except Exception as exc:        # not a run file: random bytes, another program's netCDF, a cut file
@@ -457,6 +480,14 @@ def _resume(mech, m, path, nsteps, definition, force, chunk_steps, progress, rai
                          "by to_netcdf): it cannot continue; start a new run")
     stored = json.loads(a["definition"]) if "definition" in a else \
         {"method": a["method"], "dt": float(a["dt"]), "save_every": int(a["save_every"]), "tol": float(a["tol"])}
+    if "dt_requested" in stored and definition["dt"] == stored["dt_requested"]:
+        definition = {**definition, "dt": stored["dt"], "dt_requested": stored["dt_requested"]}   # the dt it used
+    nsteps = int(round(t_end / definition["dt"]))
+    if abs(nsteps * definition["dt"] - t_end) > 1e-9 * max(1.0, t_end):
+        d = definition["dt"]
+        raise ValueError(f"simulate(resume=True): the run continues at its own dt={d!r}, and t_end={t_end!r} is not "
+                         f"a whole number of those steps (t_end/dt = {t_end / d:.6g}); give t_end = k·dt, e.g. "
+                         f"{math.ceil(t_end / d) * d!r}")
     for key in _DEFINITION:
         if key in stored or key in definition:
             if stored.get(key) != definition.get(key):
