@@ -1,26 +1,36 @@
-"""examples/tour.ipynb is an executed notebook, and it still runs: every code cell (each with
-its own asserts) executes in order and reproduces the stored outputs' first lines."""
+"""The tour notebook (src/routhlab/examples/tour.ipynb) is an executed notebook with its figures, and it
+still runs under nbclient on an IPython kernel (as in Jupyter): every code cell, each with its own
+asserts, executes in order and reproduces the kind of every stored output and the first word of its
+text; the figures come out as PNG images."""
 
-import json
-import shutil
 import sys
 from pathlib import Path
+
+import nbformat
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
-from run_notebook import run  # noqa: E402
+from make_tour import PATH, build, execute  # noqa: E402
+
+
+def _outputs(nb):
+    return [[o["output_type"] for o in c.outputs] for c in nb.cells if c.cell_type == "code"]
 
 
 def test_tour_notebook_runs(tmp_path):
-    src = ROOT / "examples" / "tour.ipynb"
-    stored = json.loads(src.read_text())["cells"]
-    code = [c for c in stored if c["cell_type"] == "code"]
-    assert code and all(c["execution_count"] for c in code), "the committed notebook must be executed"
-    nb = tmp_path / "tour.ipynb"
-    shutil.copy(src, nb)
-    cells = [c for c in run(str(nb)) if c["cell_type"] == "code"]
-    for old, new in zip(code, cells):
-        assert bool(old["outputs"]) == bool(new["outputs"])
-        if old["outputs"] and old["outputs"][0]["output_type"] == "stream":
-            assert old["outputs"][0]["text"][0].split()[0] == new["outputs"][0]["text"][0].split()[0]
+    stored = nbformat.read(PATH, as_version=4)
+    code = [c for c in stored.cells if c.cell_type == "code"]
+    assert code and all(c.execution_count for c in code), "the committed notebook must be executed"
+    assert [c.source for c in stored.cells] == [c.source for c in build().cells], \
+        "the notebook differs from tools/make_tour.py: run python tools/make_tour.py"
+    figures = sum(o["output_type"] == "display_data" and "image/png" in o["data"] for c in code for o in c.outputs)
+    assert figures >= 3
+    nb = execute(nbformat.read(PATH, as_version=4), tmp_path)
+    assert _outputs(nb) == _outputs(stored)
+    for old, new in zip(code, (c for c in nb.cells if c.cell_type == "code")):
+        for a, b in zip(old.outputs, new.outputs):
+            if a["output_type"] == "stream":
+                assert a["text"].split()[0] == b["text"].split()[0]
+            if a["output_type"] == "display_data":
+                assert b["data"]["image/png"]           # a figure again

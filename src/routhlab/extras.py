@@ -28,7 +28,10 @@ def require(module: str, what: str):
 
 
 def pyplot(what: str):
-    """matplotlib.pyplot on the non-interactive Agg backend, for ``what``."""
+    """matplotlib.pyplot for ``what``: on the non-interactive Agg backend, unless pyplot is already in
+    use (a notebook's inline backend, a user's choice), which is left as it is."""
+    import sys
     mpl = require("matplotlib", what)
-    mpl.use("Agg")
+    if "matplotlib.pyplot" not in sys.modules:
+        mpl.use("Agg")
     return require("matplotlib.pyplot", what)
