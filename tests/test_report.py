@@ -94,6 +94,30 @@ def test_report_figures_and_links(report):
     assert len(links) == 8 and all((out / link).is_file() for link in links)
 
 
+def test_report_reads_like_a_report(report):
+    """Issue 14: no raw JSON, cut-off strings or escaped Unicode in the body; evidence as small tables;
+    figures at ≥ 150 dpi with units on their axes; "agree (other reason))" and "here.." gone;
+    provenance at the top."""
+    out, res = report
+    md = (out / "report.md").read_text()
+    body = md.split("## Provenance", 1)[1]
+    assert '{"' not in body and "\\u" not in body and "`{" not in body
+    assert "(other reason))" not in body and "— agree (other reason)" in body     # was "agree (other reason))"
+    assert ".." not in body.replace("...", "")                                     # was "here.."
+    assert md.index("## Provenance") < md.index("## Relative equilibria")
+    assert re.search(r"\| git commit \| [0-9a-f]{12}|\| git commit \| unknown", md)
+    for e in res["errata"]:                                  # each erratum: its evidence as a table
+        assert f"### {e['where']}" in md
+    imgs = re.findall(r"!\[([^\]]+)\]\(data/([^)]+)\)", md)
+    for name, f in imgs:
+        assert f"*Figure ({name}): " in md
+        import struct
+        w = struct.unpack(">I", (out / "data" / f).read_bytes()[16:20])[0]
+        assert w >= 7 * 150, (f, w)                          # 150 dpi (the narrowest figure is 7 in)
+    for lab, figs in (("x2", "5 and 6"), ("x4", "7 and 8"), ("x1", "9 and 10"), ("x3", "11 and 12")):
+        assert f"figures {figs}" in res["captions"][f"sim_{lab}"]
+
+
 def test_report_renders_in_a_real_browser(report):
     """Debian's chromium (installed by .ci/run / test.sh) loads report.html headless: the page
     renders, every figure decodes (naturalWidth > 0), and a screenshot is kept as an artifact."""
@@ -107,15 +131,28 @@ def test_report_renders_in_a_real_browser(report):
         pytest.fail("Debian's chromium is not installed: run tools/ensure-chromium.sh (.ci/run and test.sh do)")
     probe = out / "probe.html"
     page = (out / "report.html").read_text()
-    script = ("<script>window.addEventListener('load',function(){var im=document.images,ok=0;"
-              "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;}"
+    script = ("<script>window.addEventListener('load',function(){var im=document.images,ok=0,cap=0;"
+              "for(var i=0;i<im.length;i++){if(im[i].complete&&im[i].naturalWidth>0)ok++;"
+              "var f=im[i].closest('figure');var c=f&&f.querySelector('figcaption');"
+              "if(c&&c.textContent.indexOf('paper')>=0&&c.getBoundingClientRect().top>=im[i].getBoundingClientRect()"
+              ".bottom-1)cap++;}"
               "document.body.setAttribute('data-images',ok+'/'+im.length);"
+              "document.body.setAttribute('data-captions',cap+'/'+im.length);"
+              "document.body.setAttribute('data-th',document.querySelectorAll('th').length);"
+              "var t=document.querySelector('table');"
+              "document.body.setAttribute('data-prov',t?t.textContent.replace(/\\s+/g,' '):'');"
               "document.body.setAttribute('data-h1',document.querySelector('h1').textContent);});</script>")
     probe.write_text(page.replace("</body>", script + "</body>"))
     flags = [exe, "--headless=new", "--no-sandbox", "--disable-gpu", "--virtual-time-budget=10000"]
     dom = subprocess.run(flags + ["--dump-dom", probe.as_uri()], capture_output=True, text=True, timeout=120).stdout
     n = len(res["figures"])
     assert f'data-images="{n}/{n}"' in dom, dom[:500]
+    # every figure has a caption below it that says which figure of the paper it is (or that none is)
+    assert f'data-captions="{n}/{n}"' in dom, re.findall(r'data-captions="[^"]*"', dom)
+    assert int(re.search(r'data-th="(\d+)"', dom).group(1)) >= 10           # header cells in the tables
+    prov = re.search(r'data-prov="([^"]*)"', dom).group(1)                   # the first table: provenance
+    assert all(k in prov for k in ("routhlab version", rl.__version__, "git commit", "date", "command", "mode",
+                                   "quick", "machine", "software", "Numba")), prov
     assert "re-derived with routhlab" in dom
     artifacts = Path(__file__).resolve().parents[1] / "test-artifacts"
     artifacts.mkdir(exist_ok=True)

@@ -374,9 +374,78 @@ def manoeuvre(energy: float = 1e-6, orbits: float = 2.0, after: float = 3.0) -> 
 
 
 def _fig(fig) -> str:
+    """The figure as base64 PNG at 150 dpi, its linear axes without offset tick labels (1.000001, not
+    "1e-6 + 9.99999e-1")."""
+    for ax in fig.axes:
+        for axis in ("x", "y"):
+            try:
+                ax.ticklabel_format(axis=axis, useOffset=False)
+            except AttributeError:      # a log axis: no offset to remove
+                pass
+    fig.tight_layout()                  # again: the labels without offset are wider
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=90)
+    fig.savefig(buf, format="png", dpi=150)
     return base64.b64encode(buf.getvalue()).decode()
+
+
+#: what each figure shows and which figure of the paper it corresponds to (a caption under each)
+_PAPER_FIGS = {"x2": "5 and 6", "x4": "7 and 8", "x1": "9 and 10", "x3": "11 and 12"}
+
+
+def _captions(quick: bool) -> dict:
+    c = {}
+    for lab, figs in _PAPER_FIGS.items():
+        c[f"sim_{lab}"] = (f"The §7 perturbation of {lab} with the printed metric (49): ρ = r/R, ν′, α, β, the "
+                           f"relative energy error and the momentum change against scaled time τ, by the paper's "
+                           f"discrete Routh scheme (dt = 1e-3) and by composition6 (dt = 1e-2). The paper's figures "
+                           f"{figs} (orbital coordinates; attitude and shape).")
+    c["sim_x2_physical"] = ("The x₂ perturbation with the physical metric (46): the taut pair is a rigid dumbbell "
+                            "(hinge locked), against the printed metric. No figure of the paper: it simulates the "
+                            "printed metric only.")
+    c["sim_bent_physical"] = ("The x₁ and x₃ perturbations with the physical metric: the links are slack and the two "
+                              "masses move as independent Kepler particles (radius change; separation over 2l). No "
+                              "figure of the paper.")
+    c["long_x2"] = (f"The x₂ perturbation for {50 if quick else 1000} orbits (composition6, dt = T/32): α at each "
+                    "orbit and the relative energy error. No figure of the paper (its runs last at most one unit of τ).")
+    c["manoeuvre"] = ("A fuel-free orbit-energy manoeuvre by the hinge torque alone (DMOC, gauss8), then free flight: "
+                      "the torque, the hinge angle and the energy gained. Not in the paper (its §7 remark and "
+                      "conclusion leave control to later work).")
+    return c
+
+
+def _provenance(quick: bool) -> dict:
+    """Who made the report, when, how, on what."""
+    import datetime
+    import os
+    import platform
+    import shlex
+    import subprocess
+    import sys
+
+    import numba
+    import scipy
+    import sympy
+
+    from .. import __version__
+    commit = None
+    root = Path(__file__).resolve().parents[3]
+    if (root / ".git").exists():
+        try:
+            rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short=12", "HEAD"], capture_output=True,
+                                 text=True, timeout=10)
+            dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                                   capture_output=True, text=True, timeout=10)
+            if rev.returncode == 0:
+                commit = rev.stdout.strip() + (" (with uncommitted changes)" if dirty.stdout.strip() else "")
+        except (OSError, subprocess.SubprocessError):
+            commit = None
+    return {"routhlab": __version__, "commit": commit or "unknown (not a git checkout)",
+            "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+            "command": shlex.join(["routhlab" if Path(sys.argv[0]).name in ("routhlab", "cli.py", "__main__.py")
+                                   else sys.argv[0], *sys.argv[1:]]), "mode": "quick (shorter simulations, same tables)" if quick else "full",
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",
+            "software": f"Python {platform.python_version()}, NumPy {np.__version__}, SciPy {scipy.__version__}, "
+                        f"SymPy {sympy.__version__}, Numba {numba.__version__}"}
 
 
 def _write(path: Path, text: str | bytes) -> None:
@@ -397,7 +466,7 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     (out / "data").mkdir(parents=True, exist_ok=True)
     say = progress or (lambda msg: None)
     say("equilibria")
-    result: dict = {"tables": {}, "figures": {}}
+    result: dict = {"tables": {}, "figures": {}, "provenance": _provenance(quick), "captions": _captions(quick)}
     fam_rows = []
     for metric in ("paper", "lagrangian"):
         eqs = relative_equilibria(hinged_pair(length=EPS, metric=metric), radius=1.0, samples=1)
@@ -444,10 +513,11 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
             ax[1, 1].plot(tr.time, tr.x[:, 2], label=meth)
             ax[2, 0].semilogy(tr.time, np.abs(tr.energy - tr.energy[0]) / abs(tr.energy[0]) + 1e-18, label=meth)
             ax[2, 1].plot(tr.time, tr.momentum - tr.momentum[0], label=meth)
-        for a_, name in zip(ax.ravel(), ("ρ", "ν'", "α", "β", "|ΔE/E|", "Δp")):
+        for a_, name in zip(ax.ravel(), ("ρ = r/R", "ν′ (rad per unit τ)", "α (rad)", "β (rad)", "|ΔE/E|",
+                                         "Δp (scaled)")):
             a_.set_ylabel(name)
-        ax[2, 0].set_xlabel("τ")
-        ax[2, 1].set_xlabel("τ")
+        ax[2, 0].set_xlabel("τ (scaled time, 2π per orbit)")
+        ax[2, 1].set_xlabel("τ (scaled time, 2π per orbit)")
         ax[0, 0].legend(fontsize=7)
         fig.suptitle(f"§7 perturbation of {lab} (printed metric)")
         fig.tight_layout()
@@ -469,12 +539,12 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
     ax[0].plot(trl.time, trl.x[:, 1], label="physical: rigid dumbbell (locked hinge)")
     ax[0].plot(trp.time, trp.x[:, 1], "--", label="printed metric (49)")
-    ax[0].set_ylabel("α")
-    ax[0].set_xlabel("τ")
+    ax[0].set_ylabel("α (rad)")
+    ax[0].set_xlabel("τ (scaled time, 2π per orbit)")
     ax[0].legend(fontsize=7)
     ax[1].semilogy(trl.time, np.abs(trl.energy - trl.energy[0]) / abs(trl.energy[0]) + 1e-18)
     ax[1].set_ylabel("|ΔE/E| (locked)")
-    ax[1].set_xlabel("τ")
+    ax[1].set_xlabel("τ (scaled time, 2π per orbit)")
     fig.suptitle("x2 perturbation: the physical system is a rigid dumbbell; the printed metric is not")
     fig.tight_layout()
     result["figures"]["sim_x2_physical"] = _fig(fig)
@@ -499,11 +569,11 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
             "links_taut": bool(np.max(kp["separation_over_2l"]) >= 1.0),
             "tension": "zero (slack links)" if np.max(kp["separation_over_2l"]) < 1.0 else "links go taut",
             "r1_final": float(kp["r1"][-1]), "r2_final": float(kp["r2"][-1])}
-    ax[0].set_ylabel("Δ radius")
-    ax[0].set_xlabel("τ")
+    ax[0].set_ylabel("Δ radius (scaled, r/R)")
+    ax[0].set_xlabel("τ (scaled time, 2π per orbit)")
     ax[0].legend(fontsize=7)
     ax[1].set_ylabel("|y₁ − y₂| / 2l")
-    ax[1].set_xlabel("τ")
+    ax[1].set_xlabel("τ (scaled time, 2π per orbit)")
     ax[1].legend(fontsize=7)
     fig.suptitle("x1, x3 perturbations with the physical metric: slack links, two Kepler particles")
     fig.tight_layout()
@@ -517,7 +587,7 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
                   out=out / "data" / "long_x2.nc")
     fig, ax = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     ax[0].plot(tr.time / (2 * math.pi), tr.x[:, 1], ".", ms=1)
-    ax[0].set_ylabel("α at each orbit")
+    ax[0].set_ylabel("α at each orbit (rad)")
     ax[1].plot(tr.time / (2 * math.pi), (tr.energy - tr.energy[0]) / abs(tr.energy[0]))
     ax[1].set_ylabel("ΔE/E")
     ax[1].set_xlabel("orbits")
@@ -538,14 +608,14 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     fig, ax = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     T = 2 * math.pi / plan.orbital_rate
     ax[0].step(plan.times[:-1] / T, plan.u[:, 0], where="post")
-    ax[0].set_ylabel("hinge torque u")
+    ax[0].set_ylabel("hinge torque u (scaled)")
     ax[1].plot(mtr.time / T, mtr.x[:, 1] + mtr.x[:, 2] - (plan.x0[1] + plan.x0[2]))
-    ax[1].set_ylabel("hinge angle − start")
+    ax[1].set_ylabel("hinge angle − start (rad)")
     ax[2].plot(el.time / T, el.orbit_energy - el.orbit_energy[0], lw=0.6, label="osculating orbit of the centre of mass")
     ax[2].plot(mtr.time / T, mtr.energy - mtr.energy[0], label="energy E − E₀ (the actuator's work)")
     ax[2].axhline(row["target_energy"], ls=":", c="k")
     ax[2].axvline(plan.duration / T, ls="--", c="grey")
-    ax[2].set_ylabel("energy gained")
+    ax[2].set_ylabel("energy gained (scaled)")
     ax[2].legend(fontsize=7)
     ax[2].set_xlabel("orbits")
     fig.suptitle("fuel-free orbit-energy manoeuvre (DMOC, gauss8), then free")
@@ -556,6 +626,7 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     _write(out / "data" / "tables.json", json.dumps(result["tables"], indent=1, default=float))
     _write(out / "data" / "errata.json", json.dumps(result["errata"], indent=1, default=float))
     _write(out / "data" / "simulations.json", json.dumps(sims, indent=1))
+    _write(out / "data" / "provenance.json", json.dumps(result["provenance"], indent=1))
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["metric", "family", "x", "omega2_paper", "omega2", "p2_paper", "p2", "verdict"])
@@ -580,10 +651,65 @@ def _inline(text: str) -> str:
     return re.sub(r"`(.+?)`", r"<code>\1</code>", out)
 
 
+def _sentence(text: str) -> str:
+    """``text`` ending in one full stop (no "here.." where a sentence already ended)."""
+    text = str(text).rstrip()
+    return text if text.endswith((".", "!", "?")) else text + "."
+
+
+def _fmt(v) -> str:
+    """A value for a table cell: numbers to 6 significant digits, lists joined, dicts as key = value."""
+    if isinstance(v, bool) or isinstance(v, np.bool_):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        return f"{float(v):.6g}"
+    if isinstance(v, complex):
+        return f"{v.real:.6g}{v.imag:+.6g}i"
+    if isinstance(v, dict):
+        return "; ".join(f"{k} = {_fmt(x)}" for k, x in v.items())
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return ", ".join(_fmt(x) for x in v) if all(not isinstance(x, (list, tuple, dict)) for x in v) else \
+            "; ".join(f"({_fmt(x)})" for x in v)
+    return str(v).replace("|", "/").replace("\n", " ")
+
+
+def _spectrum(v) -> str:
+    return ", ".join(f"{a:.6g}{b:+.6g}i" for a, b in v)
+
+
+def _kv_table(d, what: str = "quantity") -> list[str]:
+    """Small tables (markdown lines) of a dict of evidence: one row per quantity (spectra as complex
+    numbers), and a table of its own for a list of records."""
+    if not isinstance(d, dict):
+        return [f"| {what} | value |", "|---|---|", f"| {what} | {_fmt(d)} |"]
+    rows, extra = [f"| {what} | value |", "|---|---|"], []
+    for k, v in d.items():
+        name = str(k).replace("_", " ")
+        if isinstance(v, list) and v and all(isinstance(r, dict) for r in v):
+            keys = list(dict.fromkeys(k2 for r in v for k2 in r))
+            extra += ["", f"| {' | '.join(x.replace('_', ' ') for x in keys)} |", "|" + "---|" * len(keys)]
+            extra += [f"| {' | '.join(_fmt(r.get(x, '')) for x in keys)} |" for r in v]
+            continue
+        if "spectrum" in str(k) and isinstance(v, list) and all(isinstance(x, (list, tuple)) and len(x) == 2 for x in v):
+            rows.append(f"| {name} | {_spectrum(v)} |")
+        else:
+            rows.append(f"| {name} | {_fmt(v)} |")
+    return (rows if len(rows) > 2 else []) + extra
+
+
 def _render(res) -> tuple[str, str]:
+    prov = res.get("provenance", {})
     lines = ["# Sanyal, Bloch & McClamroch (2004) re-derived with routhlab", "",
              "Every number below is computed by routhlab; the paper's values are its printed formulas "
-             "evaluated at the same point. ε = l/R = 0.005, μ = m = R = 1.", "", "## Relative equilibria at ρ = 1", "",
+             "evaluated at the same point. ε = l/R = 0.005, μ = m = R = 1.", "", "## Provenance", "",
+             "| what | value |", "|---|---|",
+             *[f"| {k} | {v} |" for k, v in (("routhlab version", prov.get("routhlab")), ("git commit", prov.get("commit")),
+                                            ("date", prov.get("date")), ("command", prov.get("command")),
+                                            ("mode", prov.get("mode")), ("machine", prov.get("machine")),
+                                            ("software", prov.get("software"))) if v],
+             "", "## Relative equilibria at ρ = 1", "",
              "| metric | family | x | ω² (paper eqs. 59–63) | ω² (routhlab) | p² (eqs. 77–81) | p² (routhlab) | verdict |",
              "|---|---|---|---|---|---|---|---|"]
     for r_ in res["tables"]["families"]:
@@ -606,7 +732,7 @@ def _render(res) -> tuple[str, str]:
     lines += ["", "## Propositions 2–8 against routhlab", "",
               "| equilibrium | proposition | paper | printed metric | physical metric | hinge mass 0.1 |", "|---|---|---|---|---|---|"]
     for r_ in res["tables"]["propositions"]:
-        cells = [f"{r_[k]['verdict']} ({r_[k]['agreement']})" for k in ("paper", "lagrangian", "hinge_mass")]
+        cells = [f"{r_[k]['verdict']} — {r_[k]['agreement']}" for k in ("paper", "lagrangian", "hinge_mass")]
         lines.append(f"| {r_['equilibrium']} | {r_['proposition']} | {r_['paper_claim']} | " + " | ".join(cells) + " |")
     lines += ["", "## Scaled equilibrium rates of §7", "", "| equilibrium | ν' printed | ν' routhlab | difference |",
               "|---|---|---|---|"]
@@ -661,8 +787,9 @@ def _render(res) -> tuple[str, str]:
     lines += ["", "## Errata (each decided by the computation shown)", ""]
     for e in res["errata"]:
         mark = "agrees" if e["agrees"] else "**disagrees**"
-        lines.append(f"- **{e['where']}** — paper: {e['paper']}. routhlab: {e['routhlab']}. The paper {mark}. "
-                     f"Evidence: `{json.dumps(e['evidence'], default=float, ensure_ascii=False)[:300]}`")
+        lines += [f"### {e['where']}", "",
+                  f"Paper: {_sentence(e['paper'])} routhlab: {_sentence(e['routhlab'])} The paper {mark}.", ""]
+        lines += _kv_table(e["evidence"], "evidence") + [""]
     if res["tables"].get("tension"):
         t_ = res["tables"]["tension"]
         lines += ["", "## The taut x₂ is a rigid dumbbell", "",
@@ -678,28 +805,51 @@ def _render(res) -> tuple[str, str]:
             continue
         lines.append(f"![{name}](data/{name}.png)")
         lines.append("")
-    for lab, s in res["simulations"].items():
-        lines.append(f"- {lab}: `{json.dumps(s)}`")
-    lines += [""]
-    md = "\n".join(lines)
-    body = []
+    runs = [(lab, m, v) for lab, d in res["simulations"].items() for m, v in d.items()
+            if isinstance(v, dict) and "status" in v]
+    if runs:
+        lines += ["| case | method | status | max relative energy error | final x = (ρ, α, β) |", "|---|---|---|---|---|"]
+        lines += [f"| {lab} | {m} | {v['status']} | {v['max_rel_energy_error']:.2e} | "
+                  f"{', '.join(f'{x:.8g}' for x in v['final_x'])} |" for lab, m, v in runs]
+        lines.append("")
+    for lab, d in res["simulations"].items():
+        if not any(isinstance(v, dict) and "status" in v for v in d.values()):
+            lines += [f"### {lab.replace('_', ' ')}", ""] + _kv_table(d, "quantity") + [""]
+    captions = res.get("captions", {})
+    with_captions = []
     for ln in lines:
+        with_captions.append(ln)
         if ln.startswith("!["):
             name = ln[2:ln.index("]")]
-            body.append(f'<p><img alt="{html.escape(name)}" src="data:image/png;base64,{res["figures"][name]}"></p>')
+            with_captions += ["", f"*Figure ({name}): {captions.get(name, name)}*"]
+    lines = with_captions
+    md = "\n".join(lines)
+    body = []
+    header = False
+    for i, ln in enumerate(lines):
+        if ln.startswith("!["):
+            name = ln[2:ln.index("]")]
+            body.append(f'<figure><img alt="{html.escape(name)}" src="data:image/png;base64,{res["figures"][name]}">'
+                        f'<figcaption>{_inline(captions.get(name, name))}</figcaption></figure>')
+        elif ln.startswith("*Figure ("):
+            continue            # the caption, inside the <figure> above
         elif ln.startswith("# "):
             body.append(f"<h1>{html.escape(ln[2:])}</h1>")
         elif ln.startswith("## "):
             body.append(f"<h2>{html.escape(ln[3:])}</h2>")
+        elif ln.startswith("### "):
+            body.append(f"<h3>{_inline(ln[4:])}</h3>")
         elif ln.startswith("|---"):
             continue
         elif ln.startswith("|"):
             cells = [c.strip() for c in ln.strip("|").split("|")]
-            body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+            header = i + 1 < len(lines) and lines[i + 1].startswith("|---")
+            tag = "th" if header else "td"
+            body.append("<tr>" + "".join(f"<{tag}>{_inline(c)}</{tag}>" for c in cells) + "</tr>")
         elif ln.startswith("- "):
             body.append(f"<li>{_inline(ln[2:])}</li>")
         elif ln:
-            body.append(f"<p>{html.escape(ln)}</p>")
+            body.append(f"<p>{_inline(ln)}</p>")
     page, in_table = [], False
     for b in body:
         if b.startswith("<tr>") and not in_table:
@@ -712,6 +862,7 @@ def _render(res) -> tuple[str, str]:
     if in_table:
         page.append("</table>")
     style = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto}table{border-collapse:collapse;font-size:12px}"
-             "td{border:1px solid #ccc;padding:2px 6px}img{max-width:100%}")
+             "td,th{border:1px solid #ccc;padding:2px 6px;text-align:left;vertical-align:top}th{background:#f3f3f3}"
+             "img{max-width:100%}figure{margin:1em 0}figcaption{font-size:13px;color:#333;margin-top:4px}")
     return md, (f"<!doctype html><html><head><meta charset='utf-8'><title>routhlab: Sanyal et al. 2004</title>"
                 f"<style>{style}</style></head><body>" + "\n".join(page) + "</body></html>")

@@ -280,7 +280,7 @@ def linear_stability(h: np.ndarray, B: np.ndarray, K: np.ndarray, p: float, omeg
                   f"motions stay near the family (they may drift along it).")
         return Stability(s, krein, K, lam, vec, rank, "stable modulo family", reason, nzero, neg, details)
     signs = sorted(set(int(k) for k in krein if k))
-    krein_txt = "all of one sign" if len(signs) <= 1 else "of both signs (a Krein collision can destabilise it)"
+    krein_txt = "all of one sign" if len(signs) <= 1 else "of both signs: a Krein collision can destabilise it"
     reason = (f"K is indefinite (eigenvalues {kev}, Morse index {neg}) — Proposition 1 of the paper would call "
               f"this unstable — but every eigenvalue of the gyroscopic linearisation lies on the imaginary axis "
               f"(gyroscopic stabilisation; Krein signatures {krein_txt}). Linear analysis does not decide "
