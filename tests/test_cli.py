@@ -333,3 +333,23 @@ def test_show_builder_help_lists_that_builders_options():
     assert res.exit_code == 0 and "What the model is" in res.output and "--link-mass" not in res.output
     res = runner.invoke(app, ["show"])
     assert res.exit_code == 2 and "show needs a MODEL" in " ".join(res.output.split())
+
+
+def test_every_option_has_help_and_every_command_an_example():
+    """Issue 14: every option has help text and each command's help ends with an example."""
+    import typer
+
+    def walk(c, path):
+        subs = getattr(c, "commands", None)
+        if subs:
+            for n, sub in subs.items():
+                yield from walk(sub, path + [n])
+        else:
+            yield path, c
+    seen = 0
+    for path, c in walk(typer.main.get_command(app), []):
+        missing = [p.opts[0] for p in c.params if p.param_type_name != "argument" and not getattr(p, "help", None)]
+        assert not missing, (path, missing)
+        assert "Example: routhlab " + " ".join(path) in c.help, path
+        seen += 1
+    assert seen == 13

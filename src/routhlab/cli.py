@@ -645,11 +645,14 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
              xdot0: str = typer.Option(..., "--xdot0", help="initial rates of x"),
              nu_dot0: float = typer.Option(None, "--nu-dot0", help="initial orbital rate ν̇ (p from eq. 47)"),
              momentum: float = typer.Option(None, "--momentum", help="the momentum p instead of --nu-dot0"),
-             t_end: float = typer.Option(..., "--t-end"), dt: float = typer.Option(..., "--dt"),
+             t_end: float = typer.Option(..., "--t-end", help="end time (the model's time unit; not a whole number "
+                                                              "of steps: the steps are shortened a little, with a note)"),
+             dt: float = typer.Option(..., "--dt", help="time step"),
              method: str = typer.Option("midpoint", "--method",
                                         help="discrete_routh | midpoint | composition4/6/8 | gauss2/4/…/12/16 "
                                              "(Gauss–Legendre, named by order) | unreduced_midpoint | reference"),
-             save_every: int = typer.Option(1, "--save-every"),
+             save_every: int = typer.Option(1, "--save-every", help="keep every k-th step in the file (the last "
+                                                                        "state always)"),
              out: Path = typer.Option(..., "--out", help="netCDF file (written chunk by chunk)"),
              resume: bool = typer.Option(False, "--resume", help="continue the run stored in --out"),
              feedback: Path = typer.Option(None, "--feedback",
@@ -977,7 +980,7 @@ def reproduce(paper: str = typer.Argument(..., help="the paper: sanyal2004"),
 @app.command(context_settings=_EXTRA)
 def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder name with options, or a TOML file"),
             out: Path = typer.Option(..., "--out", help="directory for report.md, analysis.json and figures"),
-            radius: float = typer.Option(1.0, "--radius"),
+            radius: float = typer.Option(1.0, "--radius", help="orbit radius of the base point"),
             orbits: float = typer.Option(2.0, "--orbits", min=0.0, help="length of each simulation near a stable equilibrium"),
         as_json: bool = _json_option()):
     """The paper's study for any model: equilibria, verdicts, simulations near the stable ones.
