@@ -258,3 +258,47 @@ def test_a_missing_extra_is_named(tmp_path, monkeypatch):
     with pytest.raises(MissingExtraError, match=r"Zarr store .* needs zarr.*routhlab\[zarr\]"):
         sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ["hinge_mass=0.05:0.1:2"], "equilibria",
               tmp_path / "z.zarr", scheduler="serial", radius=1.0)
+
+
+def test_disk_full_stops_the_run_keeps_everything_and_resumes(tmp_path, monkeypatch):
+    """Issue 17 (disk full, untested until now): a write that fails with ENOSPC mid-run stops it with status
+    "write failed" and a one-line reason; the returned trajectory holds every step computed, the file every
+    chunk written before; resume (space freed) finishes bitwise as an uninterrupted run. A failure at the
+    very first write says nothing was written."""
+    import errno
+
+    import routhlab.integrators.trajectory as trajmod
+    kw = dict(nu_dot0=ND, t_end=2.0, dt=0.01, method="midpoint", chunk_steps=20)
+    full = simulate(PAPER, X0, XD0, **kw)
+    f = tmp_path / "full-disk.nc"
+    real = np.savez
+    calls = {"n": 0}
+
+    def savez(*a, **k):
+        calls["n"] += 1
+        if calls["n"] >= 4:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(*a, **k)
+    monkeypatch.setattr(trajmod.np, "savez", savez)
+    tr = simulate(PAPER, X0, XD0, out=f, **kw)
+    assert tr.status == "write failed" and "No space left on device" in tr.message and "--resume" in tr.message
+    assert "\n" not in tr.message
+    n = len(tr.time)
+    np.testing.assert_array_equal(tr.x, full.x[:n])                     # everything computed, in memory
+    on_disk = load_trajectory(f)
+    assert on_disk.status == "partial" and 0 < len(on_disk.time) < n
+    np.testing.assert_array_equal(on_disk.x, full.x[:len(on_disk.time)])
+    monkeypatch.setattr(trajmod.np, "savez", real)                      # space freed
+    again = simulate(PAPER, X0, XD0, out=f, resume=True, **kw)
+    assert again.ok
+    np.testing.assert_array_equal(again.x, full.x)
+    # the first write fails: nothing on disk, said so
+    import routhlab.ncfile as ncfile
+
+    def no_space(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(ncfile, "write", no_space)
+    g = tmp_path / "never.nc"
+    tr = simulate(PAPER, X0, XD0, out=g, **kw)
+    assert tr.status == "write failed" and "nothing was written" in tr.message and not g.exists()
+    assert len(tr.time) > 1

@@ -20,7 +20,9 @@ __all__ = ["Method", "Coefficients", "STATUS"]
 #: Status codes of the compiled loops.
 STATUS = {0: "ok", 1: "newton failed", 2: "singular metric", 3: "non-finite state",
           # set by simulate's checks of every chunk's saved rows (not by the loops)
-          4: "collision", 5: "energy error"}
+          4: "collision", 5: "energy error",
+          # set by simulate when the run file cannot be written (disk full, permissions lost mid-run)
+          6: "write failed"}
 
 
 class Coefficients(NamedTuple):

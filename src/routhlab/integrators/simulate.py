@@ -286,12 +286,19 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
         done += steps
         if out is not None and done < nsteps:
             ck = {key: np.array(v, copy=True) for key, v in state.items()}
-            if fresh_file:      # the run file exists from the first chunk on
-                fresh_file = False
-                _traj(mech, m, meta, pieces, done, ck, status, fail_step, residual, partial=True).write_merged(out, 0)
-            else:
-                parts += 1
-                _traj(mech, m, meta, [piece], done, ck, status, fail_step, residual, partial=True).write_part(out, parts)
+            try:
+                if fresh_file:      # the run file exists from the first chunk on
+                    _traj(mech, m, meta, pieces, done, ck, status, fail_step, residual,
+                          partial=True).write_merged(out, 0)
+                    fresh_file = False
+                else:
+                    _traj(mech, m, meta, [piece], done, ck, status, fail_step, residual,
+                          partial=True).write_part(out, parts + 1)
+                    parts += 1
+            except OSError as exc:  # disk full, a folder made read-only: stop, keep what is on disk and in memory
+                status, fail_step = 6, done
+                reason = _write_failure(out, exc, saved=not fresh_file)
+                break
         if progress is not None:
             progress(done, nsteps)
         if steps == 0:
@@ -300,11 +307,25 @@ def _run(mech, m: Method, meta, state, done: int, previous, parts: int, out, chu
         status, reason = _explain_newton_failure(mech, m, meta, state)
     traj = _traj(mech, m, meta, pieces, done, {key: np.array(v, copy=True) for key, v in state.items()}, status,
                  fail_step, residual, reason=reason)
-    if out is not None:
-        traj.write_merged(out, parts)
+    if out is not None and status != 6:
+        try:
+            traj.write_merged(out, parts)
+        except OSError as exc:
+            reason = _write_failure(out, exc, saved=not fresh_file or parts > 0)
+            traj = _traj(mech, m, meta, pieces, done, {key: np.array(v, copy=True) for key, v in state.items()}, 6,
+                         done, residual, reason=reason)
     if status != 0 and raise_on_failure:
         raise SimulationError(traj.message, traj)
     return traj
+
+
+def _write_failure(out, exc: OSError, saved: bool) -> str:
+    """Why a run stopped when its file could not be written, and what is left."""
+    left = (f"{out} (with {Trajectory.parts_dir(out).name}/) holds every chunk written before; free space and "
+            "continue with resume=True (routhlab simulate ... --resume)" if saved else
+            f"nothing was written to {out}")
+    return (f"cannot write the run file ({type(exc).__name__}: {exc.strerror or exc}); the returned trajectory "
+            f"holds everything computed, and {left}")
 
 
 def _cut(piece: dict, j: int) -> dict:
