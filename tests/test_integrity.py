@@ -302,3 +302,22 @@ def test_disk_full_stops_the_run_keeps_everything_and_resumes(tmp_path, monkeypa
     tr = simulate(PAPER, X0, XD0, out=g, **kw)
     assert tr.status == "write failed" and "nothing was written" in tr.message and not g.exists()
     assert len(tr.time) > 1
+
+
+def test_reference_runs_are_checked_and_keep_their_rows(monkeypatch):
+    """Issue 17 leftovers: the collision and energy checks now run for `reference` too (a terminal DOP853
+    event at the collision radius); a run near a singular chart that would take hours stops at an
+    evaluation budget, saying so; a failure keeps every saved row before it (a singular inertia matrix
+    used to drop them all)."""
+    import routhlab.integrators.reference as ref
+    tr = simulate(rl.models.point_mass(), [1.0], [-0.1], nu_dot0=0.0, t_end=3.0, dt=0.001, method="reference")
+    assert tr.status == "collision" and "particle reached 0.001 of the centre" in tr.message
+    # radial infall from rest in the rotating sense: r(t) of the Kepler fall from r = 1 with ṙ = −0.1
+    assert 1000 < len(tr.time) < 1100 and np.all(tr.x[:, 0] > 0) and np.all(np.isfinite(tr.energy))
+    monkeypatch.setattr(ref, "EVALS_BASE", 300)
+    monkeypatch.setattr(ref, "EVALS_PER_STEP", 1)
+    tr = simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=20.0, dt=0.01, method="reference")
+    assert tr.status == "reference failed" and "more than 2300 evaluations" in tr.message
+    full = simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=20.0, dt=0.01, method="midpoint")
+    assert 100 < len(tr.time) < len(full.time)
+    np.testing.assert_allclose(tr.x, full.x[:len(tr.time)], atol=1e-3)   # the rows it kept are the motion

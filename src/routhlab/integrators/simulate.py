@@ -205,7 +205,9 @@ def _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, for
     if m.kind == "reference":
         from .reference import integrate_reference
 
-        traj = integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, force=force)
+        traj = integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, force=force,
+                                   check=lambda piece: _check_rows(mech, meta, piece),
+                                   collision_radius=meta["definition"]["collision_radius"])
         if out is not None:
             traj.to_netcdf(out)
         return traj
