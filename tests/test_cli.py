@@ -74,7 +74,7 @@ def test_equilibria_json_fields():
     res = runner.invoke(app, ["equilibria", "hinged-pair", "--length", "0.005", "--metric", "paper", "--radius", "1",
                               "--json"])
     assert res.exit_code == 0, res.output
-    doc = envelope(res.stdout, "equilibria")["equilibria"]
+    doc = envelope(res.stdout, "equilibria")          # DESIGN.md §6: a list of objects
     need = {"family", "x", "orbital_rate", "momentum", "hessian_eigenvalues", "spectrum", "metric_rank", "verdict",
             "reason"}
     assert all(need <= set(d) for d in doc)
@@ -276,7 +276,7 @@ def test_equilibria_family_member_at_a_value_and_wrapped_ends():
     res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1", "--family", "x4",
                               "--at", "alpha=pi/6", "--json"])
     assert res.exit_code == 0, res.output
-    (doc,) = envelope(res.stdout, "equilibria")["equilibria"]
+    (doc,) = envelope(res.stdout, "equilibria")
     assert doc["x"][1] == pytest.approx(3.141592653589793 / 6, abs=1e-12)
     assert doc["orbital_rate"] == pytest.approx(0.9935351719, abs=1e-10)
     res = runner.invoke(app, ["equilibria", "hinged-pair", "--metric", "paper", "--radius", "1"])

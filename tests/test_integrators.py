@@ -217,8 +217,9 @@ def _cf_problems(ds, where="") -> list[str]:
 
 
 def test_netcdf_file_layout(tmp_path):
-    """netCDF-4 through h5netcdf, CF-1.10, one variable per coordinate; the integrator's variables and
-    the checkpoint in groups, apart from the data; no dummy dimensions (issue 14)."""
+    """netCDF-4 through h5netcdf, CF-1.10; the layout of DESIGN.md §6 (x(time, coord), xdot, nu, nu_dot,
+    energy, momentum; model, method, dt, status, routhlab_version); the integrator's variables and the
+    checkpoint in groups, apart from the data; no dummy dimensions (issue 14)."""
     m, x0, xd0, nd = PROBLEMS["paper"]
     f = tmp_path / "run.nc"
     tr = simulate(m, x0, xd0, nu_dot0=nd, t_end=1.0, dt=0.01, method="midpoint", save_every=10, out=f)
@@ -227,31 +228,32 @@ def test_netcdf_file_layout(tmp_path):
     assert f.read_bytes()[:4] == b"\x89HDF"
     with xr.open_dataset(f) as ds:          # the engine xarray picks itself: a file like any other
         assert ds.attrs["Conventions"] == "CF-1.10"
-        assert set(ds.dims) == {"time"}
+        assert set(ds.dims) == {"time", "coord"} and list(ds["coord"].values) == ["r", "alpha", "beta"]
+        assert ds["x"].dims == ("time", "coord") and ds["xdot"].dims == ("time", "coord")
         assert ds["time"].attrs["standard_name"] == "time" and ds["time"].attrs["axis"] == "T"
-        assert ds["alpha"].attrs["units"] == "rad" and ds["r"].attrs["units"] == "1"
+        assert ds["nu"].attrs["units"] == "rad" and "alpha: rad" in ds["x"].attrs["comment"]
         assert _cf_problems(ds) == []
-        for v in ("r_dot", "alpha_dot", "beta_dot", "nu", "nu_dot", "energy", "momentum"):
+        for v in ("nu", "nu_dot", "energy", "momentum"):
             assert v in ds
-        assert "work" not in ds and "force_r" not in ds          # no force: no columns of zeros
+        assert "work" not in ds and "force" not in ds            # no force: no columns of zeros
         for a in ("model", "method", "dt", "status", "routhlab_version", "command", "p", "tol"):
             assert a in ds.attrs
         assert ds.attrs["status"] == "ok" and ds.attrs["method"] == "midpoint"   # as the CLI spells it
-        np.testing.assert_array_equal(ds["beta"].values, tr.x[:, 2])
-        enc = ds["alpha"].encoding
+        np.testing.assert_array_equal(ds["x"].sel(coord="beta").values, tr.x[:, 2])
+        enc = ds["x"].encoding
         assert enc.get("compression") == "gzip" or enc.get("zlib"), enc
         assert enc.get("fletcher32") and enc.get("shuffle")
     with xr.open_dataset(f, group="checkpoint") as ck:
         assert set(ck.data_vars) == {"x", "y", "nu", "work", "acc"} and int(ck.attrs["steps_done"]) == 100
-        assert set(ck.dims) <= {"coordinate"}
+        assert set(ck.dims) <= {"coord"}
     with xr.open_dataset(f, group="integrator") as g:
-        assert g["y"].dims == ("time", "coordinate") and _cf_problems(g) == []
+        assert g["y"].dims == ("time", "coord") and _cf_problems(g) == []
     forced = simulate(m, x0, xd0, nu_dot0=nd, t_end=0.2, dt=0.01, method="midpoint", out=tmp_path / "f.nc",
                       force=rl.integrators.forces.piecewise([0.0], [[0.0, 0.0, 1e-6]]))
     with xr.open_dataset(tmp_path / "f.nc") as ds:
         assert _cf_problems(ds) == []
         np.testing.assert_array_equal(ds["work"].values, forced.work)
-        np.testing.assert_array_equal(ds["force_beta"].values, forced.force[:, 2])
+        np.testing.assert_array_equal(ds["force"].values, forced.force)
     assert len(tr.time) == 11
     assert not list(tmp_path.glob("*.tmp"))
 

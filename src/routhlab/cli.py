@@ -483,7 +483,7 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
             _fail(f"--at {at!r}: {exc}")
         eqs = [member]
     if as_json:
-        _emit({"model": m.name, "coordinates": list(m.coordinates), "equilibria": [e.to_dict() for e in eqs]})
+        _emit([e.to_dict() for e in eqs])       # DESIGN.md §6: the equilibria JSON is a list of objects
         return
     con = _console()
     if family is None:

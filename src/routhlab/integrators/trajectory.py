@@ -1,10 +1,10 @@
 """What a simulation returns: states, reconstructed ν, energy, momentum, the force and its work,
 status; run files (netCDF-4, CF-1.10) written chunk by chunk.
 
-A run file reads like a dataset written by hand: ``xr.open_dataset("run.nc")`` shows one
-variable per coordinate and rate (``r``, ``alpha``, ``alpha_dot``, …), ``nu``, ``nu_dot``,
-``energy``, ``momentum`` (and ``work``, ``force_<coordinate>`` when a force acts) along
-``time``, each with ``long_name`` and ``units``; the run's definition (model as data, method as
+A run file reads like a dataset written by hand: ``xr.open_dataset("run.nc")`` shows
+``x(time, coord)``, ``xdot(time, coord)`` (``coord`` holds the coordinate names, so
+``ds.x.sel(coord="alpha")``), ``nu``, ``nu_dot``, ``energy``, ``momentum`` (and ``work``,
+``force(time, coord)`` when a force acts), each with ``long_name`` and ``units``; the run's definition (model as data, method as
 the CLI spells it, dt, momentum, tolerances, version, command) as attributes. The integrator's
 own saved variables and the resume checkpoint are the groups ``integrator`` and ``checkpoint``.
 
@@ -149,31 +149,30 @@ class Trajectory:
         names = list(self.coordinates)
         nt = len(self.time)
         T = "time in the model's units (√(L³/μ) for lengths L and μ as given; τ = ω̄t for a scaled model)"
-        coords = {"time": ("time", self.time, cf("time", "1", "time", axis="T", comment=T))}
-        data = {}
-        for i, c in enumerate(names):
-            unit = "1" if c == "r" else "rad"
-            what = "distance of the centre of mass from the attracting centre" if c == "r" else f"angle {c}"
-            data[c] = ("time", self.x[:, i], cf(what, unit, comment="in the model's length unit" if c == "r" else
-                                                "orbit-frame angle of the model's chart"))
-            data[f"{c}_dot"] = ("time", self.xdot[:, i], cf(f"rate of {c} (d{c}/dt)", unit,
-                                                            comment="per unit of time"))
-        data["nu"] = ("time", self.nu, cf("true anomaly ν of the centre of mass (cyclic)", "rad"))
-        data["nu_dot"] = ("time", self.nu_dot, cf("orbital rate dν/dt", "rad", comment="per unit of time"))
-        data["energy"] = ("time", self.energy, cf("total energy T + V", "1", comment="in the model's units"))
-        data["momentum"] = ("time", self.momentum,
-                            cf("angular momentum p about the centre, recomputed from the saved state", "1",
-                               comment="in the model's units; exact for the reduced schemes"))
+        per = ", ".join(f"{c}: {'the model length unit' if c == 'r' else 'rad'}" for c in names)
+        coords = {"time": ("time", self.time, cf("time", "1", "time", axis="T", comment=T)),
+                  "coord": ("coord", names, cf("reduced coordinate (r, attitude, shape…)"))}
+        data = {
+            "x": (("time", "coord"), self.x, cf("reduced coordinates x = (r, attitude, shape…)", "1",
+                                                comment=f"units by coordinate: {per}")),
+            "xdot": (("time", "coord"), self.xdot, cf("rates of the reduced coordinates dx/dt", "1",
+                                                      comment=f"units by coordinate: {per}, per unit of time")),
+            "nu": ("time", self.nu, cf("true anomaly ν of the base point (cyclic)", "rad")),
+            "nu_dot": ("time", self.nu_dot, cf("orbital rate dν/dt", "rad", comment="per unit of time")),
+            "energy": ("time", self.energy, cf("total energy T + V", "1", comment="in the model's units")),
+            "momentum": ("time", self.momentum,
+                         cf("angular momentum p about the centre, recomputed from the saved state", "1",
+                            comment="in the model's units; exact for the reduced schemes")),
+        }
         if self.attrs.get("force", "{}") not in ("{}", "", None):
             data["work"] = ("time", self.work if self.work is not None else np.zeros(nt),
                             cf("work done by the force, the discrete integral of Q·dx/dt", "1"))
-            F = self.force if self.force is not None else np.zeros((nt, len(names)))
-            for i, c in enumerate(names):
-                data[f"force_{c}"] = ("time", F[:, i], cf(f"generalised force on {c} at the saved rows", "1"))
+            data["force"] = (("time", "coord"), self.force if self.force is not None else np.zeros((nt, len(names))),
+                             cf("generalised force Q on the reduced coordinates at the saved rows", "1"))
         attrs = {"Conventions": CONVENTIONS, "title": f"routhlab run: {_model_name(self.attrs)} by {self.method}",
                  "source": f"routhlab {self.attrs.get('routhlab_version', '')}",
                  "references": "Sanyal, Bloch & McClamroch, Dynamical Systems 19(4), 2004",
-                 "routhlab_kind": "trajectory", "coordinates_order": " ".join(names),
+                 "routhlab_kind": "trajectory",
                  **{k: v for k, v in self.attrs.items() if k != "sha256"}}
         root = xr.Dataset(data, coords=coords, attrs=attrs)
         integ = {}
@@ -181,12 +180,12 @@ class Trajectory:
         for key, v in self.rows.items():
             if key in ("time", "x", "nu"):
                 continue
-            dim, labels = ("coordinate", names) if key == "y" else ("q_coordinate", qn)
+            dim = "coord" if key == "y" else "qcoord"
             what = {"y": "momenta conjugate to the reduced coordinates (the scheme's own variable)",
                     "q": "full configuration q = (r, ν, attitude, shape…)",
                     "pi": "momenta conjugate to q"}[key]
             integ[key] = (("time", dim), v, cf(what, "1"))
-        icoords = {"coordinate": ("coordinate", names), "q_coordinate": ("q_coordinate", qn)}
+        icoords = {"coord": ("coord", names), "qcoord": ("qcoord", qn)}
         groups = {}
         if integ:
             used = {d for v in integ.values() for d in v[0]}
@@ -195,7 +194,7 @@ class Trajectory:
                                               attrs={"long_name": "the integrator's own saved variables"})
         if self.checkpoint:
             ck = {}
-            sizes = {len(names): "coordinate", len(qn): "q_coordinate"}
+            sizes = {len(names): "coord", len(qn): "qcoord"}
             for key, v in self.checkpoint.items():
                 v = np.atleast_1d(np.asarray(v, dtype=float))
                 if v.size == 1:
@@ -278,10 +277,9 @@ def _read(path) -> Trajectory:
     integ = read(path, "integrator") if "integrator" in present else None
     ckds = read(path, "checkpoint") if "checkpoint" in present else None
     attrs = dict(ds.attrs)
-    names = attrs["coordinates_order"].split()
+    names = [str(c) for c in ds["coord"].values]
     nt = ds.sizes["time"]
-    x = np.stack([ds[c].values for c in names], axis=1) if nt else np.empty((0, len(names)))
-    xd = np.stack([ds[f"{c}_dot"].values for c in names], axis=1) if nt else np.empty((0, len(names)))
+    x, xd = ds["x"].values, ds["xdot"].values
     rows = {"time": ds["time"].values}
     if integ is not None and "y" in integ:
         rows.update(x=x, y=integ["y"].values, nu=ds["nu"].values)
@@ -289,8 +287,7 @@ def _read(path) -> Trajectory:
         rows.update(q=integ["q"].values, pi=integ["pi"].values)
     ck = {k: np.atleast_1d(ckds[k].values) for k in ckds.data_vars} if ckds is not None else {}
     work = ds["work"].values if "work" in ds else np.zeros(nt)
-    force = np.stack([ds[f"force_{c}"].values for c in names], axis=1) if "work" in ds and nt else \
-        np.zeros((nt, len(names)))
+    force = ds["force"].values if "force" in ds else np.zeros((nt, len(names)))
     return Trajectory(ds["time"].values, x, xd, ds["nu"].values, ds["nu_dot"].values, ds["energy"].values,
                       ds["momentum"].values, attrs["status"], attrs["message"], attrs["method"], float(attrs["dt"]),
                       tuple(names), attrs, ck, rows, work, force)
