@@ -537,7 +537,7 @@ def _zarr_finish(out: Path, definition: dict, info: dict):
             raise SweepError(f"sweep: {int((done == 0).sum())} grid points of {out} were not computed; run again "
                              "with --resume")
         g.attrs.update({**info, "status": "complete"})
-        ds = xr.open_zarr(str(out), consolidated=False).load()
+        ds = xr.open_dataset(str(out), engine="zarr", consolidated=False).load()
         g.attrs.update({"sha256": checksum(ds)})
         zarr.consolidate_metadata(str(out))
     return load_atlas(out)
@@ -583,7 +583,7 @@ def load_atlas(path: str | Path):
     if path.is_dir():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            ds = xr.open_zarr(str(path)).load()
+            ds = xr.open_dataset(str(path), engine="zarr").load()     # no dask needed
         verify(ds, path)
     else:
         from ..ncfile import read
