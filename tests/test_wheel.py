@@ -27,17 +27,18 @@ def test_wheel_installs_and_runs_in_a_fresh_venv(tmp_path):
         assert f in names, f
     assert any(n.endswith("entry_points.txt") for n in names) and any("LICENSE" in n for n in names)
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=300)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}   # nothing of the checkout
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=300, env=env)
     py = venv / "bin" / "python"
     inst = subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps", "-q", str(whl)],
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, env=env)
     assert inst.returncode == 0, inst.stderr[-3000:]
+    assert (venv / "bin" / "routhlab").is_file(), inst.stdout + inst.stderr
     site = subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                          capture_output=True, text=True, check=True).stdout.strip()
+                          capture_output=True, text=True, check=True, env=env).stdout.strip()
     # the dependencies: this environment's site-packages, after the venv's own (its routhlab is the wheel's;
     # a path file's directory gets no .pth processing, so this checkout's editable hook does not run there)
     Path(site, "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
     run = lambda *a, **kw: subprocess.run([*a], capture_output=True, text=True, cwd=tmp_path, env=env,  # noqa: E731
                                           timeout=kw.get("timeout", 600))
     res = run(str(venv / "bin" / "routhlab"), "--version")
