@@ -299,3 +299,59 @@ def test_a_script_without_main_guard_fails_at_once_saying_what_to_add(tmp_path):
     last = res.stderr.strip().splitlines()
     assert any("SweepError" in ln for ln in last[-6:]), res.stderr[-2000:]
     assert 'if __name__ == "__main__":' in res.stderr and "scheduler='serial'" in res.stderr
+
+
+def test_an_unfinished_or_damaged_zarr_atlas_is_refused_and_resume_repairs_it(serial, tmp_path):
+    """Found by review: an interrupted Zarr atlas loaded as if complete (−1 and NaN at the pending points),
+    and a chunk whose CRC-32C failed broke the atlas for good (resume read only point_done)."""
+    import zarr
+    from routhlab.integrity import CorruptFileError
+    m = rl.models.hinged_pair(**MODEL)
+    out = tmp_path / "a.zarr"
+    sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0)
+    g = zarr.open_group(str(out), mode="a")
+    g.attrs["status"] = "running"                       # as while the sweep runs, two blocks pending
+    pd = g["point_done"][...]
+    pd[0, :2] = 0
+    g["point_done"][...] = pd
+    with pytest.raises(SweepError, match=r"did not finish \(10 of 12 grid points computed\).*--resume"):
+        load_atlas(out)
+    part = load_atlas(out, partial=True)
+    assert int(part["point_done"].sum()) == 10
+    again = sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0, resume=True)
+    assert again.attrs["chunks_run"] == 2
+    same(serial, again)
+    # a damaged chunk of one array: refused as damaged; --resume recomputes its block
+    chunk = sorted(p for p in (out / "orbital_rate" / "c").rglob("*") if p.is_file())[0]
+    b = bytearray(chunk.read_bytes())
+    b[len(b) // 2] ^= 0xFF
+    chunk.write_bytes(bytes(b))
+    with pytest.raises(CorruptFileError, match="damaged"):
+        load_atlas(out)
+    fixed = sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0, resume=True)
+    assert fixed.attrs["chunks_run"] == 1
+    same(serial, fixed)
+    # a Zarr store that is not a routhlab atlas is never deleted
+    other = tmp_path / "mine.zarr"
+    zarr.open_group(str(other), mode="w").attrs["x"] = 1
+    with pytest.raises(SweepError, match="not a routhlab atlas store"):
+        sweep(m, GRID, "equilibria", other, scheduler="serial", radius=1.0)
+    assert other.is_dir()
+
+
+def test_a_guarded_sweep_in_a_spawned_worker_is_not_refused(tmp_path):
+    """Found by review: every spawned child has __main__ named __mp_main__, so a correctly guarded script
+    calling sweep() inside a multiprocessing (spawn) worker was refused by the unguarded-script check."""
+    script = tmp_path / "g.py"
+    script.write_text("import multiprocessing as mp\n"
+                      "def work(out):\n"
+                      "    import routhlab as rl\n"
+                      "    from routhlab.analysis import sweep\n"
+                      "    ds = sweep(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), ['hinge_mass=0.05,0.1'], "
+                      "'equilibria', out, scheduler='serial', radius=1.0)\n"
+                      "    return int(ds.sizes['hinge_mass'])\n"
+                      "if __name__ == '__main__':\n"
+                      "    with mp.get_context('spawn').Pool(1) as pool:\n"
+                      f"        print('points', pool.apply(work, ({str(tmp_path / 'a.nc')!r},)))\n")
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert res.returncode == 0 and "points 2" in res.stdout, res.stderr[-2000:]

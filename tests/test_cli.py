@@ -199,6 +199,12 @@ def test_every_command_answers_json_in_one_envelope(tmp_path, monkeypatch):
     assert res.exit_code == 2
     doc = json.loads(res.stdout)
     assert doc["result"] is None and "exactly one of --radius" in doc["error"] and doc["command"] == "equilibria"
+    # a usage error (a missing option) under --json: an envelope too (found by review)
+    res = subprocess.run([sys.executable, "-m", "routhlab.cli", "simulate", "hinged-pair", "--json"],
+                         capture_output=True, text=True, timeout=300)
+    doc = json.loads(res.stdout)
+    assert res.returncode == 2 and doc["result"] is None and "Missing option '--x0'" in doc["error"]
+    assert doc["command"] == "simulate"
     # complex numbers as [re, im]
     from routhlab.cli import jsonable
     assert jsonable({"s": 1 + 2j, "v": np.array([np.nan, -np.inf])}) == {"s": [1.0, 2.0], "v": ["nan", "-inf"]}

@@ -302,6 +302,8 @@ def test_disk_full_stops_the_run_keeps_everything_and_resumes(tmp_path, monkeypa
     tr = simulate(PAPER, X0, XD0, out=g, **kw)
     assert tr.status == "write failed" and "nothing was written" in tr.message and not g.exists()
     assert len(tr.time) > 1
+    tr = simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=0.2, dt=0.01, method="reference", out=g)   # the same for reference
+    assert tr.status == "write failed" and "nothing was written" in tr.message and len(tr.time) == 21
 
 
 def test_reference_runs_are_checked_and_keep_their_rows(monkeypatch):
@@ -314,6 +316,14 @@ def test_reference_runs_are_checked_and_keep_their_rows(monkeypatch):
     assert tr.status == "collision" and "particle reached 0.001 of the centre" in tr.message
     # radial infall from rest in the rotating sense: r(t) of the Kepler fall from r = 1 with ṙ = −0.1
     assert 1000 < len(tr.time) < 1100 and np.all(tr.x[:, 0] > 0) and np.all(np.isfinite(tr.energy))
+    # a singular start (the massless taut pair): "singular metric" at once — DOP853 took a NaN first step and
+    # never stopped (found by review: > 170 s)
+    import time
+    t0 = time.perf_counter()
+    tr = simulate(rl.models.hinged_pair(length=0.005), [1, 0, np.pi], [0, 0, 0.05], nu_dot0=1.0, t_end=0.5, dt=0.01,
+                  method="reference")
+    assert tr.status == "singular metric" and "at the start" in tr.message and len(tr.time) == 1
+    assert time.perf_counter() - t0 < 60
     monkeypatch.setattr(ref, "EVALS_BASE", 300)
     monkeypatch.setattr(ref, "EVALS_PER_STEP", 1)
     tr = simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=20.0, dt=0.01, method="reference")

@@ -106,6 +106,13 @@ def test_report_reads_like_a_report(report):
     assert ".." not in body.replace("...", "")                                     # was "here.."
     assert md.index("## Provenance") < md.index("## Relative equilibria")
     assert re.search(r"\| git commit \| [0-9a-f]{12}|\| git commit \| unknown", md)
+    table = []                                               # every table: the same number of cells per row
+    for ln in body.splitlines() + [""]:
+        if ln.startswith("|"):
+            table.append(len(ln.strip().strip("|").split("|")))
+        elif table:
+            assert len(set(table)) == 1, (table, ln)         # "max |M − (49)|" split a row (found by review)
+            table = []
     for e in res["errata"]:                                  # each erratum: its evidence as a table
         assert f"### {e['where']}" in md
     imgs = re.findall(r"!\[([^\]]+)\]\(data/([^)]+)\)", md)

@@ -1187,7 +1187,22 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
 
 
 def main() -> None:
-    app()
+    if "--json" not in sys.argv[1:]:
+        app()
+        return
+    try:        # typer ≥ 0.17 vendors click
+        from typer._click import exceptions as cx
+    except ImportError:         # pragma: no cover - older typer on PyPI's click
+        from click import exceptions as cx
+    try:        # --json: a usage error (a missing option) is an envelope on stdout too
+        rc = app(standalone_mode=False)     # a command's typer.Exit(code) comes back as its code
+    except cx.UsageError as exc:
+        words = [w for w in sys.argv[1:] if not w.startswith("-")]
+        _JSON["command"] = " ".join(words[:2]) if words[:1] == ["control"] else (words[0] if words else "")
+        exc.show()
+        _emit(None, error=exc.format_message())
+        raise SystemExit(exc.exit_code) from None
+    raise SystemExit(rc if isinstance(rc, int) else 0)
 
 
 if __name__ == "__main__":

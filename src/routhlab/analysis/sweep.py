@@ -303,11 +303,18 @@ GUARD = ("Dask's local worker processes start by importing your script again (th
 
 
 def _spawned_reimport() -> bool:
-    """Whether this is a worker process importing the user's script again (multiprocessing spawn)."""
+    """Whether this is a worker process importing the user's script again (multiprocessing spawn):
+    the top level of ``__mp_main__`` is running (a guarded script's sweep() in a worker is fine)."""
     import multiprocessing
     import sys
-    main = sys.modules.get("__main__")
-    return multiprocessing.parent_process() is not None and getattr(main, "__name__", "") == "__mp_main__"
+    if multiprocessing.parent_process() is None:
+        return False
+    f = sys._getframe(1)
+    while f is not None:
+        if f.f_code.co_name == "<module>" and f.f_globals.get("__name__") == "__mp_main__":
+            return True
+        f = f.f_back
+    return False
 
 
 def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atlas.nc", *,
@@ -474,12 +481,36 @@ def _zarr_prepare(out: Path, definition: dict, regions, resume: bool) -> list[in
     names = [n for n, _ in definition["params"]]
     if out.exists():
         try:
-            old = json.loads(dict(zarr.open_group(str(out), mode="r").attrs).get("sweep", "{}"))
-        except Exception:
-            raise SweepError(f"--out {out}: exists and is not a routhlab atlas store; give a new --out") from None
+            attrs = dict(zarr.open_group(str(out), mode="r").attrs)
+            old = json.loads(attrs["sweep"])
+        except Exception:       # not a routhlab atlas: never deleted
+            raise SweepError(f"--out {out}: exists and is not a routhlab atlas store; give a new --out (or remove "
+                             "it yourself)") from None
         if old.get("id") == definition["id"] and resume:
-            done = zarr.open_group(str(out), mode="r")["point_done"][...]
-            return [k for k, r in enumerate(regions) if not done[tuple(slice(a, b) for a, b in r)].all()]
+            g = zarr.open_group(str(out), mode="r")
+            if "point_done" not in g:       # killed while the store was being created
+                shutil.rmtree(out)
+                return _zarr_prepare(out, definition, regions, False)
+            done = g["point_done"][...]
+            data = [g[nm] for nm in g.array_keys()           # the arrays along the swept parameters
+                    if tuple(getattr(g[nm].metadata, "dimension_names", None) or ())[:len(names)] == tuple(names)]
+            todo = []
+            for k, r in enumerate(regions):
+                sel = tuple(slice(a, b) for a, b in r)
+                if not done[sel].all():
+                    todo.append(k)
+                    continue
+                try:            # a done region whose chunks do not read back (CRC-32C) is computed again
+                    for arr in data:
+                        arr[sel]
+                except Exception:
+                    todo.append(k)
+            if todo:            # running again: not complete, and its checksum no longer holds
+                ga = zarr.open_group(str(out), mode="a")
+                ga.attrs["status"] = "running"
+                if "sha256" in ga.attrs:
+                    del ga.attrs["sha256"]
+            return todo
         if resume:
             raise SweepError(f"--resume: {out} holds a different sweep (id {old.get('id')}, this one "
                              f"{definition['id']}); use a new --out or drop --resume to start over")
@@ -537,7 +568,11 @@ def _zarr_finish(out: Path, definition: dict, info: dict):
             raise SweepError(f"sweep: {int((done == 0).sum())} grid points of {out} were not computed; run again "
                              "with --resume")
         g.attrs.update({**info, "status": "complete"})
-        ds = xr.open_dataset(str(out), engine="zarr", consolidated=False).load()
+        try:
+            ds = xr.open_dataset(str(out), engine="zarr", consolidated=False).load()
+        except Exception as exc:
+            raise SweepError(f"sweep: {out} cannot be read back ({type(exc).__name__}: {exc}); run again with "
+                             "--resume (damaged blocks are recomputed)") from None
         g.attrs.update({"sha256": checksum(ds)})
         zarr.consolidate_metadata(str(out))
     return load_atlas(out)
@@ -573,9 +608,10 @@ def merge(root: Path, definition: dict, total: int):
     return ds.sortby("point")
 
 
-def load_atlas(path: str | Path):
+def load_atlas(path: str | Path, partial: bool = False):
     """An atlas (``.nc`` or ``.zarr``), loaded and its checksum verified; atlases of routhlab 0.1
-    (along ``point``) come back gridded."""
+    (along ``point``) come back gridded. A Zarr store whose sweep did not finish is refused unless
+    ``partial`` (then ``point_done`` says which points are computed)."""
     import warnings
 
     import xarray as xr
@@ -583,8 +619,18 @@ def load_atlas(path: str | Path):
     if path.is_dir():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            ds = xr.open_dataset(str(path), engine="zarr").load()     # no dask needed
-        verify(ds, path)
+            try:
+                ds = xr.open_dataset(str(path), engine="zarr").load()     # no dask needed
+            except Exception as exc:    # a chunk whose CRC-32C fails, a damaged or missing array
+                raise CorruptFileError(f"{path}: cannot be read ({type(exc).__name__}: {exc}); the store is damaged "
+                                       "— run the sweep again with --resume (damaged blocks are recomputed)") from None
+        if not partial and (ds.attrs.get("status") != "complete" or not bool(ds["point_done"].all())):
+            n_done = int(ds["point_done"].sum()) if "point_done" in ds else 0
+            raise SweepError(f"{path}: the sweep did not finish ({n_done} of {ds['point_done'].size if 'point_done' in ds else '?'} "
+                             "grid points computed); run it again with --resume, or load_atlas(path, partial=True) "
+                             "for the points done (pending points hold NaN / −1, see point_done)")
+        if ds.attrs.get("status") == "complete":    # a partial store has no checksum yet (set when it completes)
+            verify(ds, path)
     else:
         from ..ncfile import read
         ds = read(path)

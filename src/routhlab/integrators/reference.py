@@ -45,12 +45,17 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
     budget = EVALS_BASE + EVALS_PER_STEP * max(int(nsteps), 1)
     seen = {"evals": 0, "singular": None, "over": False}
 
+    class _Stop(Exception):
+        pass
+
     def rhs(t, z):
         # a failure is a NaN derivative, not an exception: DOP853 rejects the step, shrinks it to nothing
         # and stops, returning every saved row it had reached
         seen["evals"] += 1
         if seen["evals"] > budget:
             seen["over"] = True
+            if seen["evals"] > budget + 10_000:     # DOP853 did not stop on NaN derivatives: stop it
+                raise _Stop
             return np.full_like(z, np.nan)
         q, qd = z[: n + 1], z[n + 1: 2 * n + 2]
         x = np.ascontiguousarray(np.delete(q, 1))
@@ -89,10 +94,22 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
         close.terminal = True
         close.direction = -1
         events = [close]
-    sol = solve_ivp(rhs, (0.0, times[-1]), z0, method="DOP853", t_eval=times, rtol=rtol, atol=atol * scale,
-                    events=events)
-    Z = sol.y.T
-    if sol.status == 1 and events is not None and len(sol.t_events[0]):
+    if not np.all(np.isfinite(rhs(0.0, z0))):
+        # a singular start: DOP853 would choose a NaN first step and never stop (measured: > 170 s)
+        Z = z0[None, :]
+        sol = None
+    else:
+        try:
+            sol = solve_ivp(rhs, (0.0, times[-1]), z0, method="DOP853", t_eval=times, rtol=rtol,
+                            atol=atol * scale, events=events)
+            Z = sol.y.T
+        except _Stop:
+            sol, Z = None, z0[None, :]
+    if sol is None:
+        status, msg = ("singular metric", "singular inertia matrix at the start of the reference path") \
+            if not seen["over"] else ("reference failed", f"more than {budget} evaluations of the equations; "
+                                      "DOP853 made no progress — use a variational method")
+    elif sol.status == 1 and events is not None and len(sol.t_events[0]):
         tc = float(sol.t_events[0][0])
         xc = np.ascontiguousarray(np.delete(sol.y_events[0][0][: n + 1], 1))
         k.radii2(xc, P, r2)

@@ -209,7 +209,12 @@ def _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, for
                                    check=lambda piece: _check_rows(mech, meta, piece),
                                    collision_radius=meta["definition"]["collision_radius"])
         if out is not None:
-            traj.to_netcdf(out)
+            try:
+                traj.to_netcdf(out)
+            except OSError as exc:      # disk full: the run is in memory, nothing on disk
+                import dataclasses
+                traj = dataclasses.replace(traj, status="write failed", message=(
+                    f"{STATUS[6]}: {_write_failure(out, exc, saved=False)}"))
         return traj
     if m.kind == "reduced":
         state = {"x": x0.copy(), "y": y0, "nu": np.array([float(nu0)]), "work": m.initial_work(xd0),

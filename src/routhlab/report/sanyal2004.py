@@ -686,10 +686,10 @@ def _kv_table(d, what: str = "quantity") -> list[str]:
         return [f"| {what} | value |", "|---|---|", f"| {what} | {_fmt(d)} |"]
     rows, extra = [f"| {what} | value |", "|---|---|"], []
     for k, v in d.items():
-        name = str(k).replace("_", " ")
+        name = _fmt(str(k)).replace("_", " ")         # "max |M − (49)|": a bar is not a cell border
         if isinstance(v, list) and v and all(isinstance(r, dict) for r in v):
             keys = list(dict.fromkeys(k2 for r in v for k2 in r))
-            extra += ["", f"| {' | '.join(x.replace('_', ' ') for x in keys)} |", "|" + "---|" * len(keys)]
+            extra += ["", f"| {' | '.join(_fmt(x).replace('_', ' ') for x in keys)} |", "|" + "---|" * len(keys)]
             extra += [f"| {' | '.join(_fmt(r.get(x, '')) for x in keys)} |" for r in v]
             continue
         if "spectrum" in str(k) and isinstance(v, list) and all(isinstance(x, (list, tuple)) and len(x) == 2 for x in v):
@@ -850,6 +850,8 @@ def _render(res) -> tuple[str, str]:
             body.append(f"<li>{_inline(ln[2:])}</li>")
         elif ln:
             body.append(f"<p>{_inline(ln)}</p>")
+        else:
+            body.append("")             # a blank line ends a table: two tables in a row stay two
     page, in_table = [], False
     for b in body:
         if b.startswith("<tr>") and not in_table:
