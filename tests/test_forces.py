@@ -197,10 +197,11 @@ def test_force_arguments_are_checked():
                           force=[held, forces.piecewise([0.0, 1.0, 2.0], np.zeros((3, 3)))])
 
 
+@pytest.mark.parametrize("variant", ["", "_forced"])
 @pytest.mark.parametrize("method", ["midpoint", "trapezoid", "discrete_routh"])
-def test_each_scheme_page_supplies_the_exact_jacobian_of_its_residual(method):
-    """A scheme page's Newton matrix (the full-Newton pages, with a feedback force so that ∂Q/∂x
-    and ∂Q/∂v enter) equals the central finite difference of its own residual."""
+def test_each_scheme_page_supplies_the_exact_jacobian_of_its_residual(method, variant):
+    """A scheme page's Newton matrix (the full-Newton pages; the forced kernels with a feedback force,
+    so that ∂Q/∂x and ∂Q/∂v enter) equals the central finite difference of its own residual."""
     mech = rl.mechanics(HINGE)
     k = mech.kernels
     x, xd = np.array([1.0, 0.2, np.pi - 0.3]), np.array([0.01, 0.3, -0.2])
@@ -208,7 +209,8 @@ def test_each_scheme_page_supplies_the_exact_jacobian_of_its_residual(method):
     y = mech.reduce(p).canonical_momentum(x, xd)
     f = forces.feedback(np.diag([0.0, 1e-6, 2e-6]), [0.0, 0.0, np.pi], damping=[0.0, 1e-7, 1e-7])
     frc = f.data(1)
-    prepare, residual, correct = (getattr(k, f"{method}_{part}") for part in ("prepare", "residual", "correct"))
+    prepare, residual, correct = (getattr(k, f"{method}{variant}_{part}") for part in ("prepare", "residual",
+                                                                                       "correct"))
     co, ws, dt, t = get_method(method).coefficients, k.workspace(1), 0.04, 0.3
     v = xd + 0.01
 
@@ -222,6 +224,46 @@ def test_each_scheme_page_supplies_the_exact_jacobian_of_its_residual(method):
     G(v)
     correct(co, x, y, t, mech.P, p, dt, v.copy(), frc, 0, ws)
     assert np.abs(ws.mat[0] - fd).max() <= 1e-9 * np.abs(fd).max()     # measured 3.3e-11 … 3.8e-11
+
+
+def test_gauss_full_newton_matrix_is_the_jacobian_of_the_stage_system():
+    """The collocation page's second try (full Newton on the sN×sN stage system, kernels/gauss.py
+    gauss_jacobian) uses the exact Jacobian of its residual: against central finite differences,
+    at distinct stage velocities (so the per-stage terms differ), unforced and forced (a feedback
+    force large enough that ∂Q/∂x, ∂Q/∂v show: the two matrices differ by 1e4× the tolerance)."""
+    from routhlab.integrators.kernels.workspace import FULL
+    mech = rl.mechanics(HINGE)
+    k = mech.kernels
+    x, xd = np.array([1.0, 0.2, np.pi - 0.3]), np.array([0.01, 0.3, -0.2])
+    p = mech.momentum(np.insert(x, 1, 0), np.insert(xd, 1, 1.0))
+    y = mech.reduce(p).canonical_momentum(x, xd)
+    frc = forces.feedback(np.diag([0.0, 1e-3, 2e-3]), [0.0, 0.0, np.pi], damping=[0.0, 1e-3, 2e-3]).data(1)
+    co, s = get_method("gauss8").coefficients, 4
+    ws, dt, t, n = k.workspace(s), 0.3, 0.3, 3 * s
+    v = np.concatenate([xd + 0.05 * np.array([1.0, -2.0, 0.5]) * i for i in range(s)])
+    out = {}
+    for variant in ("", "_forced"):
+        prepare, residual, correct = (getattr(k, f"gauss{variant}_{part}") for part in ("prepare", "residual",
+                                                                                         "correct"))
+
+        def G(v):
+            w = v.copy()
+            ws.scal[FULL] = 0.0
+            prepare(co, x, y, t, mech.P, p, dt, w, frc, 0, ws)
+            residual(co, x, y, t, mech.P, p, dt, w, frc, 0, ws)
+            return ws.big[0][:n].copy()
+        eps = 1e-7
+        fd = np.column_stack([(G(v + eps * e) - G(v - eps * e)) / (2 * eps) for e in np.eye(n)])
+        G(v)
+        ws.scal[FULL] = 1.0
+        assert correct(co, x, y, t, mech.P, p, dt, v.copy(), frc, 0, ws)
+        J = ws.jac[0].copy()
+        # measured 8.5e-10 (the rounding of the difference quotient, ~1e-16/eps)
+        assert np.abs(J - fd).max() <= 1e-8 * np.abs(fd).max(), variant
+        # the simplified matrix (one stage's block on the diagonal) is not this Jacobian: measured 1.7e-2
+        assert np.abs(np.kron(np.eye(s), J[:3, :3]) - J).max() > 1e-3 * np.abs(fd).max()
+        out[variant] = (J, np.abs(fd).max())
+    assert np.abs(out["_forced"][0] - out[""][0]).max() > 1e-4 * out[""][1]
 
 
 @pytest.mark.parametrize("method", ["gauss8", "trapezoid"])

@@ -150,3 +150,51 @@ def test_singular_pencil_at_folded_links_splits_off_the_undetermined_motion():
     np.testing.assert_allclose(imag, [e.orbital_rate] * 2, rtol=1e-9)
     (x1,) = eqs.by_family("x1")
     assert np.count_nonzero(x1.spectrum == 0) == 2      # the defective double zero, not ±1.9e-7
+
+
+def _kepler_truth(model, x0, xd0, nd, times):
+    """The physical bent pair of §7 (massless links and hinge, slack): its two tip masses are free
+    Kepler particles. Their inertial positions at ``times`` (DOP853, rtol 2.3e-14: scipy's floor) and
+    a function giving the same positions from a trajectory's (x, ν)."""
+    import sympy as sp
+    from scipy.integrate import solve_ivp
+    sym = rl.mechanics(model).symbolic
+    Y = sp.Matrix([c for pos in sym.positions for c in pos])
+    f = sp.lambdify(list(sym.x) + list(sym.slot_symbols), [Y, Y.jacobian(sp.Matrix(sym.x))], modules="numpy")
+    P = list(model.parameter_vector())
+    mu = float(P[0])
+
+    def inertial(x, nu):
+        y = np.asarray(f(*x, *P)[0], float).ravel()
+        c, s = np.cos(nu), np.sin(nu)
+        return np.array([c * y[0] - s * y[1], s * y[0] + c * y[1], c * y[2] - s * y[3], s * y[2] + c * y[3]])
+    y, dy = f(*x0, *P)
+    y = np.asarray(y, float).ravel()
+    v = np.asarray(dy, float) @ np.asarray(xd0, float) + nd * np.array([-y[1], y[0], -y[3], y[2]])
+
+    def rhs(t, s):
+        r1, r2 = s[0:2], s[2:4]
+        return np.concatenate([s[4:], -mu * r1 / np.linalg.norm(r1) ** 3, -mu * r2 / np.linalg.norm(r2) ** 3])
+    sol = solve_ivp(rhs, (0.0, times[-1]), np.concatenate([y, v]), method="DOP853", rtol=2.3e-14, atol=1e-16,
+                    t_eval=times)
+    return sol.y[:4].T, inertial
+
+
+def test_gauss_methods_cross_the_near_collinear_stretch_of_section7_x3():
+    """§7 case x₃ on the physical pair (sin(α+β) = 0.005, cond h ≈ 1.6e5): the simplified Newton of
+    the collocation pages stopped contracting there (h changes across the stages by more than its
+    smallest eigenvalue) and every Gauss method stopped at t ≈ 0.4–0.8 with "singular metric"; the
+    full-Newton second try (kernels/driver.py) carries them to T = 1 at their own accuracy against
+    the two Kepler particles (measured 8.1e-13 gauss4, 7.5e-14 gauss8, 9.5e-14 gauss12; the
+    reference path 2.0e-14, midpoint 8.0e-8)."""
+    from routhlab.paper import SECTION7_CASES
+    x0, xd0, nd = SECTION7_CASES["x3"]
+    model = rl.models.hinged_pair(length=0.005)
+    truth = None
+    for method, tol in (("gauss4", 3e-12), ("gauss8", 4e-13), ("gauss12", 4e-13)):
+        tr = rl.simulate(model, x0, xd0, nu_dot0=nd, t_end=1.0, dt=1 / 128, method=method)
+        assert tr.status == "ok" and tr.time[-1] == 1.0, (method, tr.message)
+        if truth is None:
+            truth, inertial = _kepler_truth(model, x0, xd0, nd, tr.time)
+        err = max(np.abs(inertial(x, nu) - z).max() for x, nu, z in zip(tr.x, tr.nu, truth))
+        assert err < tol, (method, err)

@@ -21,11 +21,13 @@ if TYPE_CHECKING:
     from ...mechanics.primitives import step_discrete_routh_s, N, midpoint_base_terms
     from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
-    from .workspace import DA_, DV_, FQ, G_, H_, JM, LUM, NUD0, PT, QV0, QVM, RR, SC_, XW, geometry
+    from .workspace import DA_, DV_, FQ, FULL, G_, H_, JM, LUM, NUD0, PT, QV0, QVM, RR, SC_, XW, geometry
 
 
 @njit(cache=True, nogil=True, inline='always')
 def discrete_routh_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
+    if ws.scal[FULL] != 0.0:     # its Newton is full already: no second try (kernels/driver.py)
+        return 1
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 0)
     xw = ws.vec[XW]
     periodic_reduce(x, xw)

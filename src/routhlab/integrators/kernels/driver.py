@@ -33,7 +33,7 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
     from .midpoint import midpoint_residual as SCHEME_residual
     from .forces import FORCED
     from .newton import converged
-    from .workspace import FRESH, workspace
+    from .workspace import FRESH, FULL, workspace
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -41,23 +41,41 @@ def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, ws):
     """Solve the scheme's discrete Euler–Lagrange equations for its unknowns v (updated in
     place; on entry the start). Returns (status, iterations, residual): status 0 converged,
     1 no convergence in maxit iterations (or a singular Newton matrix), 2 singular metric,
-    3 non-finite residual. On success ws holds the terms at the solution (for ``finish``)."""
-    ws.scal[FRESH] = 1.0
-    st = SCHEME_prepare(co, x, y, t, P, p, dt, v, frc, k, ws)
-    if st != 0:
-        return st, 0, np.inf
-    prev = np.inf
+    3 non-finite residual. On success ws holds the terms at the solution (for ``finish``).
+
+    A page whose iteration is not full Newton (the collocation pages' simplified Newton) gets a
+    second try when the first does not converge: ``prepare`` is called again with ws.scal[FULL]
+    set and, if it returns 0, the iteration restarts from the start with the page's full Newton
+    (iterations counted together). A page that has no second method returns non-zero there."""
+    total = 0
     res = np.inf
-    for it in range(maxit):
-        res = SCHEME_residual(co, x, y, t, P, p, dt, v, frc, k, ws)
-        if not np.isfinite(res):
-            return 3, it, res
-        if converged(res, prev, tol):
-            return 0, it, res
-        prev = res
-        if not SCHEME_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
-            return 1, it, res
-    return 1, maxit, res
+    fail = 1
+    for attempt in range(2):
+        ws.scal[FRESH] = 1.0
+        ws.scal[FULL] = float(attempt)
+        st = SCHEME_prepare(co, x, y, t, P, p, dt, v, frc, k, ws)
+        if st == 1 and attempt == 0:    # a singular simplified matrix: the second try
+            continue
+        if st != 0:
+            if attempt == 0:
+                return st, 0, np.inf
+            return fail, total, res     # no second method: the first try's outcome
+        prev = np.inf
+        fail = 1
+        for it in range(maxit):
+            res = SCHEME_residual(co, x, y, t, P, p, dt, v, frc, k, ws)
+            total += 1
+            if not np.isfinite(res):
+                fail = 3
+                break
+            if converged(res, prev, tol):
+                ws.scal[FULL] = 0.0
+                return 0, total - 1, res
+            prev = res
+            if not SCHEME_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
+                break
+    ws.scal[FULL] = 0.0
+    return fail, total, res
 
 
 @njit(cache=True, nogil=True, _nrt=False)

@@ -10,6 +10,10 @@ Q_i = Q(t_i, X_i, V_i) (discrete Lagrange–d'Alembert with the collocation weig
 Simplified Newton: one matrix per step, I⊗h + Δt A⊗(C − Cᵀ − ∂Q/∂v) − Δt² A²⊗(S + ∂Q/∂x) at
 the predicted mean stage point, block-diagonalised by the eigenvectors of A (Butcher 1976):
 ⌈s/2⌉ complex N×N blocks h + Δtλ(…) − Δt²λ²(…), inverted once per step in real arithmetic.
+Where that does not converge — near a singular chart h changes across the stages by more than its
+smallest eigenvalue (massless links nearly collinear: λ_min(h) ≈ 3e-10, Δt|∂h||ẋ| ≈ 4e-10) and
+the simplified iteration stops contracting — the step is solved again from its start by full
+Newton on the sN×sN stage system (the driver's second try; :func:`gauss_jacobian`).
 The start is the previous step's collocation polynomial extrapolated to the new nodes; x, y, ν
 are summed with Kahan compensation (their rounding carried in the work vector after the
 stages: ν grows without bound, 2π per orbit). Coefficients: ``co`` (base.Coefficients).
@@ -24,19 +28,27 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, schur_terms, skew_c
     from ...mechanics.primitives import SCALAR, N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
     from .forces import FORCED, force_at, member
-    from .newton import scaled_max
-    from .workspace import (AJV, BS0, BS1, D2V, FQ, FRESH, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX, RS_, RX_, SC_,
-                           SJ, VM, VN_, XW, geometry)
+    from .newton import newton_correction, scaled_max
+    from .workspace import (AJV, BS0, BS1, D2V, DV_, FQ, FRESH, FULL, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX,
+                           RS_, RX_, SC_, SJ, V0_, VM, VN_, XW, geometry)
 
 
 @njit(cache=True, nogil=True, inline='always')
 def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
-    """The simplified-Newton blocks at the predicted mean stage point; the metric test."""
+    """The simplified-Newton blocks at the predicted mean stage point; the metric test. On the
+    driver's second try (ws.scal[FULL]) the start is restored and the matrix is left to
+    :func:`gauss_correct` (full Newton)."""
     bw, lam = co.b, co.lam
     s = bw.shape[0]
     M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
-    xw, m, vm = ws.vec[XW], ws.vec[MP], ws.vec[VM]
+    xw, m, vm, v0 = ws.vec[XW], ws.vec[MP], ws.vec[VM], ws.big[V0_]
     periodic_reduce(x, xw)
+    if ws.scal[FULL] != 0.0:
+        for q in range(s * N):
+            v[q] = v0[q]
+        return 0
+    for q in range(s * N):
+        v0[q] = v[q]
     for a in range(N):
         sv = 0.0
         for i in range(s):
@@ -137,9 +149,65 @@ def gauss_residual(co, x, y, t, P, p, dt, v, frc, k, ws):
     return scaled_max(G, sc, s * N)
 
 
+@njit(cache=True, nogil=True, _nrt=False)
+def gauss_jacobian(co, x, t, P, p, dt, v, frc, k, ws):
+    """The full Newton matrix of the stage system at the current stage velocities, into ws.jac[0]:
+    J[i, l] = δ_il h_i + Δt a_il (C_i − C_lᵀ − ∂Q_l/∂v) − Δt² Σ_j a_ij a_jl (S_j + ∂Q_j/∂x), C_j =
+    ∂(h v + pA)/∂x and S_j = ∂R_x/∂x at stage j (R_x's v-derivative is Cᵀ). Assembled stage by
+    stage: each stage's terms enter its row block, its column block and every block through A²."""
+    a_, c_ = co.a, co.c
+    s = a_.shape[0]
+    J = ws.jac[0]
+    M, dM, dV, h, dh, A, dA, g = geometry(ws, 1)
+    xw, m, vj = ws.vec[XW], ws.vec[MP], ws.vec[VM]
+    C, S, Qx, Qv = ws.mat[KC], ws.mat[SJ], ws.mat[QX], ws.mat[QVM]
+    for q in range(s * N):
+        for r in range(s * N):
+            J[q, r] = 0.0
+    for j in range(s):
+        if FORCED:      # the stage point with the angles as stored, for the force (as gauss_forces)
+            for a in range(N):
+                acc = 0.0
+                for l in range(s):
+                    acc += a_[j, l] * v[l * N + a]
+                m[a] = x[a] + dt * acc
+            force_at(t + c_[j] * dt, m, 0.0, v, j * N, *member(frc, k, ws))
+        for a in range(N):
+            acc = 0.0
+            for l in range(s):
+                acc += a_[j, l] * v[l * N + a]
+            m[a] = xw[a] + dt * acc
+            vj[a] = v[j * N + a]
+        midpoint_base_terms(m, P, M, dM, dV)
+        schur_terms(M, dM, dV, p, h, dh, A, dA, g)
+        metric_d2(m, P, ws.d2M)
+        potential_d2(m, P, ws.mat[D2V])
+        rx_jacobian(M, dM, ws.d2M, ws.mat[D2V], p, vj, S, ws.vec[AJV])
+        for a in range(N):      # C[a, b] = ∂(h v + pA)_a/∂x_b
+            for b in range(N):
+                cab = p * dA[a, b]
+                for e in range(N):
+                    cab += dh[b, a, e] * vj[e]
+                C[a, b] = cab
+        for a in range(N):
+            for b in range(N):
+                J[j * N + a, j * N + b] += h[a, b]
+                sb = S[a, b] + Qx[a, b]
+                cv = C[b, a] + Qv[a, b]
+                for i in range(s):
+                    J[j * N + a, i * N + b] += dt * a_[j, i] * C[a, b]
+                    J[i * N + a, j * N + b] -= dt * a_[i, j] * cv
+                    for l in range(s):
+                        J[i * N + a, l * N + b] -= dt * dt * a_[i, j] * a_[j, l] * sb
+
+
 @njit(cache=True, nogil=True, inline='always')
 def gauss_correct(co, x, y, t, P, p, dt, v, frc, k, ws):
-    """δ = Σ_blocks w Re(T[:, k] ⊗ B_k⁻¹ Σ_i T⁻¹[k, i] F_i)."""
+    """δ = Σ_blocks w Re(T[:, k] ⊗ B_k⁻¹ Σ_i T⁻¹[k, i] F_i); on the second try (ws.scal[FULL])
+    δ = J⁻¹F with the full matrix at the current iterate."""
+    if ws.scal[FULL] != 0.0:
+        gauss_jacobian(co, x, t, P, p, dt, v, frc, k, ws)
+        return newton_correction(ws.jac[0], ws.big[G_], ws.big[DV_], ws.jac[1], ws.big[VN_], v, co.a.shape[0] * N)
     T, lam = co.t, co.lam
     s = T.shape[2]
     F = ws.big[G_]

@@ -20,12 +20,14 @@ if TYPE_CHECKING:
     from ...mechanics.primitives import step_midpoint_s, N, metric_d2, potential_d2
     from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
-    from .workspace import (AJV, D2V, DV_, FQ, G_, H_, JM, KC, LUM, MP, NUD0, PT, QV0, QVM, QX, RR, SC_, SJ, XW,
+    from .workspace import (AJV, D2V, DV_, FQ, FULL, G_, H_, JM, KC, LUM, MP, NUD0, PT, QV0, QVM, QX, RR, SC_, SJ, XW,
                            geometry)
 
 
 @njit(cache=True, nogil=True, inline='always')
 def midpoint_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
+    if ws.scal[FULL] != 0.0:     # its Newton is full already: no second try (kernels/driver.py)
+        return 1
     periodic_reduce(x, ws.vec[XW])
     return 0
 

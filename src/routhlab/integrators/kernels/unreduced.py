@@ -18,11 +18,13 @@ if TYPE_CHECKING:
     from ...mechanics.primitives import NQ, XQ, N, metric, metric_d1, metric_d2, potential_d1, potential_d2
     from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
-    from .workspace import D2V, DV_, DVP, FQ, G_, LQ, LQS, MP, QV0, QVM, QX, RR, SC_, SJ, WX, XR, XW
+    from .workspace import D2V, DV_, DVP, FQ, FULL, G_, LQ, LQS, MP, QV0, QVM, QX, RR, SC_, SJ, WX, XR, XW
 
 
 @njit(cache=True, nogil=True, inline='always')
 def unreduced_prepare(co, q, pi, t, P, p, dt, w, frc, k, ws):
+    if ws.scal[FULL] != 0.0:     # its Newton is full already: no second try (kernels/driver.py)
+        return 1
     xq = ws.vec[XR]
     for i in range(N):
         xq[i] = q[XQ[i]]          # the reduced part of q as stored (for the force)

@@ -13,18 +13,19 @@ if TYPE_CHECKING:
 # call: fifty small arrays cost a minute of compilation per model; a dozen, seconds)
 Workspace = namedtuple("Workspace", [
     "M", "dM", "dh", "pmat", "pvec",    # the geometry at two points (0: x₀, 1: the moving point)
-    "vec", "fvec", "scal", "mat", "matq", "big", "d2M", "stage", "sv", "blocks",
+    "vec", "fvec", "scal", "mat", "matq", "big", "d2M", "stage", "sv", "blocks", "jac",
 ])
 # rows of vec (length max(4N, NQ))
 XW, MP, PT, PT0, AJV, VM, GZ, LQ, LQS, XR, WX, RR = range(12)
 # rows of fvec (length N): the force's point, velocity, value, and the callable's output
 FX, FV, FQ, FT = range(4)
 # entries of scal
-NUD0, NUD1, QV0, FRESH = range(4)
+NUD0, NUD1, QV0, FRESH, FULL = range(5)
 # rows of mat (N×N)
 JM, LUM, D2V, SJ, KC, QX, QVM, BS0, BS1 = range(9)
-# rows of big (length max(sN, NQ)), stage (s×N), sv (s), pmat, pvec
-G_, SC_, DV_, VN_ = range(4)
+# rows of big (length max(sN, NQ)), stage (s×N), sv (s), pmat, pvec; jac (sN×sN: the full Newton
+# matrix of a collocation page and its factors)
+G_, SC_, DV_, VN_, V0_ = range(5)
 RX_, RS_ = range(2)
 NUDS, QVS = range(2)
 H_, DA_ = range(2)
@@ -38,11 +39,11 @@ def workspace(s):
     m = (s + 1) // 2
     ng = max(s * N, NQ)
     nv = max(4 * N, NQ)
-    scal = np.zeros(4)
+    scal = np.zeros(5)
     return Workspace(np.empty((2, NQ, NQ)), np.empty((2, N, NQ, NQ)), np.empty((2, N, N, N)), np.empty((2, 2, N, N)),
                      np.empty((2, 3, N)), np.zeros((12, nv)), np.zeros((4, N)), scal, np.zeros((9, N, N)), np.empty((2, NQ, NQ)),
-                     np.empty((4, ng)), np.empty((N, N, NQ, NQ)), np.zeros((2, s, N)), np.zeros((2, s)),
-                     np.empty((2, m, N, N)))
+                     np.empty((5, ng)), np.empty((N, N, NQ, NQ)), np.zeros((2, s, N)), np.zeros((2, s)),
+                     np.empty((2, m, N, N)), np.empty((2, s * N, s * N)))
 
 
 @njit(cache=True, nogil=True, inline='always')
