@@ -643,3 +643,18 @@ def test_progress_moves_at_least_every_percent_and_changes_nothing():
     ref = simulate(m, x0, xd0, **kw)
     np.testing.assert_array_equal(tr.x, ref.x)
     np.testing.assert_array_equal(tr.xdot, ref.xdot)
+
+
+def test_a_nan_residual_is_never_taken_for_convergence():
+    """The residual measure keeps a NaN wherever it is (``max`` drops one that is not first): a
+    diverged Newton iterate of gauss16 at 4 steps per orbit on the hinge-mass pair measured 0, was
+    taken as converged, and the run went on from x ≈ 1e116 until the energy check saw "nan"."""
+    k = rl.mechanics(HINGE).kernels
+    for G in ([1.0, np.nan, 2.0], [np.nan, 1.0, 2.0], [1.0, 2.0, np.nan]):
+        assert np.isnan(k.scaled_max(np.array(G), np.ones(3), 3))
+    assert k.scaled_max(np.array([1.0, -4.0, 2.0]), np.array([1.0, 2.0, 4.0]), 3) == 2.0
+    T_orbit = 2 * np.pi
+    tr = simulate(HINGE, [1.0, 0.0, np.pi], [0.0, 0.01, -0.01], nu_dot0=1.0000375, t_end=10 * T_orbit,
+                  dt=T_orbit / 4, method="gauss16")
+    assert tr.status in ("newton failed", "non-finite state"), (tr.status, tr.message)
+    assert "nan" not in tr.message and np.all(np.abs(tr.x[:, 0] - 1.0) < 0.01)

@@ -263,7 +263,9 @@ def _emit(S, slot_symbols, lang) -> str:
                     assign(name, e, level=3)
                 L.append(f"{ind * 2}res = max(" + ", ".join(f"abs(G_{i}) / max(sc_{i}, 1e-300)" for i in range(n))
                          + (", 0.0)" if n == 1 else ")"))
-                L.append(f"{ind * 2}if not np.isfinite(res):")
+                # max drops a NaN that is not first: the sum of the G_i keeps it (a diverged iterate is
+                # non-finite, never "converged" at 0; kernels/newton.py scaled_max)
+                L.append(f"{ind * 2}if not np.isfinite(res + 0.0 * (" + " + ".join(f"G_{i}" for i in range(n)) + ")):")
                 L.append(f"{ind * 3}return 3, it, res")
                 L.append(f"{ind * 2}if converged(res, prev, tol):")
                 L.append(f"{ind * 3}conv = True")
@@ -282,7 +284,7 @@ def _emit(S, slot_symbols, lang) -> str:
                 L.append(f"{ind * 2}}}")
                 L.append(f"{ind * 2}res = 0.0;")
                 L += [f"{ind * 2}res = fmax(res, fabs(G_{i}) / fmax(sc_{i}, 1e-300));" for i in range(n)]
-                L.append(f"{ind * 2}if (!isfinite(res)) return 3;")
+                L.append(f"{ind * 2}if (!isfinite(res + 0.0 * (" + " + ".join(f"G_{i}" for i in range(n)) + "))) return 3;")
                 L.append(f"{ind * 2}if (res <= 0.25 * tol || (res <= 1e3 * tol && res >= 0.9 * prev) "
                          "|| (res <= tol && res <= 1e-4 * prev)) { converged = 1; break; }")
                 L.append(f"{ind * 2}prev = res;")
@@ -426,7 +428,8 @@ def midpoint_python_source(S, slot_symbols) -> str:
         L.append(f"{ind * (lv + 1)}sc_{i} = {py.doprint(sp.sympify(sc))}")
     L.append(f"{ind * lv}res = max(" + ", ".join(f"abs(G_{i}) / max(sc_{i}, 1e-300)" for i in range(n))
              + (", 0.0" if n == 1 else "") + ")")
-    L += [f"{ind * lv}if not np.isfinite(res):", f"{ind * (lv + 1)}return 3, it, res",
+    L += [f"{ind * lv}if not np.isfinite(res + 0.0 * (" + " + ".join(f"G_{i}" for i in range(n)) + ")):",
+          f"{ind * (lv + 1)}return 3, it, res",
           f"{ind * lv}if converged(res, prev, tol):",
           f"{ind * (lv + 1)}conv = True", f"{ind * (lv + 1)}break", f"{ind * lv}prev = res"]
     # second derivatives at the midpoint and the Jacobian S = ∂R_x/∂x (as _midpoint_jac)

@@ -8,6 +8,7 @@ mass at an apsis has y = m ṙ = 0; dividing by max|y| gave |residual| = 3.5e+28
 
 from typing import TYPE_CHECKING
 
+import numpy as np
 from numba import njit
 
 if TYPE_CHECKING:
@@ -35,10 +36,16 @@ def converged(res, prev, tol):
 @njit(cache=True, nogil=True, inline='always')
 def scaled_max(G, sc, n):
     """max_i |G_i| / sc_i over the first n components (a component whose terms all vanish
-    has G_i = 0 and counts as 0)."""
+    has G_i = 0 and counts as 0); NaN if any component is NaN (``max`` would drop it: a diverged
+    iterate then measured 0 and was taken as converged — gauss16 at 4 steps per orbit returned a
+    state of 1e116 under status 0)."""
     r = 0.0
     for i in range(n):
-        r = max(r, abs(G[i]) / max(sc[i], 1e-300))
+        q = abs(G[i]) / max(sc[i], 1e-300)
+        if q > r:
+            r = q
+        elif q != q:
+            return np.nan
     return r
 
 
