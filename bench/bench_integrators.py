@@ -7,8 +7,8 @@ physical metric plus a hinge mass 0.1 m. All figures in one run, side by side.
 * cost per orbit at matched accuracy (state error ≤ 1e-10 after 100 orbits against a
   tight reference): routhlab's best method against SciPy DOP853 on the full equations, once
   with routhlab's compiled right-hand side (the strongest SciPy set-up) and once on the
-  SymPy-lambdified equations (what one writes without routhlab), and heyoka when it is installed
-  (``pip install heyoka`` in the bench environment; not a dependency);
+  SymPy-lambdified equations (what one writes without routhlab); heyoka, the way its users
+  write it (``hy.lagrangian``), is in ``bench/bench_heyoka.py``;
 * the million-orbit run (with --million; otherwise extrapolated from 10⁴ orbits);
 * the cost of one compiled DiscreteRouth / Midpoint step;
 * ensemble throughput (10⁴ trajectories × 1000 steps, numba prange on all cores).
@@ -120,48 +120,6 @@ def _dop853(rhs, T, q0, qd0, truth, orbits):
     return None
 
 
-def heyoka_cost(model, orbits, truth_x, truth_nu):
-    try:
-        import heyoka as hy
-    except ImportError:
-        return None
-    import sympy as sp
-
-    S = rl.mechanics(model).symbolic
-    qs = sp.symbols("q0:4")
-    sub = {**S.params, S.x[0]: qs[0], S.x[1]: qs[2], S.x[2]: qs[3]}
-    M = S.numeric(S.M).xreplace(sub)
-    V = S.numeric(S.V).xreplace(sub)
-    # Hamiltonian in the full coordinates: H = ½ πᵀ M⁻¹ π + V, M⁻¹ by adjugate (sympy)
-    Minv = M.inv(method="ADJ")
-    pis = sp.symbols("pi0:4")
-    pv = sp.Matrix(pis)
-    H = (pv.T * Minv * pv)[0, 0] / 2 + V
-    eqs_q = [sp.diff(H, pi) for pi in pis]
-    eqs_p = [-sp.diff(H, q) for q in qs]
-    hq = [hy.make_vars(f"q{i}") for i in range(4)]
-    hp = [hy.make_vars(f"pi{i}") for i in range(4)]
-    m = {**{qs[i]: hq[i] for i in range(4)}, **{pis[i]: hp[i] for i in range(4)}}
-    sys_ = [(hq[i], hy.from_sympy(eqs_q[i], m)) for i in range(4)] + [(hp[i], hy.from_sympy(eqs_p[i], m))
-                                                                       for i in range(4)]
-    mech = rl.mechanics(model)
-    q0 = np.array([1.0, 0.0, 0.0, math.pi])
-    qd0 = np.array([0.0, ND0, 0.01, -0.01])
-    pi0 = mech.inertia(q0) @ qd0
-    T = orbits * ORBIT
-    last = None
-    for tol in (1e-12, 1e-13, 1e-14, 1e-15):
-        ta = hy.taylor_adaptive(sys_, list(q0) + list(pi0), tol=tol)
-        t, _ = timed(lambda: ta.propagate_until(T))
-        st = ta.state
-        err = float(max(abs(st[0] - truth_x[0]), abs(st[2] - truth_x[1]), abs(st[3] - truth_x[2]),
-                        abs(st[1] - truth_nu)))
-        last = (t / orbits, tol, err, err <= 1e-10)
-        if err <= 1e-10:
-            break
-    return last
-
-
 def main():
     million = "--million" in sys.argv
     for name, model in MODELS.items():
@@ -178,16 +136,7 @@ def main():
                       f"{d[3]} RHS evaluations); ratio DOP853 / routhlab best ({best[1]}): {d[0] / best[0]:.1f}x")
             else:
                 print(f"   SciPy DOP853 ({label}) did not reach 1e-10 at any tolerance tried")
-        T = 100 * ORBIT
-        truth = simulate(model, X0, XD0, nu_dot0=ND0, t_end=T, dt=T / 40000, method="composition8",
-                         save_every=40000)
-        hy_ = heyoka_cost(model, 100, truth.x[-1], truth.nu[-1])
-        if hy_ is None:
-            print("   heyoka: not installed (pip install heyoka in the bench environment)")
-        else:
-            reached = "" if hy_[3] else " — does NOT reach 1e-10: M⁻¹ in closed form cancels digits (det M ≈ 1e-9)"
-            print(f"   heyoka (full-coordinate Hamiltonian) tol={hy_[1]:g}: {hy_[0] * 1e3:8.3f} ms/orbit "
-                  f"(error {hy_[2]:.1e}){reached}; ratio routhlab best / heyoka: {best[0] / hy_[0]:.2f} (goal ≤ 1)")
+    print("   heyoka (hy.lagrangian on the same T and V): bench/bench_heyoka.py")
     # long runs
     model = MODELS["paper metric"]
     orbits = 1_000_000 if million else 10_000
