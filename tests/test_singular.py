@@ -154,8 +154,8 @@ def test_singular_pencil_at_folded_links_splits_off_the_undetermined_motion():
 
 def _kepler_truth(model, x0, xd0, nd, times):
     """The physical bent pair of §7 (massless links and hinge, slack): its two tip masses are free
-    Kepler particles. Their inertial positions at ``times`` (DOP853, rtol 2.3e-14: scipy's floor) and
-    a function giving the same positions from a trajectory's (x, ν)."""
+    Kepler particles. Their inertial positions and velocities at ``times`` (DOP853, rtol 2.3e-14: scipy's floor) and a function giving the same from a
+    trajectory's (x, ẋ, ν, ν̇)."""
     import sympy as sp
     from scipy.integrate import solve_ivp
     sym = rl.mechanics(model).symbolic
@@ -164,20 +164,21 @@ def _kepler_truth(model, x0, xd0, nd, times):
     P = list(model.parameter_vector())
     mu = float(P[0])
 
-    def inertial(x, nu):
-        y = np.asarray(f(*x, *P)[0], float).ravel()
+    def inertial(x, xd, nu, nud):
+        """Inertial positions and velocities of the two tips from (x, ẋ, ν, ν̇)."""
+        y, dy = f(*x, *P)
+        y, dy = np.asarray(y, float).ravel(), np.asarray(dy, float)
+        v = dy @ np.asarray(xd, float) + nud * np.array([-y[1], y[0], -y[3], y[2]])
         c, s = np.cos(nu), np.sin(nu)
-        return np.array([c * y[0] - s * y[1], s * y[0] + c * y[1], c * y[2] - s * y[3], s * y[2] + c * y[3]])
-    y, dy = f(*x0, *P)
-    y = np.asarray(y, float).ravel()
-    v = np.asarray(dy, float) @ np.asarray(xd0, float) + nd * np.array([-y[1], y[0], -y[3], y[2]])
+        R = np.kron(np.eye(2), np.array([[c, -s], [s, c]]))
+        return np.concatenate([R @ y, R @ v])
+    yv = inertial(x0, xd0, 0.0, nd)
 
     def rhs(t, s):
         r1, r2 = s[0:2], s[2:4]
         return np.concatenate([s[4:], -mu * r1 / np.linalg.norm(r1) ** 3, -mu * r2 / np.linalg.norm(r2) ** 3])
-    sol = solve_ivp(rhs, (0.0, times[-1]), np.concatenate([y, v]), method="DOP853", rtol=2.3e-14, atol=1e-16,
-                    t_eval=times)
-    return sol.y[:4].T, inertial
+    sol = solve_ivp(rhs, (0.0, times[-1]), yv, method="DOP853", rtol=2.3e-14, atol=1e-16, t_eval=times)
+    return sol.y.T, inertial
 
 
 def test_gauss_methods_cross_the_near_collinear_stretch_of_section7_x3():
@@ -185,16 +186,20 @@ def test_gauss_methods_cross_the_near_collinear_stretch_of_section7_x3():
     the collocation pages stopped contracting there (h changes across the stages by more than its
     smallest eigenvalue) and every Gauss method stopped at t ≈ 0.4–0.8 with "singular metric"; the
     full-Newton second try (kernels/driver.py) carries them to T = 1 at their own accuracy against
-    the two Kepler particles (measured 8.1e-13 gauss4, 7.5e-14 gauss8, 9.5e-14 gauss12; the
-    reference path 2.0e-14, midpoint 8.0e-8)."""
+    the two Kepler particles: positions 8.1e-13 gauss4, 7.5e-14 gauss8, 9.5e-14 gauss12, 9.8e-14
+    gauss16 (reference 2.2e-14, midpoint at dt/8 6.1e-9); inertial velocities 1.5e-13 … 2.0e-13
+    (reference 1.0e-13). The shape rates ẋ themselves are off by 1.6e-8 (reference 8.5e-9): the
+    chart's velocity map has condition 1.1e5 there, so an inertial error of 1e-13 is 1e-8 in α̇, β̇
+    along its near-null direction — a property of the coordinates, not of the reconstruction."""
     from routhlab.paper import SECTION7_CASES
     x0, xd0, nd = SECTION7_CASES["x3"]
     model = rl.models.hinged_pair(length=0.005)
     truth = None
-    for method, tol in (("gauss4", 3e-12), ("gauss8", 4e-13), ("gauss12", 4e-13)):
+    for method, tol in (("gauss4", 3e-12), ("gauss8", 4e-13), ("gauss12", 4e-13), ("gauss16", 4e-13)):
         tr = rl.simulate(model, x0, xd0, nu_dot0=nd, t_end=1.0, dt=1 / 128, method=method)
         assert tr.status == "ok" and tr.time[-1] == 1.0, (method, tr.message)
         if truth is None:
             truth, inertial = _kepler_truth(model, x0, xd0, nd, tr.time)
-        err = max(np.abs(inertial(x, nu) - z).max() for x, nu, z in zip(tr.x, tr.nu, truth))
-        assert err < tol, (method, err)
+        z = np.array([inertial(*row) for row in zip(tr.x, tr.xdot, tr.nu, tr.nu_dot)])
+        err_x, err_v = np.abs(z[:, :4] - truth[:, :4]).max(), np.abs(z[:, 4:] - truth[:, 4:]).max()
+        assert err_x < tol and err_v < max(tol, 8e-13), (method, err_x, err_v)
