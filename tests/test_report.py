@@ -66,6 +66,19 @@ def test_errata_follow_the_evidence(report):
     assert not by["energy-48"]["agrees"] and ev["status"] == "ok"
     assert ev["relative variation of (48)"] > 1e3 * ev["relative variation of (49)-energy"]
     assert ev["relative variation of (49)-energy"] < 1e-12
+    # §6.3.2 "non-integrable": a positive Lyapunov exponent of the printed-metric pair between libration and
+    # rotation of its links, at two step sizes (measured 1.50/1.18 and 2.68/2.20 per orbit at α̇ = 1.5, 2;
+    # librating/rotating members 4e-4 … 8e-3), and the physical massless pair's four Kepler integrals
+    ev = by["nonintegrable-printed"]["evidence"]
+    assert by["nonintegrable-printed"]["agrees"] and {1.5, 2.0} <= set(ev["chaotic rates"])
+    assert {0.01, 0.3} <= set(ev["regular rates"])
+    for row in ev["rows"]:
+        lam = [v for k, v in row.items() if k.startswith(("FTLE per orbit", "same, dt halved"))]
+        rate = next(v for k, v in row.items() if k.startswith("shape rate"))
+        assert (min(lam) > 0.5) if rate in (1.5, 2.0) else (max(lam) < 0.05), (rate, lam)
+    ev = by["integrable-physical"]["evidence"]
+    assert not by["integrable-physical"]["agrees"] and ev["max relative change of E₁, L₁, E₂, L₂"] < 1e-12
+    assert ev["max separation / 2l"] < 1.0                    # slack all along: no tension, two free particles
     # one JSON type for agrees (a numpy bool was written as 0.0/1.0)
     assert all(isinstance(e["agrees"], bool) for e in json.loads((report[0] / "data" / "errata.json").read_text()))
     # the real pairs of the printed-metric x₄, x₅ are in the report's text (DESIGN §4: ±0.502 for x₄)

@@ -125,6 +125,7 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
     out += manifold_errata(length)
     out.append(energy_48_erratum(length))
     out += normal_form_errata(length, rows=normal_forms)
+    out += nonintegrability_errata(length)
     return out
 
 
@@ -178,6 +179,111 @@ def energy_48_erratum(length: float = EPS, orbits: float = 2.0) -> Erratum:
         f"physical model's energy, not the printed-metric model's",
         {"relative variation of (48)": d48, "relative variation of (49)-energy": d49, "status": tr.status},
         d48 < 10 * d49)
+
+
+def ftle_scan(model, rates, orbits: float = 200.0, steps_per_orbit: int = 64, segment_orbits: float = 5.0,
+              offset: float = 1e-8, method: str = "gauss8") -> np.ndarray:
+    """Finite-time Lyapunov exponents (per orbit) of the hinged pair from the straight configuration
+    (r = 1, α = 0, β = π, ν̇ = 1.0000375) with shape rates (α̇, β̇) = (a, −0.7a) for each a in ``rates``:
+    Benettin's method on the integrator's map — a twin offset by ``offset`` in α, renormalised every
+    ``segment_orbits`` in (x, ẋ). Returns the exponent of each member (NaN where a run failed)."""
+    from ..integrators.ensemble import simulate_ensemble
+    rates = np.asarray(rates, float)
+    K = len(rates)
+    mech = mechanics(model)
+    X = np.tile([1.0, 0.0, math.pi], (K, 1))
+    XD = np.column_stack([np.zeros(K), rates, -0.7 * rates])
+    p = np.array([mech.momentum(np.insert(X[k], 1, 0.0), np.insert(XD[k], 1, 1.0000375)) for k in range(K)])
+    twin = X.copy()
+    twin[:, 1] += offset
+    XX, XXD, PP = np.concatenate([X, twin]), np.concatenate([XD, XD]), np.concatenate([p, p])
+    orbit = 2 * math.pi
+    segments = max(1, int(round(orbits / segment_orbits)))
+    logsum, ok = np.zeros(K), np.ones(K, bool)
+    for _ in range(segments):
+        ens = simulate_ensemble(model, XX, XXD, momentum=PP, t_end=segment_orbits * orbit,
+                                dt=orbit / steps_per_orbit, method=method)
+        ok &= ens.ok[:K] & ens.ok[K:]
+        XX = ens.x.copy()
+        XXD = np.array([mech.reduce(PP[k]).velocity(XX[k], ens.y[k]) if ok[k % K] else np.zeros(3)
+                        for k in range(2 * K)])
+        g = np.linalg.norm(np.concatenate([XX[K:] - XX[:K], XXD[K:] - XXD[:K]], axis=1), axis=1)
+        g = np.where(ok & (g > 0), g, offset)
+        logsum += np.log(g / offset)
+        XX[K:] = XX[:K] + (XX[K:] - XX[:K]) * (offset / g)[:, None]
+        XXD[K:] = XXD[:K] + (XXD[K:] - XXD[:K]) * (offset / g)[:, None]
+    return np.where(ok, logsum / (segments * segment_orbits), np.nan)
+
+
+#: shape rates of the non-integrability scan: libration (≤ 1), the layer between (1.5, 2) and rotation (≥ 2.5)
+FTLE_RATES = (0.01, 0.3, 1.0, 1.5, 2.0, 2.5, 3.0)
+
+
+def nonintegrability_errata(length: float = EPS, orbits: float = 200.0) -> list[Erratum]:
+    """§6.3.2 and the conclusion: "the system of two connected bodies is non-integrable", argued from the
+    divergence of its normal forms. Decided by computation: (1) the printed-metric pair (the system the
+    paper analyses) has positive Lyapunov exponents in the layer between libration and rotation of its
+    links — evidence of chaos, so of no further analytic integral (evidence, not a proof) — at two step
+    sizes, while librating and rotating motions' exponents fall like ln(t)/t; (2) the physical pair with
+    massless links and hinge is two free Kepler particles while its links are slack: each tip's energy and
+    angular momentum are four integrals in involution (4 degrees of freedom), conserved along its runs."""
+    paper_model = hinged_pair(length=length, metric="paper")
+    lam64 = ftle_scan(paper_model, FTLE_RATES, orbits=orbits)
+    lam128 = ftle_scan(paper_model, FTLE_RATES, orbits=orbits, steps_per_orbit=128)
+    lam_half = ftle_scan(paper_model, FTLE_RATES, orbits=orbits / 2)
+    rows = [{"shape rate α̇ (β̇ = −0.7 α̇)": a, f"FTLE per orbit, {orbits:g} orbits": float(l1),
+             f"same, dt halved": float(l2), f"FTLE at {orbits / 2:g} orbits": float(l3)}
+            for a, l1, l2, l3 in zip(FTLE_RATES, lam64, lam128, lam_half)]
+    chaotic = [a for a, l1, l2 in zip(FTLE_RATES, lam64, lam128) if min(l1, l2) > 0.1]
+    regular = [a for a, l1, l3 in zip(FTLE_RATES, lam64, lam_half) if l1 < 0.05 and l1 < l3]
+    open_ = [a for a in FTLE_RATES if a not in chaotic and a not in regular]
+    out = [Erratum(
+        "nonintegrable-printed", "§6.3.2, conclusion", "the two connected bodies are non-integrable (argued from "
+        "the divergence of the normal form, 'suggests')",
+        f"a positive Lyapunov exponent where the links pass between libration and rotation: shape rates "
+        f"{', '.join(f'{a:g}' for a in chaotic) or 'none'} give FTLE ≥ 0.1 per orbit over {orbits:g} orbits at two "
+        f"step sizes (largest {np.nanmax(np.minimum(lam64, lam128)):.2f}); librating and rotating motions "
+        f"({', '.join(f'{a:g}' for a in regular)}) have exponents below 0.05 that still fall with time"
+        + (f" (not decided in {orbits:g} orbits: {', '.join(f'{a:g}' for a in open_)})" if open_ else "")
+        + " — chaos, which no analytic integral beyond E and p allows (evidence, not a proof)",
+        {"model": "printed metric (49), ε = l/R = " + f"{length:g}", "method": "gauss8, Benettin renormalisation "
+         "every 5 orbits, offset 1e-8 in α", "rows": rows, "chaotic rates": chaotic, "regular rates": regular,
+         "undecided rates": open_},
+        bool(chaotic) and bool(regular))]
+    # (2) the physical massless pair: four Kepler integrals along a run (§7 x3, bent and slack)
+    import sympy as sp
+    phys = hinged_pair(length=length)
+    x0, xd0, nd = SECTION7_CASES["x3"]
+    tr = simulate(phys, x0, xd0, nu_dot0=nd, t_end=1.0, dt=1 / 128, method="gauss8")
+    S = mechanics(phys).symbolic
+    Y = sp.Matrix([c for pos in S.positions for c in pos])
+    f = sp.lambdify(list(S.x) + list(S.slot_symbols), [Y, Y.jacobian(sp.Matrix(S.x))], modules="numpy")
+    P = list(phys.parameter_vector())
+    mu = float(P[0])
+    ints, seps = [], []
+    for x, xd, nu_, nud in zip(tr.x, tr.xdot, tr.nu, tr.nu_dot):
+        y, dy = f(*x, *P)
+        y, dy = np.asarray(y, float).ravel(), np.asarray(dy, float)
+        v = dy @ xd + nud * np.array([-y[1], y[0], -y[3], y[2]])      # in the orbit frame, inertial velocity
+        seps.append(math.hypot(y[0] - y[2], y[1] - y[3]) / (2 * phys.extent))
+        row = []
+        for k in range(2):
+            r_, w = y[2 * k:2 * k + 2], v[2 * k:2 * k + 2]
+            row += [0.5 * w @ w - mu / np.linalg.norm(r_), r_[0] * w[1] - r_[1] * w[0]]
+        ints.append(row)
+    ints = np.array(ints)
+    drift = float(np.max(np.abs(ints - ints[0]) / np.abs(ints[0])))
+    out.append(Erratum(
+        "integrable-physical", "§6.3.2, conclusion (physical metric)", "the two connected bodies are non-integrable",
+        f"with massless links and hinge (the physical metric of (46)) the system is two free Kepler particles while "
+        f"the links are slack: each tip's energy and angular momentum stay constant to {drift:.1e} (relative) along "
+        f"the §7 x₃ run ({tr.status}, gauss8) — four integrals in involution for four degrees of freedom, so it is "
+        "integrable on the slack set (the links go taut only at |y₁ − y₂| = 2l, the collinear chart); the "
+        "non-integrable systems are the printed metric's and those with a hinge or link mass",
+        {"run": f"§7 x3, t = 0…1, dt = 1/128, {tr.status}", "max relative change of E₁, L₁, E₂, L₂": drift,
+         "max separation / 2l": float(max(seps))},
+        drift > 1e-9))
+    return out
 
 
 def normal_form_errata(length: float = EPS, hinge_masses=(1e-2, 1e-3, 1e-4), rows=None) -> list[Erratum]:
