@@ -79,6 +79,20 @@ def test_errata_follow_the_evidence(report):
     ev = by["integrable-physical"]["evidence"]
     assert not by["integrable-physical"]["agrees"] and ev["max relative change of E₁, L₁, E₂, L₂"] < 1e-12
     assert ev["max separation / 2l"] < 1.0                    # slack all along: no tension, two free particles
+    # §7 against its own figures (axes: the tick labels of the extracted text, paper.SECTION7_AXES; curves:
+    # the printed-metric dynamics, gauss8): the stated durations are shorter than every figure's time axis
+    ev = by["section7-durations"]["evidence"]["rows"]
+    assert not by["section7-durations"]["agrees"]
+    assert next(r for r in ev if r["case"] == "x2")["orbits"] == pytest.approx(4 / (2 * math.pi))   # > ½ orbit
+    assert all(r["their τ axis ends at"] > r["text, in τ"] for r in ev)
+    rows = by["section7-figures"]["evidence"]["rows"]
+    fit = {(r["figure"], r["quantity"]): r for r in rows}
+    assert len(rows) == 15 and all(r["status"] == "ok" for r in rows)
+    assert all(r["fits"] for r in rows if r["figure"] in (5, 6, 9, 10, 11, 12))
+    # x₄'s figures 7–8 hold only the start: ρ falls (computed 0.999906 at τ = 1.5) where the axis rises
+    assert not fit[(7, "rho")]["fits"] and 0.8 < fit[(7, "rho")]["inside the axis up to τ"] < 1.3
+    assert not by["section7-figures"]["agrees"] and fit[(8, "alpha")]["fits"]
+    assert len(by["cross-references"]["evidence"]["rows"]) == 6 and not by["cross-references"]["agrees"]
     # one JSON type for agrees (a numpy bool was written as 0.0/1.0)
     assert all(isinstance(e["agrees"], bool) for e in json.loads((report[0] / "data" / "errata.json").read_text()))
     # the real pairs of the printed-metric x₄, x₅ are in the report's text (DESIGN §4: ±0.502 for x₄)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-__all__ = ["EPS", "LABELS", "DEFAULT_EQUILIBRIUM", "PAPER_POINT", "PAPER_RATES", "SECTION7_CASES",
+__all__ = ["EPS", "LABELS", "DEFAULT_EQUILIBRIUM", "PAPER_POINT", "PAPER_RATES", "SECTION7_CASES", "SECTION7_DURATIONS", "SECTION7_AXES", "MISCITATIONS",
            "EQUILIBRIUM_CLAIMS", "NORMAL_FORM_CLAIMS", "NORMAL_FORM_POSITIONS", "uses_paper_labels", "paper_label",
            "family_closed_forms"]
 
@@ -36,6 +36,36 @@ SECTION7_CASES = {
     "x1": ([1.0, 0.01, -0.005], [0.0, 0.0, 0.0], 0.9925466),
     "x3": ([1.0, math.pi + 0.01, math.pi - 0.005], [0.0, 0.0, 0.0], 1.00754715),
 }
+#: §7 as printed: the duration its text gives for each simulation (τ, 2π per orbit) and the time axis of
+#: its figures (the last tick label of figures 5–12 in the extracted text: 4, 1.5, 1.8, 1.8).
+SECTION7_DURATIONS = {
+    "x2": {"text": "less than half an orbit", "text_tau": math.pi, "figures": (5, 6), "axis_tau": 4.0},
+    "x4": {"text": "the short duration of time (0.5 units)", "text_tau": 0.5, "figures": (7, 8), "axis_tau": 1.5},
+    "x1": {"text": "the simulation time (1 unit)", "text_tau": 1.0, "figures": (9, 10), "axis_tau": 1.8},
+    "x3": {"text": "the simulation time (1 unit)", "text_tau": 1.0, "figures": (11, 12), "axis_tau": 1.8},
+}
+#: The y axes of figures 5–12 as printed: first and last tick label of each panel, as strings (their
+#: decimals say how they were rounded). Figure 11's ν′ panel is missing from the extracted text.
+SECTION7_AXES = {
+    (5, "rho"): ("0.9998", "1"), (5, "nu_dot"): ("0.9999", "1.0001"),
+    (6, "alpha"): ("-0.01", "0.01"), (6, "beta"): ("3.13", "3.155"),
+    (7, "rho"): ("1", "1.0001"), (7, "nu_dot"): ("0.9935", "0.9936"),
+    (8, "alpha"): ("0.52", "0.55"), (8, "beta"): ("0.505", "0.53"),
+    (9, "rho"): ("0.9999", "1.0001"), (9, "nu_dot"): ("0.9925", "0.9926"),
+    (10, "alpha"): ("0.01", "0.0101"), (10, "beta"): ("-5.08e-3", "-4.98e-3"),
+    (11, "rho"): ("0.9999", "1.0001"),
+    (12, "alpha"): ("-3.1316", "-3.1315"), (12, "beta"): ("3.1365", "3.1366"),
+}
+#: Cross-references the paper gets wrong (where, as printed, what the statement it leans on is).
+MISCITATIONS = (
+    ("§3.4.3, before Corollary 1 and in its proof", "Proposition 2",
+     "Theorem 1 (growth of an action variable ⇒ growth of the state); Proposition 2 is about x₁'s manifolds"),
+    ("proof of Proposition 7 (x₁)", "as mentioned in Proposition 4", "Proposition 2 (x₁); Proposition 4 is about x₃"),
+    ("proof of Proposition 8 (x₃)", "according to Proposition 6", "Proposition 4 (x₃); Proposition 6 is about x₅"),
+    ("proof of Proposition 8 (x₃)", "{I₂, Z⁽⁴⁾} evaluated on L_b", "{I₃, Z⁽⁴⁾}, the bracket computed just before"),
+    ("§7, the x₁ simulation", "according to Proposition 8", "Proposition 7 (x₁); Proposition 8 is about x₃"),
+    ("§7, the x₃ simulation", "according to Proposition 9", "Proposition 8 (x₃); there is no Proposition 9"),
+)
 #: What Propositions 2–6 (and 7–8) claim about x1…x5, with the reason the paper gives.
 EQUILIBRIUM_CLAIMS = {
     "x1": ("Prop. 2 / Prop. 7", "degenerate (no unstable manifold); nonlinearly (weakly) unstable by the normal form",

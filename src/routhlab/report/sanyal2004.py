@@ -126,6 +126,7 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
     out.append(energy_48_erratum(length))
     out += normal_form_errata(length, rows=normal_forms)
     out += nonintegrability_errata(length)
+    out += section7_errata(length)
     return out
 
 
@@ -283,6 +284,80 @@ def nonintegrability_errata(length: float = EPS, orbits: float = 200.0) -> list[
         {"run": f"§7 x3, t = 0…1, dt = 1/128, {tr.status}", "max relative change of E₁, L₁, E₂, L₂": drift,
          "max separation / 2l": float(max(seps))},
         drift > 1e-9))
+    return out
+
+
+def _axis_tolerance(label: str) -> float:
+    """Half a unit of the last printed decimal of a tick label ("0.9935" → 5e-5; "-5.08e-3" → 5e-6)."""
+    mant, _, exp = label.lower().partition("e")
+    dec = len(mant.split(".")[1]) if "." in mant else 0
+    return 0.5 * 10.0 ** (-dec + (int(exp) if exp else 0))
+
+
+def section7_figures(length: float = EPS) -> list[dict]:
+    """Figures 5–12 against the printed-metric dynamics from §7's initial conditions over the figures' own
+    time axes (gauss8 at Δτ = 1e-2, converged: the paper's discrete Routh scheme is first order and at
+    Δτ = 1e-3 is 1e-3 rad off in α at τ = 1.5 from x₄): per panel the printed y axis (first and last tick
+    label), the computed range, and whether the curve fits the axis within half a unit of the labels' last
+    decimal. Repeated tick labels (most panels) mean the axes span less than their labels resolve, so only
+    the enclosure is tested, not how much of the axis the curve fills. Angles on the axis's branch."""
+    from ..paper import SECTION7_AXES, SECTION7_DURATIONS
+    model = hinged_pair(length=length, metric="paper")
+    rows = []
+    for lab, d in SECTION7_DURATIONS.items():
+        x0, xd0, nd = SECTION7_CASES[lab]
+        tr = simulate(model, x0, xd0, nu_dot0=nd, t_end=d["axis_tau"], dt=1e-2, method="gauss8")
+        series = {"rho": tr.x[:, 0], "nu_dot": tr.nu_dot, "alpha": tr.x[:, 1], "beta": tr.x[:, 2]}
+        for (fig, q), (lo_s, hi_s) in SECTION7_AXES.items():
+            if fig not in d["figures"]:
+                continue
+            lo, hi = float(lo_s), float(hi_s)
+            tol = min(_axis_tolerance(lo_s), _axis_tolerance(hi_s))   # "1" beside "1.0001": the finer label
+            v = series[q]
+            if q in ("alpha", "beta"):          # the branch the axis shows (x₃'s α = π + 0.01 is printed −3.1316)
+                v = v - 2 * math.pi * np.round((v - 0.5 * (lo + hi)) / (2 * math.pi))
+            mn, mx = float(v.min()), float(v.max())
+            inside = (v >= lo - tol) & (v <= hi + tol)
+            upto = float(tr.time[-1]) if inside.all() else float(tr.time[max(int(np.argmin(inside)) - 1, 0)])
+            rows.append({"figure": fig, "case": lab, "quantity": q, "τ axis": d["axis_tau"],
+                         "printed axis": f"{lo_s} … {hi_s}", "computed min": mn, "computed max": mx,
+                         "fits": bool(inside.all()), "inside the axis up to τ": upto, "status": tr.status})
+    return rows
+
+
+def section7_errata(length: float = EPS) -> list[Erratum]:
+    """§7's text against its own figures and computation: the durations it states, figures 5–12 panel by
+    panel, and the cross-references that point to the wrong statement."""
+    from ..paper import MISCITATIONS, SECTION7_DURATIONS
+    orbit = 2 * math.pi
+    drows = [{"case": lab, "text says": d["text"], "figures": f"{d['figures'][0]}–{d['figures'][1]}",
+              "their τ axis ends at": d["axis_tau"], "orbits": d["axis_tau"] / orbit,
+              "text, in τ": d["text_tau"]} for lab, d in SECTION7_DURATIONS.items()]
+    wrong = [r["case"] for r in drows if r["their τ axis ends at"] > r["text, in τ"] * 1.05]
+    out = [Erratum(
+        "section7-durations", "§7 (durations)", "x₂ over 'less than half an orbit', x₄ over '0.5 units', x₁ and x₃ "
+        "over '1 unit'",
+        f"the figures' own time axes run to τ = 4 (0.64 orbit), 1.5, 1.8 and 1.8: the text's duration is shorter "
+        f"than its figure for {', '.join(wrong) or 'none'} (τ is the scaled time, 2π per orbit)",
+        {"rows": drows}, not wrong)]
+    rows = section7_figures(length)
+    bad = [r for r in rows if not r["fits"]]
+    out.append(Erratum(
+        "section7-figures", "§7 (figures 5–12)", "figures 5–12 show the printed-metric dynamics from the initial "
+        "conditions of §7 over the plotted time",
+        (f"{len(rows) - len(bad)} of {len(rows)} panels reproduced: the computed curve (printed metric, gauss8) "
+         "lies within the printed axis" + (
+             "; not reproduced: " + "; ".join(f"figure {r['figure']} {r['quantity']} (axis {r['printed axis']}, "
+                                               f"computed {r['computed min']:.6g} … {r['computed max']:.6g}; inside "
+                                               f"only up to τ = {r['inside the axis up to τ']:.2f} of "
+                                               f"{r['τ axis']:g})" for r in bad) if bad else "")
+         + "; figure 11's ν′ panel is missing from the extracted text"),
+        {"rows": rows}, not bad))
+    out.append(Erratum(
+        "cross-references", "§3.4.3, §6.3.1, §7 (cross-references)", "; ".join(f"{w}: '{p}'" for w, p, _ in MISCITATIONS),
+        "each points to a statement about another equilibrium (or to none): " + "; ".join(
+            f"{w} — should be {s}" for w, _, s in MISCITATIONS),
+        {"rows": [{"where": w, "printed": p, "should be": s} for w, p, s in MISCITATIONS]}, False))
     return out
 
 
