@@ -658,3 +658,16 @@ def test_a_nan_residual_is_never_taken_for_convergence():
                   dt=T_orbit / 4, method="gauss16")
     assert tr.status in ("newton failed", "non-finite state"), (tr.status, tr.message)
     assert "nan" not in tr.message and np.all(np.abs(tr.x[:, 0] - 1.0) < 0.01)
+
+
+def test_the_full_newton_second_try_backtracks():
+    """One of 1000 velocity-perturbed x₂ members of the hinge-mass pair (gauss16, 10 steps per orbit): at
+    step 14 the simplified iteration fails and undamped full Newton oscillates at |residual| ≈ 3e-6; with
+    the line search (kernels/driver.py: a correction that does not lower the residual is halved) it
+    converges, on the branch of the motion — the energy stays at rounding (measured 8.9e-16)."""
+    T_orbit = 2 * np.pi
+    xd0 = [0.0, 0.007288837521034031, -0.011889013245967674]       # member 12 of bench_heyoka's ensemble
+    tr = simulate(HINGE, [1.0, 0.0, np.pi], xd0, nu_dot0=1.0000375, t_end=3 * T_orbit, dt=T_orbit / 10,
+                  method="gauss16")
+    assert tr.status == "ok", tr.message
+    assert abs(tr.energy[-1] / tr.energy[0] - 1) < 1e-13

@@ -13,7 +13,8 @@ the predicted mean stage point, block-diagonalised by the eigenvectors of A (But
 Where that does not converge — near a singular chart h changes across the stages by more than its
 smallest eigenvalue (massless links nearly collinear: λ_min(h) ≈ 3e-10, Δt|∂h||ẋ| ≈ 4e-10) and
 the simplified iteration stops contracting — the step is solved again from its start by full
-Newton on the sN×sN stage system (the driver's second try; :func:`gauss_jacobian`).
+Newton on the sN×sN stage system with a backtracking line search (the driver's second try;
+:func:`gauss_jacobian`).
 The start is the previous step's collocation polynomial extrapolated to the new nodes; x, y, ν
 are summed with Kahan compensation (their rounding carried in the work vector after the
 stages: ν grows without bound, 2π per orbit). Coefficients: ``co`` (base.Coefficients).
@@ -30,7 +31,7 @@ if TYPE_CHECKING:
     from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import (AJV, BS0, BS1, D2V, DV_, FQ, FRESH, FULL, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX,
-                           RS_, RX_, SC_, SJ, V0_, VM, VN_, XW, geometry)
+                           NV, RS_, RX_, SC_, SJ, V0_, VM, VN_, XW, geometry)
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -46,6 +47,7 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     if ws.scal[FULL] != 0.0:
         for q in range(s * N):
             v[q] = v0[q]
+        ws.scal[NV] = float(s * N)      # the driver's line search: the unknowns, their step in big[DV_]
         return 0
     for q in range(s * N):
         v0[q] = v[q]

@@ -20,7 +20,7 @@ XW, MP, PT, PT0, AJV, VM, GZ, LQ, LQS, XR, WX, RR = range(12)
 # rows of fvec (length N): the force's point, velocity, value, and the callable's output
 FX, FV, FQ, FT = range(4)
 # entries of scal
-NUD0, NUD1, QV0, FRESH, FULL = range(5)
+NUD0, NUD1, QV0, FRESH, FULL, NV = range(6)
 # rows of mat (N×N)
 JM, LUM, D2V, SJ, KC, QX, QVM, BS0, BS1 = range(9)
 # rows of big (length max(sN, NQ)), stage (s×N), sv (s), pmat, pvec; jac (sN×sN: the full Newton
@@ -39,7 +39,7 @@ def workspace(s):
     m = (s + 1) // 2
     ng = max(s * N, NQ)
     nv = max(4 * N, NQ)
-    scal = np.zeros(5)
+    scal = np.zeros(6)
     return Workspace(np.empty((2, NQ, NQ)), np.empty((2, N, NQ, NQ)), np.empty((2, N, N, N)), np.empty((2, 2, N, N)),
                      np.empty((2, 3, N)), np.zeros((12, nv)), np.zeros((4, N)), scal, np.zeros((9, N, N)), np.empty((2, NQ, NQ)),
                      np.empty((5, ng)), np.empty((N, N, NQ, NQ)), np.zeros((2, s, N)), np.zeros((2, s)),
