@@ -58,6 +58,10 @@ def test_errata_follow_the_evidence(report):
     ev = by["factor-2-64-66"]["evidence"]
     assert not by["factor-2-64-66"]["agrees"] and ev["max |h − (66)|"] == pytest.approx(0.005**2, rel=1e-10)
     assert ev["max |h(printed metric) − (66)|"] < 1e-17
+    # (82), the scaled M̄ of §7's scheme, is the printed metric's h too (its α, β block and M̄₁₁)
+    ev = by["factor-2-82"]["evidence"]
+    assert not by["factor-2-82"]["agrees"] and ev["max |h − (82)|"] == pytest.approx(0.005**2, rel=1e-10)
+    assert ev["max |h(printed metric) − (82)|"] < 1e-15
     # Props. 2 and 4: a Hamiltonian spectrum has no stable direction without an unstable one
     for key in ("prop2-manifolds", "prop4-manifolds"):
         assert not by[key]["agrees"] and by[key]["evidence"]["stable"] == 0 and by[key]["evidence"]["unstable"] == 0

@@ -94,6 +94,23 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
                        f"{H66[1, 1]:.6g} (ml² = {length**2:.6g} more)",
                        {"max |h − (66)|": d66, "max |h(printed metric) − (66)|": d66p, "state": [r, a, b]},
                        d66 < 1e-12))
+    # (82): the scaled M̄ (m = R = 1, l = ε, r = ρ); its entries in the α, β block and M̄₁₁ are legible in
+    # the extracted text, the r–angle entries are not (an ε factor is lost), so they are not compared
+    sa, sb, ca_, cb_ = math.sin(a), math.sin(b), math.cos(a), math.cos(b)
+    fbar = 2 * (r * r + length**2 + length * r * ca_ + length * r * cb_)
+    M82 = {(0, 0): 2 - length**2 * (sa - sb) ** 2 / fbar, (1, 1): length**2 * (2 - (length + r * ca_) ** 2 / fbar),
+           (2, 2): length**2 * (2 - (length + r * cb_) ** 2 / fbar),
+           (1, 2): length**2 * (length + r * ca_) * (length + r * cb_) / fbar}
+    hp = mechanics(hinged_pair(length=length, metric="paper")).reduce(1.0).metric([r, a, b])
+    d82 = max(abs(h[k] - v) for k, v in M82.items())
+    d82p = max(abs(hp[k] - v) for k, v in M82.items())
+    out.append(Erratum("factor-2-82", "eq. (82)", "the scaled metric M̄ of the discrete Routh equations, "
+                       "M̄₁₁ = 2 − ε²(sin α − sin β)²/f, M̄₂₂ = ε²(2 − (ε + ρ cos α)²/f), M̄₃₃ = ε²(2 − (ε + ρ cos β)²/f)",
+                       f"(82) is the printed metric's h in scaled variables (to {d82p:.1e} on M̄₁₁, M̄₂₂, M̄₃₃, M̄₂₃), so "
+                       f"the simulations of §7 carry the factor 2 too; the physical M̄₂₂ is {h[1, 1]:.6g} where (82) "
+                       f"gives {M82[(1, 1)]:.6g} (the r–angle entries are illegible in the extracted text: not compared)",
+                       {"max |h − (82)|": d82, "max |h(printed metric) − (82)|": d82p, "state (ρ, α, β)": [r, a, b]},
+                       d82 < 1e-12))
     q2 = [1.0, 0.0, 0.0, math.pi]
     dirs = lag.singular_directions(q2)
     det = float(np.linalg.det(lag.inertia(q2)))
