@@ -10,9 +10,10 @@ the rigid dumbbell (the locked hinge), each from the paper's stable x₂ perturb
 0.01, β̇ = −0.01, ν̇ = 1.0000375, ε = 0.005; the dumbbell with α̇ = 0.01).
 
 Printed, per problem:
-* the truth (composition8 at two step sizes and gauss16; their spread is the floor) and, for each
-  target state error after 100 orbits (1e-10, 1e-13), the cheapest routhlab setting (gauss8/12/16 over
-  a grid of steps per orbit) and the cheapest heyoka tolerance that reach it; cost per orbit, best of
+* the truth (heyoka in 80-bit long double) and, for each target error after 100 orbits (1e-10, 1e-13),
+  of the state (x and ν) and of x alone (ν ≈ 628 there: its rounding unit is 1.1e-13, and routhlab sums
+  it compensated, heyoka does not), the cheapest routhlab setting (gauss8/12/16 over a grid of steps per
+  orbit) and the cheapest heyoka tolerance that reach it; cost per orbit, best of
   3 (``simulate`` as a user calls it — its fixed cost per call is printed apart — and
   ``ta.propagate_until`` on a built integrator), and the ratio routhlab/heyoka;
 * the work–precision table behind it (error and cost per orbit of every setting tried);
@@ -70,9 +71,10 @@ def full_state(model, x0, xd0):
     return np.insert(np.asarray(x0, float), 1, 0.0), np.insert(np.asarray(xd0, float), 1, ND0)
 
 
-def err_full(q, truth):
-    x = np.delete(np.asarray(q[: len(truth.x[-1]) + 1]), 1)
-    return float(max(np.abs(x - truth.x[-1]).max(), abs(q[1] - truth.nu[-1])))
+def err_parts(x, nu, truth):
+    """(error of the shape and radius x, error of the orbital angle ν) at the end: after 100 orbits ν ≈ 628,
+    whose rounding unit is 1.1e-13, so ν's error is where an uncompensated sum shows first."""
+    return float(np.abs(np.asarray(x) - truth.x[-1]).max()), float(abs(nu - truth.nu[-1]))
 
 
 def heyoka_system(model):
@@ -155,19 +157,19 @@ def main():
         print(f"\n== {name} (truth: heyoka in 80-bit long double at tol 1e-19, within {floor:.1e} of tol 1e-17; "
               f"routhlab composition8 at 400 steps/orbit is {err_routhlab(c8, truth):.1e} from it; simulate's "
               f"fixed cost per call {overhead * 1e3:.2f} ms, included below)")
-        table = []      # (method, steps per orbit, error, s/orbit)
+        table = []      # (method, steps per orbit, (error of x, of ν), s/orbit, status)
         for method in ("gauss8", "gauss12", "gauss16"):
             for spo in (2, 3, 4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64):
                 n = spo * orbits
                 run = lambda: simulate(model, x0, xd0, dt=T / n, method=method, save_every=n, **kw)  # noqa: E731
                 tr = run()
                 if not tr.ok:
-                    table.append((method, spo, math.inf, math.nan, tr.status))
+                    table.append((method, spo, (math.inf, math.inf), math.nan, tr.status))
                     continue
-                e = err_routhlab(tr, truth)
+                e = err_parts(tr.x[-1], tr.nu[-1], truth)
                 t, _ = timed(run, 3)
                 table.append((method, spo, e, t / orbits, "ok"))
-                if e <= min(TARGETS) / 3:
+                if max(e) <= min(TARGETS) / 3:
                     break
         htable = []     # (setting, error, s/orbit, tol): high_accuracy is heyoka's mode for tight tolerances
         for tol, ha in [(t, False) for t in (1e-9, 1e-10, 1e-11, 1e-12, 1e-13, 1e-14, 1e-15, 1e-16)] + \
@@ -181,27 +183,32 @@ def main():
                 return ta.state.copy()
             st = prop()
             t, _ = timed(prop, 3)
-            htable.append((f"{tol:g}{' high_accuracy' if ha else ''}", err_full(st, truth), t / orbits, tol, ha))
-        print("   routhlab work–precision (steps/orbit: error after 100 orbits, ms/orbit):")
+            htable.append((f"{tol:g}{' high_accuracy' if ha else ''}", err_parts(np.delete(st[:nq], 1), st[1], truth),
+                           t / orbits, tol, ha))
+        print("   routhlab work–precision (steps/orbit: error of x / of ν after 100 orbits, ms/orbit):")
         for method in ("gauss8", "gauss12", "gauss16"):
-            cells = [f"{spo}: {e:.1e}, {c * 1e3:.3f}" if st == "ok" else f"{spo}: {st}"
+            cells = [f"{spo}: {e[0]:.1e}/{e[1]:.1e}, {c * 1e3:.3f}" if st == "ok" else f"{spo}: {st}"
                      for m, spo, e, c, st in table if m == method]
             print(f"     {method:8s} " + " | ".join(cells))
-        print("   heyoka work–precision (tol: error, ms/orbit): " +
-              " | ".join(f"{lab}: {e:.1e}, {c * 1e3:.3f}" for lab, e, c, _, _ in htable))
+        print("   heyoka work–precision (tol: error of x / of ν, ms/orbit): " +
+              " | ".join(f"{lab}: {e[0]:.1e}/{e[1]:.1e}, {c * 1e3:.3f}" for lab, e, c, _, _ in htable))
         picks = {}
-        for target in TARGETS:
-            r = min(((c, m, spo, e) for m, spo, e, c, st in table if st == "ok" and e <= target), default=None)
-            h = min(((c, lab, e, tol, ha) for lab, e, c, tol, ha in htable if e <= target), default=None)
-            picks[target] = (r, h)
-            rs = (f"routhlab {r[1]} {r[2]} steps/orbit {r[0] * 1e3:.3f} ms/orbit ({(r[0] - overhead / orbits) * 1e3:.3f} "
-                  f"without simulate's fixed cost; error {r[3]:.1e})") if r else "routhlab: not reached"
-            hs = f"heyoka tol {h[1]} {h[0] * 1e3:.3f} ms/orbit (error {h[2]:.1e})" if h else \
-                "heyoka: not reached at any tolerance tried"
-            ratio = f"{r[0] / h[0]:.2f}" if r and h else ("routhlab only" if r else ("heyoka only" if h else
-                                                                                    "neither"))
-            print(f"   at ≤ {target:g}: {rs}; {hs}; routhlab/heyoka {ratio}")
-            summary.append((name, target, ratio))
+        for crit, part in (("state", max), ("x only", lambda e: e[0])):
+            for target in TARGETS:
+                r = min(((c, m, spo, part(e)) for m, spo, e, c, st in table if st == "ok" and part(e) <= target),
+                        default=None)
+                h = min(((c, lab, part(e), tol, ha) for lab, e, c, tol, ha in htable if part(e) <= target),
+                        default=None)
+                if crit == "state":
+                    picks[target] = (r, h)
+                rs = (f"routhlab {r[1]} {r[2]} steps/orbit {r[0] * 1e3:.3f} ms/orbit ({(r[0] - overhead / orbits) * 1e3:.3f} "
+                      f"without simulate's fixed cost; error {r[3]:.1e})") if r else "routhlab: not reached"
+                hs = f"heyoka tol {h[1]} {h[0] * 1e3:.3f} ms/orbit (error {h[2]:.1e})" if h else \
+                    "heyoka: not reached at any tolerance tried"
+                ratio = f"{r[0] / h[0]:.2f}" if r and h else ("routhlab only" if r else ("heyoka only" if h else
+                                                                                        "neither"))
+                print(f"   {crit}, at ≤ {target:g}: {rs}; {hs}; routhlab/heyoka {ratio}")
+                summary.append((name, f"{crit} ≤ {target:g}", ratio))
         # energy over 10⁴ orbits at the 1e-10 settings
         r, h = picks[1e-10]
         if r:
@@ -253,7 +260,7 @@ def main():
                   f"{per_h * 1e6:.1f} (single {h[0] * 1e6:.1f}); routhlab/heyoka {per_r / per_h:.2f}")
     print("\n== summary: routhlab/heyoka cost per orbit at matched accuracy (goal ≤ 0.5)")
     for name, target, ratio in summary:
-        print(f"   {name:15s} ≤ {target:g}: {ratio}")
+        print(f"   {name:15s} {target:16s}: {ratio}")
     start_times()
 
 

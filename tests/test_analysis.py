@@ -331,6 +331,15 @@ def test_an_unfinished_or_damaged_zarr_atlas_is_refused_and_resume_repairs_it(se
     fixed = sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0, resume=True)
     assert fixed.attrs["chunks_run"] == 1
     same(serial, fixed)
+    # a damaged point_done chunk (found by the second review): which points are done is unknown, so
+    # --resume computes every block again instead of raising
+    chunk = sorted(p for p in (out / "point_done" / "c").rglob("*") if p.is_file())[0]
+    b = bytearray(chunk.read_bytes())
+    b[len(b) // 2] ^= 0xFF
+    chunk.write_bytes(bytes(b))
+    redone = sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0, resume=True)
+    assert redone.attrs["chunks_run"] == redone.attrs["chunks"] >= 2
+    same(serial, redone)
     # a Zarr store that is not a routhlab atlas is never deleted
     other = tmp_path / "mine.zarr"
     zarr.open_group(str(other), mode="w").attrs["x"] = 1

@@ -205,6 +205,27 @@ def test_every_command_answers_json_in_one_envelope(tmp_path, monkeypatch):
     doc = json.loads(res.stdout)
     assert res.returncode == 2 and doc["result"] is None and "Missing option '--x0'" in doc["error"]
     assert doc["command"] == "simulate"
+    # any other click error, and an abort, under --json: an envelope, never a traceback (second review)
+    import routhlab.cli as cli_mod
+    try:
+        from typer._click import exceptions as cx
+    except ImportError:         # pragma: no cover - older typer on PyPI's click
+        from click import exceptions as cx
+    import typer
+    for exc, code, text in ((cx.ClickException("boom"), 1, "boom"), (typer.Abort(), 1, "aborted")):
+        def raiser(*a, exc=exc, **k):
+            raise exc
+        monkeypatch.setattr(cli_mod, "app", raiser)
+        monkeypatch.setattr(sys, "argv", ["routhlab", "equilibria", "hinged-pair", "--json"])
+        import contextlib
+        import io
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), pytest.raises(SystemExit) as ex:
+            cli_mod.main()
+        doc = json.loads(buf.getvalue())
+        assert ex.value.code == code and doc["result"] is None and doc["error"] == text
+        assert doc["command"] == "equilibria"
+    monkeypatch.undo()
     # complex numbers as [re, im]
     from routhlab.cli import jsonable
     assert jsonable({"s": 1 + 2j, "v": np.array([np.nan, -np.inf])}) == {"s": [1.0, 2.0], "v": ["nan", "-inf"]}

@@ -1196,12 +1196,17 @@ def main() -> None:
         from click import exceptions as cx
     try:        # --json: a usage error (a missing option) is an envelope on stdout too
         rc = app(standalone_mode=False)     # a command's typer.Exit(code) comes back as its code
-    except cx.UsageError as exc:
+    except (cx.ClickException, typer.Abort) as exc:  # a usage error, another click error, Ctrl-C at a prompt
         words = [w for w in sys.argv[1:] if not w.startswith("-")]
         _JSON["command"] = " ".join(words[:2]) if words[:1] == ["control"] else (words[0] if words else "")
-        exc.show()
-        _emit(None, error=exc.format_message())
-        raise SystemExit(exc.exit_code) from None
+        if isinstance(exc, cx.ClickException):
+            exc.show()
+            message, code = exc.format_message(), exc.exit_code
+        else:
+            message, code = "aborted", 1
+            print("Aborted!", file=sys.stderr)
+        _emit(None, error=message)
+        raise SystemExit(code) from None
     raise SystemExit(rc if isinstance(rc, int) else 0)
 
 

@@ -491,7 +491,10 @@ def _zarr_prepare(out: Path, definition: dict, regions, resume: bool) -> list[in
             if "point_done" not in g:       # killed while the store was being created
                 shutil.rmtree(out)
                 return _zarr_prepare(out, definition, regions, False)
-            done = g["point_done"][...]
+            try:
+                done = g["point_done"][...]
+            except Exception:   # its chunk damaged: which points are done is unknown — all are computed again
+                done = np.zeros(tuple(len(v) for _, v in definition["params"]), dtype=bool)
             data = [g[nm] for nm in g.array_keys()           # the arrays along the swept parameters
                     if tuple(getattr(g[nm].metadata, "dimension_names", None) or ())[:len(names)] == tuple(names)]
             todo = []
