@@ -671,3 +671,23 @@ def test_the_full_newton_second_try_backtracks():
                   method="gauss16")
     assert tr.status == "ok", tr.message
     assert abs(tr.energy[-1] / tr.energy[0] - 1) < 1e-13
+
+
+@pytest.mark.parametrize("kernel", ["step_midpoint_s", "step_discrete_routh_s"])
+def test_the_straight_line_kernels_never_converge_on_a_nan_component(kernel):
+    """The generated straight-line steps (mechanics/scalarstep.py) measured max(|G_i|/sc_i), and numba's max
+    drops a NaN that is not first: from the converged velocity with y[1] = NaN the step returned status 0
+    at once, a NaN carried on in y. Now status 3 (non-finite) and the state untouched (second review)."""
+    mech = rl.mechanics(HINGE)
+    f = getattr(mech.kernels, kernel)
+    x, xd = np.array([1.0, 0.2, np.pi - 0.3]), np.array([0.0, 0.01, -0.01])
+    p = mech.momentum(np.insert(x, 1, 0.0), np.insert(xd, 1, 1.0))
+    y = mech.reduce(p).canonical_momentum(x, xd)
+    w = xd.copy()
+    assert f(x.copy(), y.copy(), np.zeros(1), mech.P, p, 0.01, 1e-15, 30, w)[0] == 0     # w: the solution
+    st, it, _ = f(x.copy(), y.copy(), np.zeros(1), mech.P, p, 0.01, 1e-15, 30, w.copy())
+    assert st == 0 and it == 0                     # from the solution: converged before any correction
+    bad, x3 = y.copy(), x.copy()
+    bad[1] = np.nan
+    st, it, _ = f(x3, bad, np.zeros(1), mech.P, p, 0.01, 1e-15, 30, w.copy())
+    assert st == 3 and np.array_equal(x3, x)
