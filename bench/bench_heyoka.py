@@ -13,9 +13,9 @@ Printed, per problem:
 * the truth (heyoka in 80-bit long double) and, for each target error after 100 orbits (1e-10, 1e-13),
   of the state (x and ν) and of x alone (ν ≈ 628 there: its rounding unit is 1.1e-13, and routhlab sums
   it compensated, heyoka does not), the cheapest routhlab setting (gauss8/12/16 over a grid of steps per
-  orbit) and the cheapest heyoka tolerance that reach it; cost per orbit, best of
-  3 (``simulate`` as a user calls it — its fixed cost per call is printed apart — and
-  ``ta.propagate_until`` on a built integrator), and the ratio routhlab/heyoka;
+  orbit) and the cheapest heyoka tolerance that reach it; cost per orbit, best of 5 (``simulate`` as a
+  user calls it — its fixed cost per call is printed apart — and ``ta.propagate_until`` on a built
+  integrator; heyoka's own repeats vary up to 2× at tight tolerances), and the ratio routhlab/heyoka;
 * the work–precision table behind it (error and cost per orbit of every setting tried);
 * energy over 10⁴ orbits at the 1e-10 settings: max |ΔE/E| and the log–log slope of its running
   maximum from orbit 100 on (0: bounded, 0.5: a random walk);
@@ -167,7 +167,7 @@ def main():
                     table.append((method, spo, (math.inf, math.inf), math.nan, tr.status))
                     continue
                 e = err_parts(tr.x[-1], tr.nu[-1], truth)
-                t, _ = timed(run, 3)
+                t, _ = timed(run, 5)
                 table.append((method, spo, e, t / orbits, "ok"))
                 if max(e) <= min(TARGETS) / 3:
                     break
@@ -182,7 +182,7 @@ def main():
                 ta.propagate_until(T)
                 return ta.state.copy()
             st = prop()
-            t, _ = timed(prop, 3)
+            t, _ = timed(prop, 5)
             htable.append((f"{tol:g}{' high_accuracy' if ha else ''}", err_parts(np.delete(st[:nq], 1), st[1], truth),
                            t / orbits, tol, ha))
         print("   routhlab work–precision (steps/orbit: error of x / of ν after 100 orbits, ms/orbit):")
