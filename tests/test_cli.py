@@ -254,6 +254,16 @@ def test_simulate_bad_steps_and_outputs_fail_first_in_one_line(tmp_path):
         assert res.exit_code == 2, (args, res.output)
         assert message in " ".join(res.output.split()), (args, res.output)
         assert "Traceback" not in res.output
+    # non-finite initial data is refused before the compile notice (it said "compiling … 30–60 s" first)
+    bad = [(["--x0", "1,0,nan", "--xdot0", "0,0,0", "--nu-dot0", "1"], "--x0 1,0,nan: every entry must be a finite"),
+           (["--x0", "1,0,3.1", "--xdot0", "0,inf,0", "--nu-dot0", "1"], "--xdot0 0,inf,0: every entry must be"),
+           (["--x0", "1,0,3.1", "--xdot0", "0,0,0", "--nu-dot0", "nan"], "--nu-dot0 nan: must be a finite number"),
+           (["--x0", "1,0,3.1", "--xdot0", "0,0,0", "--momentum", "inf"], "--momentum inf: must be a finite number")]
+    for args, message in bad:
+        res = runner.invoke(app, ["simulate", "hinged-pair", *args, "--t-end", "1", "--dt", "0.1", "--out",
+                                  str(tmp_path / "b.nc")])
+        assert res.exit_code == 2 and message in " ".join(res.output.split()), (args, res.output)
+        assert "compiling" not in res.output and "Traceback" not in res.output
     res = runner.invoke(app, base + ["--t-end", "2", "--dt", "0.1", "--out", str(tmp_path / "ok.nc"),
                                      "--energy-limit", "0.5", "--tol", "1e-14"])
     assert res.exit_code == 0, res.output

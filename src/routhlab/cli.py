@@ -634,9 +634,12 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
 
 def _floats(name: str, text: str) -> list[float]:
     try:
-        return [float(v) for v in text.split(",")]
+        vals = [float(v) for v in text.split(",")]
     except ValueError:
         _fail(f"--{name} must be comma-separated numbers (got {text!r})")
+    if not all(math.isfinite(v) for v in vals):      # before any compiling or its notice
+        _fail(f"--{name} {text}: every entry must be a finite number")
+    return vals
 
 
 @app.command(context_settings=_EXTRA)
@@ -691,6 +694,9 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
     if (nu_dot0 is None) == (momentum is None) and not resume:
         _fail("give exactly one of --nu-dot0 or --momentum")
     x0v, xd0v = _floats("x0", x0), _floats("xdot0", xdot0)
+    for flag, v in (("--nu-dot0", nu_dot0), ("--momentum", momentum)):
+        if v is not None and not math.isfinite(v):      # before the compile notice (it said "compiling" first)
+            _fail(f"{flag} {v}: must be a finite number")
     if lock is not None:
         m, x0v, xd0v = _locked(m, lock, x0v, xd0v)
     force = None
