@@ -146,7 +146,6 @@ def test_control_errors_name_what_to_do(paper_pair):
 def test_cli_control_lqr(paper_pair):
     """`routhlab control lqr`: the JSON names controllability, the gain and both spectra, equal to
     the API's; an impossible request exits non-zero with the reason."""
-    import json
 
     from typer.testing import CliRunner
 
@@ -250,7 +249,6 @@ def test_cli_simulate_with_feedback_from_an_lqr_document(tmp_path, paper_pair):
     """`routhlab control lqr --json > lqr.json; routhlab simulate ... --feedback lqr.json`: the closed loop
     from the command line holds x₄ (the same feedback as the API's), and the energy balance is printed;
     a document for another model is refused with the reason."""
-    import json
 
     from typer.testing import CliRunner
 

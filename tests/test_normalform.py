@@ -441,7 +441,6 @@ def test_errors_are_explained():
 
 
 def test_cli_normal_form_json():
-    import json
     from typer.testing import CliRunner
     from routhlab.cli import app
     r = CliRunner().invoke(app, ["normal-form", "hinged-pair", "--length", "0.005", "--metric", "paper",

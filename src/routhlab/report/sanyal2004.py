@@ -250,7 +250,7 @@ def nonintegrability_errata(length: float = EPS, orbits: float = 200.0) -> list[
     lam128 = ftle_scan(paper_model, FTLE_RATES, orbits=orbits, steps_per_orbit=128)
     lam_half = ftle_scan(paper_model, FTLE_RATES, orbits=orbits / 2)
     rows = [{"shape rate α̇ (β̇ = −0.7 α̇)": a, f"FTLE per orbit, {orbits:g} orbits": float(l1),
-             f"same, dt halved": float(l2), f"FTLE at {orbits / 2:g} orbits": float(l3)}
+             "same, dt halved": float(l2), f"FTLE at {orbits / 2:g} orbits": float(l3)}
             for a, l1, l2, l3 in zip(FTLE_RATES, lam64, lam128, lam_half)]
     chaotic = [a for a, l1, l2 in zip(FTLE_RATES, lam64, lam128) if min(l1, l2) > 0.1]
     regular = [a for a, l1, l3 in zip(FTLE_RATES, lam64, lam_half) if l1 < 0.05 and l1 < l3]
