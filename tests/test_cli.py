@@ -390,3 +390,29 @@ def test_every_option_has_help_and_every_command_an_example():
         assert "Example: routhlab " + " ".join(path) in c.help, path
         seen += 1
     assert seen == 13
+
+
+def test_outputs_of_plot_sweep_and_continue_are_checked_first(tmp_path):
+    """Found by the session-11 tally (533 cases): `plot run.nc --out run.nc` replaced the run by its PNG;
+    `sweep --resume --out RUN.nc` replaced a simulate run by an atlas; plot, sweep and continue with an
+    --out that is a folder or under a file ended in IsADirectoryError / NotADirectoryError tracebacks."""
+    run = tmp_path / "run.nc"
+    res = runner.invoke(app, ["simulate", "point-mass", "--x0", "1", "--xdot0", "0", "--nu-dot0", "1", "--t-end", "1",
+                              "--dt", "0.1", "--out", str(run)])
+    assert res.exit_code == 0, res.output
+    before = run.read_bytes()
+    (tmp_path / "afile").write_text("x")
+    cases = [(["plot", str(run), "--out", str(run)], "that is the file being plotted"),
+             (["plot", str(run), "--out", str(tmp_path)], "is a directory"),
+             (["plot", str(run), "--out", str(tmp_path / "afile" / "x.png")], "is a file, not a folder"),
+             (["sweep", "point-mass", "--scheduler", "serial", "--param", "mass=1:2:2", "--out", str(run), "--resume"],
+              "is not a routhlab atlas (trajectory)"),
+             (["sweep", "point-mass", "--scheduler", "serial", "--param", "mass=1:2:2", "--out", str(tmp_path)],
+              "is a directory"),
+             (["continue", "hinged-pair", "--metric", "paper", "--param", "radius", "--from", "1", "--to", "2",
+               "--steps", "3", "--out", str(tmp_path / "afile" / "b.csv")], "is a file, not a folder")]
+    for args, message in cases:
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2 and message in " ".join(res.output.split()), (args, res.output)
+        assert "Traceback" not in res.output
+    assert run.read_bytes() == before             # the run is untouched

@@ -601,6 +601,8 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
     from .equilibria.continuation import continue_equilibria, write_csv
 
     m = _model(ctx, model)
+    if out is not None:
+        _check_out("--out", out)
     if radius is None and momentum is None and param not in ("radius", "momentum"):
         radius = 1.0
     try:
@@ -830,6 +832,11 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
 
     if not run_file.exists():
         _fail(f"plot: no such file {run_file}")
+    target = out or run_file.with_suffix(".png")
+    _check_out("--out", target)
+    if target.exists() and target.resolve() == run_file.resolve():    # the run overwritten by its own plot
+        _fail(f"plot --out {target}: that is the file being plotted; give another name (e.g. "
+              f"{run_file.with_suffix('.png')})")
     from .ncfile import kind as file_kind
     try:
         kind = file_kind(run_file)
@@ -838,7 +845,6 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     if kind.startswith("atlas"):
         from .analysis import load_atlas
         from .analysis.plots import plot_any
-        target = out or run_file.with_suffix(".png")
         try:
             atlas = load_atlas(run_file)
         except ValueError as exc:
@@ -868,7 +874,6 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     axes[-1].set_xlabel("time")
     fig.suptitle(f"{tr.method}, dt={tr.dt:g}: {tr.status}")
     fig.tight_layout()
-    target = out or run_file.with_suffix(".png")
     from .analysis.plots import save_png
     save_png(fig, target)
     _done_plot(target, "trajectory", as_json)
@@ -912,6 +917,21 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
     from .extras import MissingExtraError
 
     m = _model(ctx, model)
+    if out.suffix == ".zarr":       # a store is a folder: only where it goes must be writable
+        if out.exists() and not out.is_dir():
+            _fail(f"--out {out}: a file, not a Zarr store (a folder); give another name")
+        _check_out("--out", out.parent / "x")
+    else:
+        _check_out("--out", out)
+        if resume and out.exists():     # --resume continues an atlas; it never replaces another file
+            from .ncfile import kind as file_kind
+            try:
+                what = file_kind(out) or "no routhlab kind"
+            except Exception:
+                what = "not a netCDF file"
+            if not what.startswith("atlas"):
+                _fail(f"--resume: {out} is not a routhlab atlas ({what}); give the atlas to resume, or another "
+                      "--out")
     if radius is not None and momentum is not None:
         _fail("give at most one of --radius and --momentum")
     if task not in ("equilibria", "ensemble"):
