@@ -331,3 +331,24 @@ def test_reference_runs_are_checked_and_keep_their_rows(monkeypatch):
     full = simulate(PAPER, X0, XD0, nu_dot0=ND, t_end=20.0, dt=0.01, method="midpoint")
     assert 100 < len(tr.time) < len(full.time)
     np.testing.assert_allclose(tr.x, full.x[:len(tr.time)], atol=1e-3)   # the rows it kept are the motion
+
+
+def test_extreme_steps_outputs_and_momenta_are_one_line_errors(tmp_path):
+    """Tracebacks found by the session-11 tally: dt = 1e300 (ZeroDivisionError in the step adjustment),
+    dt = 1e-320 (OverflowError), save_every = 1e23 (a numba typing error), an out= in a folder that takes
+    no files (FileNotFoundError for the lock), momentum = 1e300 (OverflowError in the Kepler radius)."""
+    import warnings
+    m = rl.models.point_mass()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        tr = rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=1.0, dt=1e300)      # one step of t_end
+    assert tr.status == "ok" and len(tr.time) == 2 and tr.time[-1] == 1.0
+    with pytest.raises(ValueError, match=r"t_end/dt = inf steps; choose a larger dt"):
+        rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=1.0, dt=1e-320)
+    with pytest.raises(ValueError, match=r"save_every must be a whole number from 1 to 2\*\*62"):
+        rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=1.0, dt=0.1, save_every=10**23)
+    if os.path.isdir("/proc") and os.access("/proc", os.W_OK):       # root: /proc passes the access test
+        with pytest.raises(ValueError, match=r"cannot create files there"):
+            rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=1.0, dt=0.1, out="/proc/x.nc")
+    with pytest.raises(rl.EquilibriumError, match=r"beyond 1e100 times the model's extent"):
+        rl.relative_equilibria(rl.models.hinged_pair(), momentum=1e300)

@@ -128,30 +128,39 @@ class output_lock:
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
             except FileExistsError:
-                try:
-                    pid, host = self.path.read_text().split()
-                except (OSError, ValueError):
-                    pid, host = "0", ""
-                alive = True
-                if host == socket.gethostname():
-                    try:
-                        os.kill(int(pid), 0)
-                    except ProcessLookupError:
-                        alive = False
-                    except (PermissionError, ValueError):
-                        pass
-                if alive and pid != str(os.getpid()):
-                    raise ValueError(f"{self.who}(out={str(self.out)!r}): another run (process {pid} on {host or '?'}) "
-                                     f"is writing this file (lock {self.path}); wait for it, choose another out=, or "
-                                     "remove the lock if that process is gone")
-                self.path.unlink(missing_ok=True)       # left by a process that is gone
+                self._take_over_or_refuse()
                 continue
+            except OSError as exc:       # a folder that takes no files (/proc), a read-only mount
+                raise ValueError(f"{self.who}(out={str(self.out)!r}): cannot create files there ({type(exc).__name__}: "
+                                 f"{exc.strerror or exc}); choose another out=") from None
             with os.fdopen(fd, "w") as f:
                 f.write(me)
             break
         for stale in self.out.parent.glob(self.out.name + ".*.tmp"):
             stale.unlink(missing_ok=True)
         return self
+
+    def _take_over_or_refuse(self):
+        """A lock exists: refuse while its process runs; remove it when that process is gone."""
+        import os
+        import socket
+        try:
+            pid, host = self.path.read_text().split()
+        except (OSError, ValueError):
+            pid, host = "0", ""
+        alive = True
+        if host == socket.gethostname():
+            try:
+                os.kill(int(pid), 0)
+            except ProcessLookupError:
+                alive = False
+            except (PermissionError, ValueError):
+                pass
+        if alive and pid != str(os.getpid()):
+            raise ValueError(f"{self.who}(out={str(self.out)!r}): another run (process {pid} on {host or '?'}) "
+                             f"is writing this file (lock {self.path}); wait for it, choose another out=, or "
+                             "remove the lock if that process is gone")
+        self.path.unlink(missing_ok=True)       # left by a process that is gone
 
     def __exit__(self, *exc):
         self.path.unlink(missing_ok=True)

@@ -340,7 +340,15 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     else:
         p = _real("momentum", momentum)
         system = MomentumSystem(mech, p)
-        r0 = system.kepler_radius()
+        try:
+            r0 = system.kepler_radius()
+        except OverflowError:           # p² overflows (p = 1e300)
+            r0 = math.inf
+        if not r0 < 1e100 * max(model.extent, 1.0):
+            raise EquilibriumError(
+                f"relative_equilibria(momentum={momentum!r}): a circular orbit with this momentum has radius ≈ "
+                f"p²/(μM²) = {r0:.3g}, beyond 1e100 times the model's extent (or unit length), where the orbital terms "
+                "(r³) overflow — use a smaller momentum")
         if not r0 > 2 * model.extent:
             raise EquilibriumError(
                 f"relative_equilibria(momentum={momentum!r}): the momentum is too small for any relative equilibrium: "

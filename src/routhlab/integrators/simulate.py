@@ -115,8 +115,8 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
         raise ValueError(f"simulate(dt={dt!r}): dt must be > 0")
     if not (t_end >= 0 and math.isfinite(t_end)):
         raise ValueError(f"simulate(t_end={t_end!r}): t_end must be >= 0")
-    if isinstance(save_every, bool) or not float(save_every).is_integer() or int(save_every) < 1:
-        raise ValueError(f"simulate(save_every={save_every!r}): save_every must be a whole number >= 1")
+    if isinstance(save_every, bool) or not float(save_every).is_integer() or not 1 <= int(save_every) <= 2**62:
+        raise ValueError(f"simulate(save_every={save_every!r}): save_every must be a whole number from 1 to 2**62")
     save_every = int(save_every)
     if isinstance(max_newton, bool) or not float(max_newton).is_integer() or int(max_newton) < 1:
         raise ValueError(f"simulate(max_newton={max_newton!r}): max_newton must be a whole number >= 1")
@@ -130,12 +130,14 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     energy_limit = float(energy_limit)
     if not energy_limit > 0:
         raise ValueError(f"simulate(energy_limit={energy_limit!r}): energy_limit must be > 0 (inf: no check)")
+    if not t_end / dt <= 1e15:       # inf (dt 1e-320) raised an OverflowError below
+        raise ValueError(f"simulate(dt={dt!r}): t_end/dt = {t_end / dt:.3g} steps; choose a larger dt")
     nsteps = int(round(t_end / dt))
     dt_requested = dt
     if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end) and not resume:
         # not a whole number of steps: the next whole number, each step a little shorter than asked
         # (never longer: no less accurate), with a notice; a resumed run keeps its stored dt (_resume)
-        nsteps = math.ceil(t_end / dt - 1e-9)
+        nsteps = max(math.ceil(t_end / dt - 1e-9), 1)      # dt ≫ t_end: one step of t_end (was 1/0)
         dt = t_end / nsteps
         warnings.warn(f"simulate: t_end={t_end!r} is not a whole number of steps of dt={dt_requested!r} "
                       f"(t_end/dt = {t_end / dt_requested:.6g}); integrating {nsteps} steps of dt={dt!r} instead "
