@@ -352,3 +352,12 @@ def test_extreme_steps_outputs_and_momenta_are_one_line_errors(tmp_path):
             rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=1.0, dt=0.1, out="/proc/x.nc")
     with pytest.raises(rl.EquilibriumError, match=r"beyond 1e100 times the model's extent"):
         rl.relative_equilibria(rl.models.hinged_pair(), momentum=1e300)
+
+
+def test_loading_an_atlas_as_a_run_says_so(tmp_path):
+    """Found by the session-11 tally: load_trajectory on an atlas ended in KeyError: "No variable named 'coord'"."""
+    out = tmp_path / "a.nc"
+    sweep(rl.models.point_mass(), ["mass=1:2:2"], "equilibria", out, scheduler="serial", radius=1.0)
+    with pytest.raises(ValueError, match=r"this is a routhlab atlas \(atlas-equilibria\), not a run; read it with "
+                                         r"routhlab\.analysis\.load_atlas"):
+        load_trajectory(out)

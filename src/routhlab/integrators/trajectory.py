@@ -273,6 +273,13 @@ def _read(path) -> Trajectory:
     if is_netcdf3(path):
         return _read_netcdf3(path)
     ds = read(path)
+    kind = str(ds.attrs.get("routhlab_kind", ""))
+    if kind.startswith("atlas"):            # was a KeyError ('coord') from deep inside
+        raise ValueError(f"load_trajectory({str(path)!r}): this is a routhlab atlas ({kind}), not a run; read it "
+                         "with routhlab.analysis.load_atlas")
+    if "coord" not in ds or "x" not in ds:
+        raise ValueError(f"load_trajectory({str(path)!r}): not a routhlab run file (no x(time, coord)); it has "
+                         f"{', '.join(map(str, ds.data_vars)) or 'no variables'}")
     present = groups(path)
     integ = read(path, "integrator") if "integrator" in present else None
     ckds = read(path, "checkpoint") if "checkpoint" in present else None
