@@ -301,6 +301,14 @@ def test_a_script_without_main_guard_fails_at_once_saying_what_to_add(tmp_path):
     assert 'if __name__ == "__main__":' in res.stderr and "scheduler='serial'" in res.stderr
 
 
+def _flip_a_byte(store, array):
+    """Damage the first chunk of a Zarr array in place (one byte in its middle)."""
+    chunk = sorted(p for p in (store / array / "c").rglob("*") if p.is_file())[0]
+    b = bytearray(chunk.read_bytes())
+    b[len(b) // 2] ^= 0xFF
+    chunk.write_bytes(bytes(b))
+
+
 def test_an_unfinished_or_damaged_zarr_atlas_is_refused_and_resume_repairs_it(serial, tmp_path):
     """Found by review: an interrupted Zarr atlas loaded as if complete (−1 and NaN at the pending points),
     and a chunk whose CRC-32C failed broke the atlas for good (resume read only point_done)."""
@@ -322,10 +330,7 @@ def test_an_unfinished_or_damaged_zarr_atlas_is_refused_and_resume_repairs_it(se
     assert again.attrs["chunks_run"] == 2
     same(serial, again)
     # a damaged chunk of one array: refused as damaged; --resume recomputes its block
-    chunk = sorted(p for p in (out / "orbital_rate" / "c").rglob("*") if p.is_file())[0]
-    b = bytearray(chunk.read_bytes())
-    b[len(b) // 2] ^= 0xFF
-    chunk.write_bytes(bytes(b))
+    _flip_a_byte(out, "orbital_rate")
     with pytest.raises(CorruptFileError, match="damaged"):
         load_atlas(out)
     fixed = sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0, resume=True)
@@ -333,10 +338,7 @@ def test_an_unfinished_or_damaged_zarr_atlas_is_refused_and_resume_repairs_it(se
     same(serial, fixed)
     # a damaged point_done chunk (found by the second review): which points are done is unknown, so
     # --resume computes every block again instead of raising
-    chunk = sorted(p for p in (out / "point_done" / "c").rglob("*") if p.is_file())[0]
-    b = bytearray(chunk.read_bytes())
-    b[len(b) // 2] ^= 0xFF
-    chunk.write_bytes(bytes(b))
+    _flip_a_byte(out, "point_done")
     redone = sweep(m, GRID, "equilibria", out, scheduler="serial", radius=1.0, resume=True)
     assert redone.attrs["chunks_run"] == redone.attrs["chunks"] >= 2
     same(serial, redone)

@@ -85,8 +85,9 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
                        {"max |M − (49)|": d, "state": [r, a, b]}, d < 1e-12))
     h = lag.reduce(1.0).metric([r, a, b])
     H66 = _printed_66(r, a, b, l=length)
+    hp = mechanics(hinged_pair(length=length, metric="paper")).reduce(1.0).metric([r, a, b])    # the printed metric's h
     d66 = float(np.abs(h - H66).max())
-    d66p = float(np.abs(mechanics(hinged_pair(length=length, metric="paper")).reduce(1.0).metric([r, a, b]) - H66).max())
+    d66p = float(np.abs(hp - H66).max())
     out.append(Erratum("factor-2-64-66", "eqs. (64), (66)", "the block matrix (64) and the reduced metric (66), "
                        "h_αα = ml²(2 − (l + r cos α)²/f), h_ββ = ml²(2 − (l + r cos β)²/f)",
                        f"(66) is the reduced metric of (49), to {d66p:.1e}, so it carries the factor 2 (as (64), whose "
@@ -101,7 +102,6 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
     M82 = {(0, 0): 2 - length**2 * (sa - sb) ** 2 / fbar, (1, 1): length**2 * (2 - (length + r * ca_) ** 2 / fbar),
            (2, 2): length**2 * (2 - (length + r * cb_) ** 2 / fbar),
            (1, 2): length**2 * (length + r * ca_) * (length + r * cb_) / fbar}
-    hp = mechanics(hinged_pair(length=length, metric="paper")).reduce(1.0).metric([r, a, b])
     d82 = max(abs(h[k] - v) for k, v in M82.items())
     d82p = max(abs(hp[k] - v) for k, v in M82.items())
     out.append(Erratum("factor-2-82", "eq. (82)", "the scaled metric M̄ of the discrete Routh equations, "
