@@ -318,7 +318,7 @@ def test_bad_input():
 
 
 def test_failed_root_finding_is_reported_not_silent():
-    eqs = relative_equilibria(rl.models.hinged_pair(length=0.1), radius=1.0, max_iterations=0)
+    eqs = relative_equilibria(rl.models.hinged_pair(length=0.1), radius=1.0, max_iterations=1)   # one Newton step from each start: none converges
     assert len(eqs) == 0 and eqs.status == "none found"
     assert "no relative equilibrium found" in eqs.message and eqs.failed_starts > 0
 
@@ -417,3 +417,27 @@ def test_spectrum_next_to_a_singular_chart_is_undetermined_not_invented():
         assert e.verdict == "singular chart"
         assert np.all(np.isnan(e.spectrum.real)), (dA, e.spectrum)
         assert "6 undetermined" in e.reason
+
+
+def test_far_orbits_find_the_equilibria_and_no_rounding_noise():
+    """The session-11 tally: at radius 1e23 `equilibria` listed 21 'equilibria' of round-off. The attitude
+    and shape rows are differences of gravity terms of which only a fraction extent/R survives; a residual
+    below its floor did not mean a root (before this fix: 7 classes for the dumbbell at R = 2e5, 13 for the
+    hinge-mass pair at 5e5, x2 at α = 2e-7 at 1e5). Now a root also needs a small Newton correction, and
+    beyond extent/R = 1e-8 the solver refuses (measured: noise from extent/R = 5e-10)."""
+    d = rl.relative_equilibria(rl.models.dumbbell(length=0.005), radius=2e5)
+    # closed form: the radial (0, π) and along-track (π/2) dumbbell, nothing else
+    assert sorted(e.family for e in d) == ["E1", "E2", "E3"]
+    # located to ≈ 1e-16·R/extent: the along-track one measured 3.3e-9 off π/2
+    assert np.allclose(sorted(abs(e.x[1]) for e in d), [0, np.pi / 2, np.pi], atol=1e-8, rtol=0)
+    pair = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
+    h = rl.relative_equilibria(pair, radius=5e5)
+    assert sorted(e.family for e in h if e.family.startswith("x")) == ["x1", "x2", "x3", "x4", "x5"] and len(h) == 7
+    x2 = next(e for e in rl.relative_equilibria(pair, radius=1e5) if e.family == "x2")
+    assert abs(x2.x[1]) < 1e-12 and abs(abs(x2.x[2]) - np.pi) < 1e-12      # exact by the reflection symmetry
+    with pytest.raises(rl.EquilibriumError, match=r"2e\+08 times the model's extent .* beyond 1e\+08 the tidal "
+                                                  r"torques .* would be noise"):
+        rl.relative_equilibria(pair, radius=1e6)
+    with pytest.raises(rl.EquilibriumError, match=r"beyond 1e\+08 the tidal torques"):
+        rl.relative_equilibria(pair, momentum=1e23)
+    assert len(rl.relative_equilibria(rl.models.point_mass(), radius=1e30)) == 1     # no angles: nothing to resolve

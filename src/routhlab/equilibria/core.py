@@ -316,10 +316,10 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
         raise ModelError(f"relative_equilibria(model=...): expected a routhlab Model (got {type(model).__name__})")
     if (radius is None) == (momentum is None):
         raise ValueError("relative_equilibria: give exactly one of radius=R or momentum=p")
-    for name, v, lo in (("starts", starts, 1), ("samples", samples, 0)):
+    for name, v, lo in (("starts", starts, 1), ("samples", samples, 0), ("max_iterations", max_iterations, 1)):
         if isinstance(v, bool) or not float(v).is_integer() or int(v) < lo:
             raise ValueError(f"relative_equilibria({name}={v!r}): {name} must be a whole number >= {lo}")
-    starts, samples = int(starts), int(samples)
+    starts, samples, max_iterations = int(starts), int(samples), int(max_iterations)
     mech = mechanics(model)
     if lock is not None:
         model.lock_angle(lock)
@@ -335,6 +335,7 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
                 f"relative_equilibria(radius={radius!r}): no circular orbit exists at this radius: it is inside the "
                 f"model's own extent ({model.extent:g}, the largest distance of a mass from the base point), so a mass "
                 f"could reach the centre; choose radius > {model.extent:g}")
+        _resolvable(model, R, f"radius={radius!r}")
         system = RadiusSystem(mech, R)
         problem, value = "radius", R
     else:
@@ -354,6 +355,7 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
                 f"relative_equilibria(momentum={momentum!r}): the momentum is too small for any relative equilibrium: "
                 f"a circular orbit with it would have radius ≈ p²/(μM²) = {r0:.3g}, within the model's extent "
                 f"{model.extent:g}; choose |momentum| > {model.total_mass * math.sqrt(model.mu * 2 * model.extent):.3g}")
+        _resolvable(model, r0, f"momentum={momentum!r}")
         problem, value = "momentum", p
     rng = np.random.default_rng(seed)
     syms = symmetries(mech)
@@ -446,7 +448,27 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
     return EquilibriumSet(items, families, status, message, failed, problem, value, len(syms))
 
 
+# extent/radius below which the attitude and shape equations are rounding: their tidal part is a
+# fraction extent/radius of each gravity term they are computed from (the first-order pulls cancel
+# between the masses), so at 1e-16/ε relative noise spurious roots and flat "families" appear
+# (measured, session 12: hinge-mass pair from ε = 5e-10, dumbbell and 3-link chain from 5e-11);
+# 1e-8 keeps a factor 20 from the first of them
+MIN_EXTENT_RATIO = 1e-8
+
+
+def _resolvable(model: Model, r: float, given: str) -> None:
+    if model.n > 1 and model.extent > 0 and model.extent < MIN_EXTENT_RATIO * r:
+        raise EquilibriumError(
+            f"relative_equilibria({given}): the orbit radius ≈ {r:.3g} is {r / model.extent:.3g} times the model's "
+            f"extent ({model.extent:g}); beyond {1 / MIN_EXTENT_RATIO:.0e} the tidal torques that fix the attitude and "
+            "shape are below the rounding of the gravity terms they come from (double precision), and equilibria "
+            "found there would be noise. The angles change with extent/radius by O(extent/radius) only: compute them "
+            f"at radius ≤ {1 / MIN_EXTENT_RATIO:.0e} × extent (ω and p follow Kepler's ω² = μ/r³ at any radius)")
+
+
 def _real(name, v) -> float:
+    if isinstance(v, (bool, str, bytes)):      # float(True) = 1.0, float("1"): a typo, not a radius
+        raise ValueError(f"relative_equilibria({name}={v!r}): {name} must be a real number (got {type(v).__name__})")
     try:
         f = float(v)
     except (TypeError, ValueError):

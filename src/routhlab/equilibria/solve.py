@@ -12,6 +12,7 @@ solver takes minimum-norm (least-squares) steps in scaled variables.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -34,11 +35,23 @@ class _System:
     n: int
 
     def row_scale(self, x) -> np.ndarray:
+        """The size of each equation's terms, so that a scaled residual at rounding means a root: the
+        gravity terms (√(g_ii M)·μ/r², a mass's pull times its lever arm) plus the springs' torques on
+        that coordinate (|k·c|·π: a spring-dominated shape row rounds relative to k, not to gravity)."""
         M = np.empty((self.n + 1, self.n + 1))
         self.mech.kernels.metric(x, self.mech.P, M)
         gxx = np.abs(np.delete(np.delete(M, 1, 0), 1, 1).diagonal())
         mt = self.mech.model.total_mass
-        return np.sqrt(np.maximum(gxx, 1e-300) * mt) * self.mech.model.mu / x[0] ** 2
+        return np.sqrt(np.maximum(gxx, 1e-300) * mt) * self.mech.model.mu / x[0] ** 2 + self._spring_scale
+
+    @functools.cached_property
+    def _spring_scale(self) -> np.ndarray:
+        model = self.mech.model
+        out = np.zeros(self.n)
+        for sp in model.springs:
+            for c, a in sp.angle.coefficients.items():
+                out[model.coordinates.index(c)] += abs(float(sp.stiffness) * float(a)) * math.pi
+        return out
 
     def scaled(self, u):
         F, J = self.residual(u)
@@ -151,12 +164,15 @@ class NewtonResult:
     message: str = ""
 
 
-def newton(system, u0, tol: float = 1e-13, maxit: int = 60, constraint=None, floor: float = 1e-12) -> NewtonResult:
+def newton(system, u0, tol: float = 1e-13, maxit: int = 60, constraint=None, floor: float = 1e-12,
+           step_tol: float = 1e-9) -> NewtonResult:
     """Damped Gauss–Newton with minimum-norm steps in scaled variables.
 
     ``constraint`` = (t, c): add the equation t·(u/col_scale) = c (pseudo-arclength).
     Converged when the scaled residual is below ``tol`` (∞-norm), or when it stagnates below
-    ``floor`` (the rounding floor of the residual, reached by quadratic convergence).
+    ``floor`` (the rounding floor of the residual, reached by quadratic convergence), and the
+    Newton correction (the last one taken or the next one) is below ``step_tol`` in scaled
+    variables (radians for angles).
     """
     u = np.array(u0, dtype=float)
     try:
@@ -175,11 +191,16 @@ def newton(system, u0, tol: float = 1e-13, maxit: int = 60, constraint=None, flo
     nr = np.max(np.abs(r))
     n2 = np.linalg.norm(r)
     stall = 0
+    moved = math.inf
     for it in range(1, maxit + 1):
-        if nr < tol or (stall >= 2 and nr < floor):
-            return NewtonResult(u, True, float(nr), it - 1)
         Jf = J if constraint is None else np.vstack([J, constraint[0]])
         step = np.linalg.lstsq(Jf, -r, rcond=1e-14)[0] * cs
+        # converged: a small residual *and* a small correction. The residual alone is not enough
+        # where the equations are small differences of large terms (the attitude and shape rows at
+        # extent/radius ≪ 1: their tidal part is a fraction extent/radius of each term), where a
+        # point 1e-6 away from the root can already sit below the residual's floor.
+        if (nr < tol or (stall >= 2 and nr < floor)) and min(moved, np.max(np.abs(step / cs))) < step_tol:
+            return NewtonResult(u, True, float(nr), it - 1)
         lam = 1.0
         while True:
             un = u + lam * step
@@ -195,14 +216,15 @@ def newton(system, u0, tol: float = 1e-13, maxit: int = 60, constraint=None, flo
                 break
             lam *= 0.5
             if lam < 1e-6:
-                ok = nr < floor
+                ok = nr < floor and np.max(np.abs(step / cs)) < step_tol
                 return NewtonResult(u, ok, float(nr), it, "" if ok else "line search failed")
         stall = stall + 1 if nrn > 0.25 * nr else 0
-        small = np.max(np.abs(lam * step / cs)) < 1e-15
+        moved = np.max(np.abs(lam * step / cs))
+        small = moved < 1e-15
         u, F, J, r, nr, n2 = un, Fn, Jn, rn, nrn, n2n
         if small:
             break
-    ok = nr < tol or nr < floor
+    ok = (nr < tol or nr < floor) and moved < step_tol
     return NewtonResult(u, bool(ok), float(nr), maxit, "" if ok else "did not converge")
 
 
