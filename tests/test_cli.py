@@ -56,6 +56,10 @@ def test_formulas_latex():
     (["show", "hinged-pair", "--length"], "option --length of model 'hinged-pair' needs a value"),
     (["show", "hinged-pair", "--length", "abc"], "expected a number (got 'abc')"),
     (["show", "missing.toml"], "no such file"),
+    # the session-11 tally: an empty entry used to be dropped silently (masses 1,,1 became [1, 1])
+    (["show", "chain", "--masses", "1,,1", "--lengths", "0.1,0.1,0.1"], "'1,,1' has an empty entry between ','s"),
+    (["equilibria", "hinged-pair", "--radius", "1", "--lock", "alpha+beta+"], "a term of the combination is empty"),
+    (["equilibria", "hinged-pair", "--radius", "1", "--lock", "alpha++beta"], "a term of the combination is empty"),
 ])
 def test_cli_errors(args, message):
     res = runner.invoke(app, args)
@@ -416,3 +420,28 @@ def test_outputs_of_plot_sweep_and_continue_are_checked_first(tmp_path):
         assert res.exit_code == 2 and message in " ".join(res.output.split()), (args, res.output)
         assert "Traceback" not in res.output
     assert run.read_bytes() == before             # the run is untouched
+
+
+def test_a_trailing_comma_and_a_leading_sign_still_parse():
+    """The empty-entry check keeps the two forms that are not typos: "1," (a one-entry list) and "-alpha"."""
+    res = runner.invoke(app, ["show", "chain", "--masses", "1,1,", "--lengths", "0.1,0.1"])
+    assert res.exit_code == 0, res.output
+    m = rl.models.hinged_pair()
+    assert dict(m.lock_angle("-alpha+beta").coefficients) == {"alpha": -1.0, "beta": 1.0}
+
+
+def test_sweep_options_are_checked_before_the_sweep_and_an_all_failed_sweep_fails(tmp_path):
+    """The session-11 tally: --radius nan and --equilibrium x9 ran every point, each failing, and exited 0."""
+    base = ["sweep", "hinged-pair", "--param", "hinge_mass=0.01:0.02:2", "--scheduler", "serial"]
+    r = runner.invoke(app, base + ["--out", str(tmp_path / "a.nc"), "--radius", "nan"])
+    assert r.exit_code == 2 and "sweep(radius=nan): must be a finite number > 0" in " ".join(r.output.split())
+    assert not (tmp_path / "a.nc").exists()
+    r = runner.invoke(app, base + ["--out", str(tmp_path / "b.nc"), "--task", "ensemble", "--method", "rk4"])
+    assert r.exit_code == 2 and "sweep(method='rk4'): unknown method" in " ".join(r.output.split())
+    r = runner.invoke(app, base + ["--out", str(tmp_path / "c.nc"), "--task", "ensemble", "--equilibrium", "x9",
+                                   "--members", "2", "--orbits", "0.1"])
+    out = " ".join(r.output.split())
+    assert r.exit_code == 1 and "every one of the 2 grid points failed" in out and "no equilibrium 'x9'" in out
+    import xarray as xr
+    with xr.open_dataset(tmp_path / "c.nc") as ds:       # the atlas is kept: it records each point's reason
+        assert [str(v) for v in ds["status"].values.ravel()] == ["no equilibrium 'x9' at this point"] * 2

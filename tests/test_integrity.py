@@ -361,3 +361,33 @@ def test_loading_an_atlas_as_a_run_says_so(tmp_path):
     with pytest.raises(ValueError, match=r"this is a routhlab atlas \(atlas-equilibria\), not a run; read it with "
                                          r"routhlab\.analysis\.load_atlas"):
         load_trajectory(out)
+
+
+def test_lenient_coercions_are_refused_with_the_argument_named(tmp_path):
+    """The session-11 tally: float() took True as 1.0 and "0.01" as 0.01 (t_end=True ran one time unit),
+    x0='abc' raised numpy's "could not convert string to float", x0=None became [nan], chunk_steps=0 and
+    max_iterations=0 were taken (the latter returned 'none found')."""
+    m = rl.models.point_mass()
+    kw = dict(x0=[1.0], xdot0=[0.0], momentum=1.0, t_end=1.0, dt=0.01)
+    for bad, msg in [({"t_end": True}, r"simulate\(t_end=True\): t_end must be a real number \(got bool\)"),
+                     ({"dt": "0.01"}, r"simulate\(dt='0.01'\): dt must be a real number \(got str\)"),
+                     ({"tol": True}, r"simulate\(tol=True\)"),
+                     ({"momentum": "1"}, r"simulate\(momentum='1'\): momentum must be a real number"),
+                     ({"x0": "abc"}, r"simulate\(x0='abc'\): x0 must be 1 number \('r',\) \(a list or array\)"),
+                     ({"x0": None}, r"simulate\(x0=None\): x0 must be 1 number"),
+                     ({"chunk_steps": 0}, r"simulate\(chunk_steps=0\): chunk_steps must be a whole number >= 1")]:
+        with pytest.raises(ValueError, match=msg):
+            rl.simulate(m, **{**kw, **bad})
+    d = rl.models.dumbbell()
+    for bad, msg in [({"max_iterations": 0}, r"max_iterations=0\): max_iterations must be a whole number >= 1"),
+                     ({"radius": True}, r"relative_equilibria\(radius=True\): radius must be a real number"),
+                     ({"radius": "1"}, r"relative_equilibria\(radius='1'\)")]:
+        with pytest.raises(ValueError, match=msg):
+            rl.relative_equilibria(d, **{"radius": 1.0, **bad})
+    for bad in (True, "0.005"):
+        with pytest.raises(rl.ModelError, match=r"dumbbell\(length=.*\): length must be a real number"):
+            rl.models.dumbbell(length=bad)
+    f = tmp_path / "m.toml"
+    f.write_text('[builder]\nname = "hinged_pair"\nlength = true\n')
+    with pytest.raises(rl.ModelError, match=r"builder\.length = true is a boolean; length is a number"):
+        rl.load_model(f)

@@ -22,7 +22,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
     (lambda: rl.models.hinged_pair(hinge_mass=-0.1), r"hinge_mass must be >= 0"),
     (lambda: rl.models.hinged_pair(length=(1.0, 2.0, 3.0)), r"length must be a number or a pair"),
     (lambda: rl.models.hinged_pair(length=float("nan")), r"length must be finite"),
-    (lambda: rl.models.hinged_pair(mass="heavy"), r"mass must be a real number \(got 'heavy'\)"),
+    (lambda: rl.models.hinged_pair(mass="heavy"), r"mass must be a real number \(got str 'heavy'\)"),
     (lambda: rl.models.dumbbell(masses=(1.0, -1.0)), r"dumbbell\(masses=-1.0\): masses must be > 0"),
     (lambda: rl.models.chain(masses=[1, 1], lengths=[0.1, 0.1, 0.1]), r"lengths needs 2 values, one per link \(got 3\)"),
     (lambda: rl.models.chain(masses=[1, 1], stiffness=-1.0), r"stiffness must be >= 0"),

@@ -46,18 +46,33 @@ def _parse_value(text: str, default):
         return text
     if ";" in text:   # a list of tuples: "1,0.001,0;1,-0.001,0"
         try:
-            return [[float(v) for v in group.split(",") if v.strip()] for group in text.split(";") if group.strip()]
+            return [_entries(group) for group in _split(text, ";")]
         except ValueError:
             raise UsageError(f"expected groups of comma-separated numbers, separated by ';' (got {text!r})") from None
     if isinstance(default, (list, tuple)) or "," in text:
         try:
-            return [float(v) for v in text.split(",") if v.strip()]
+            return _entries(text)
         except ValueError:
             raise UsageError(f"expected comma-separated numbers (got {text!r})") from None
     try:
         return _number(text)
     except (ValueError, SyntaxError, TypeError, KeyError, ZeroDivisionError):
         raise UsageError(f"expected a number (got {text!r}): e.g. 0.5, 1e-3, pi, pi/6") from None
+
+
+def _split(text: str, sep: str = ",") -> list[str]:
+    """``text`` split at ``sep``; one trailing separator is allowed ("1," is the list [1]), an empty
+    entry anywhere else is refused (``1,,1`` is a typo, not two numbers)."""
+    parts = [v.strip() for v in text.split(sep)]
+    if len(parts) > 1 and parts[-1] == "":
+        parts.pop()
+    if any(v == "" for v in parts):
+        raise UsageError(f"{text!r} has an empty entry between {sep!r}s: give every entry (e.g. 1{sep}0.5{sep}1)")
+    return parts
+
+
+def _entries(text: str) -> list[float]:
+    return [float(v) for v in _split(text)]
 
 
 def _number(text: str) -> float:
@@ -636,7 +651,9 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
 
 def _floats(name: str, text: str) -> list[float]:
     try:
-        vals = [float(v) for v in text.split(",")]
+        vals = _entries(text)
+    except UsageError as exc:
+        _fail(f"--{name}: {exc}")
     except ValueError:
         _fail(f"--{name} must be comma-separated numbers (got {text!r})")
     if not all(math.isfinite(v) for v in vals):      # before any compiling or its notice
@@ -959,6 +976,15 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
             _fail(str(exc))
     import math
     npts = math.prod(len(ds[n]) for n, _ in json.loads(ds.attrs["sweep"])["params"])
+    from rich.markup import escape
+    status = [str(v) for v in ds["status"].values.ravel()] if "status" in ds else []
+    bad = [v for v in status if v != "ok"]
+    if status and len(bad) == len(status):     # the atlas is kept: it records each point's reason
+        _fail(f"every one of the {npts} grid points failed (each reason is in the atlas's `status`, {out}); the "
+              f"first: {bad[0]}", code=1)
+    if bad:
+        con.print(f"[yellow]warning:[/] {len(bad)} of {npts} grid points failed (their reasons are in `status`); "
+                  f"the first: {escape(bad[0])}", highlight=False)
     if as_json:
         _emit({"out": out, "task": task, "points": npts, "params": {n: ds[n].values for n, _ in
                                                                      json.loads(ds.attrs["sweep"])["params"]},
@@ -1060,16 +1086,21 @@ def _control_equilibrium(m, radius, momentum, equilibrium, at, index):
 
 
 def _inputs(text: str):
-    names = [i.strip() for i in text.split(",") if i.strip()]
+    try:
+        names = _split(text)
+    except UsageError as exc:
+        _fail(f"--inputs: {exc}")
     return "hinges" if names == ["hinges"] else names
 
 
 def _pairs(option: str, text: str | None) -> dict:
     """NAME=VALUE[,NAME=VALUE…] (values may use pi)."""
     out = {}
-    for part in (text or "").split(","):
-        if not part.strip():
-            continue
+    try:
+        parts = _split(text) if text else []
+    except UsageError as exc:
+        _fail(f"{option}: {exc}")
+    for part in parts:
         key, eq, val = part.partition("=")
         if not eq or not key.strip():
             _fail(f"{option} {text!r}: expected NAME=VALUE (comma-separated), e.g. {option} hinge=1e-3")

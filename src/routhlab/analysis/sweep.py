@@ -302,6 +302,35 @@ GUARD = ("Dask's local worker processes start by importing your script again (th
          "or use scheduler='serial' (in this process) or a running cluster (scheduler='tcp://…')")
 
 
+_REAL = {"radius": "a finite number > 0", "momentum": "a finite non-zero number",
+         "amplitude": "a finite number >= 0", "orbits": "a finite number > 0"}
+_COUNT = {"members": 1, "segments": 1, "starts": 1, "refresh": 1, "steps_per_orbit": 1, "seed": 0}
+
+
+def _check_options(task: str, options: dict) -> None:
+    """The task options, before anything is written: a NaN radius or an unknown method would
+    otherwise fail at every grid point alike, after the whole sweep has run."""
+    for name, v in options.items():
+        if name in _REAL:
+            ok = not isinstance(v, bool) and isinstance(v, (int, float, np.floating, np.integer)) and math.isfinite(v)
+            ok = ok and {"radius": v > 0, "momentum": v != 0, "amplitude": v >= 0, "orbits": v > 0}[name]
+            if not ok:
+                raise SweepError(f"sweep({name}={v!r}): must be {_REAL[name]}")
+        elif name in _COUNT:
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < _COUNT[name]:
+                raise SweepError(f"sweep({name}={v!r}): must be a whole number >= {_COUNT[name]}")
+    if task == "ensemble":
+        from ..integrators.methods import get_method
+        try:
+            get_method(options.get("method", "midpoint"))
+        except ValueError as exc:
+            raise SweepError(str(exc).replace("simulate(", "sweep(")) from None
+        label = options.get("equilibrium", "")
+        if not isinstance(label, str) or (not label and "equilibrium" in options):
+            raise SweepError(f"sweep(equilibrium={label!r}): give the label of a relative equilibrium (x1…x5 for "
+                             "the hinged pair, E1… otherwise, as `routhlab equilibria` lists them)")
+
+
 def _spawned_reimport() -> bool:
     """Whether this is a worker process importing the user's script again (multiprocessing spawn):
     the top level of ``__mp_main__`` is running (a guarded script's sweep() in a worker is fine)."""
@@ -340,6 +369,7 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
     """
     if task not in TASKS:
         raise SweepError(f"sweep(task={task!r}): choose one of {sorted(TASKS)}")
+    _check_options(task, options)
     params = [p if isinstance(p, Param) else Param.parse(p) for p in params]
     if not params:
         raise SweepError("sweep: give at least one --param NAME=START:STOP:COUNT")

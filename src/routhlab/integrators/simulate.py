@@ -41,8 +41,23 @@ class SimulationError(RuntimeError):
         self.trajectory = trajectory
 
 
+def _real(name, v) -> float:
+    """A real number from ``v``; True and "0.01" are refused (float() would take them as 1.0 and 0.01)."""
+    if isinstance(v, (bool, str, bytes)) or v is None:
+        raise ValueError(f"simulate({name}={v!r}): {name} must be a real number (got {type(v).__name__})")
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"simulate({name}={v!r}): {name} must be a real number (got {type(v).__name__})") from None
+
+
 def _vec(name, v, n, names):
-    a = np.asarray(v, dtype=float).ravel()
+    if v is None or isinstance(v, (str, bytes, bool)):
+        raise ValueError(f"simulate({name}={v!r}): {name} must be {n} number{'s' if n != 1 else ''} {names} (a list or array)")
+    try:
+        a = np.asarray(v, dtype=float).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"simulate({name}={v!r}): {name} must be {n} number{'s' if n != 1 else ''} {names} (a list or array)") from None
     if a.shape != (n,):
         raise ValueError(f"simulate({name}=...): {name} must have {n} entries {names} (got {a.size})")
     if not np.all(np.isfinite(a)):
@@ -109,8 +124,8 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     force = check_force(force, model)
     mech = mechanics(model)
     n = model.n
-    dt = float(dt)
-    t_end = float(t_end)
+    dt = _real("dt", dt)
+    t_end = _real("t_end", t_end)
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"simulate(dt={dt!r}): dt must be > 0")
     if not (t_end >= 0 and math.isfinite(t_end)):
@@ -118,16 +133,22 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if isinstance(save_every, bool) or not float(save_every).is_integer() or not 1 <= int(save_every) <= 2**62:
         raise ValueError(f"simulate(save_every={save_every!r}): save_every must be a whole number from 1 to 2**62")
     save_every = int(save_every)
+    if chunk_steps is not None:
+        if (isinstance(chunk_steps, bool) or not isinstance(chunk_steps, (int, float, np.integer, np.floating))
+                or not float(chunk_steps).is_integer() or not 1 <= chunk_steps <= 2**62):
+            raise ValueError(f"simulate(chunk_steps={chunk_steps!r}): chunk_steps must be a whole number >= 1 "
+                             "(None: chosen for you)")
+        chunk_steps = int(chunk_steps)
     if isinstance(max_newton, bool) or not float(max_newton).is_integer() or int(max_newton) < 1:
         raise ValueError(f"simulate(max_newton={max_newton!r}): max_newton must be a whole number >= 1")
     max_newton = int(max_newton)
-    tol = float(tol)
+    tol = _real("tol", tol)
     if not (tol > 0 and math.isfinite(tol)):
         raise ValueError(f"simulate(tol={tol!r}): tol must be a finite number > 0")
-    nu0 = float(nu0)
+    nu0 = _real("nu0", nu0)
     if not math.isfinite(nu0):
         raise ValueError(f"simulate(nu0={nu0!r}): nu0 (the true anomaly at t = 0) must be finite")
-    energy_limit = float(energy_limit)
+    energy_limit = _real("energy_limit", energy_limit)
     if not energy_limit > 0:
         raise ValueError(f"simulate(energy_limit={energy_limit!r}): energy_limit must be > 0 (inf: no check)")
     if not t_end / dt <= 1e15:       # inf (dt 1e-320) raised an OverflowError below
@@ -147,7 +168,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     if (nu_dot0 is None) == (momentum is None):
         raise ValueError("simulate: give exactly one of nu_dot0= or momentum=")
     given = ("nu_dot0", nu_dot0) if nu_dot0 is not None else ("momentum", momentum)
-    if not math.isfinite(float(given[1])):
+    if not math.isfinite(_real(*given)):
         raise ValueError(f"simulate({given[0]}={given[1]!r}): {given[0]} must be finite")
     mech.check_configuration("simulate(x0=...)", x0)
     rad0 = np.empty(mech.kernels.NMASS)
@@ -155,7 +176,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     rad0 = np.sqrt(np.maximum(rad0, 0.0))
     if collision_radius is None:
         collision_radius = 1e-3 * float(rad0.min())
-    collision_radius = float(collision_radius)
+    collision_radius = _real("collision_radius", collision_radius)
     if not (collision_radius >= 0 and collision_radius < rad0.min()):
         raise ValueError(f"simulate(collision_radius={collision_radius!r}): must be >= 0 and below the smallest "
                          f"starting distance of a mass from the centre ({rad0.min():.6g})")

@@ -14,6 +14,9 @@ METRICS = ("lagrangian", "paper")
 
 
 def _num(fn: str, arg: str, value, *, positive=True, allow_zero=False) -> float:
+    if isinstance(value, (bool, str, bytes)):   # float(True) = 1, float("0.005"): a typo, not a number
+        raise ModelError(f"{fn}({arg}={value!r}): {arg} must be a real number (got {type(value).__name__} "
+                         f"{value!r}); write it without quotes, e.g. {arg}=0.005")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -152,10 +155,14 @@ def actuators_of(fn: str, actuators, hinges: dict) -> dict:
         return {}
     if isinstance(actuators, str):
         items = {}
-        for part in actuators.split(","):
-            name, eq, val = part.strip().partition("=")
+        parts = [v.strip() for v in actuators.split(",")]
+        if len(parts) > 1 and parts[-1] == "":
+            parts.pop()
+        for part in parts:
+            name, eq, val = part.partition("=")
             if not name:
-                continue
+                raise ModelError(f"{fn}(actuators={actuators!r}): an entry is empty; write NAME or NAME=BOUND, "
+                                 f"comma-separated (e.g. 'hinge=1e-3,wheel')")
             try:
                 items[name] = float(val) if eq else math.inf
             except ValueError:

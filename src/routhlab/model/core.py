@@ -37,6 +37,8 @@ class ModelError(ValueError):
 
 
 def _finite(value: Any, where: str) -> float:
+    if isinstance(value, (bool, str, bytes)):   # float(True) = 1, float("1"): a typo, not a number
+        raise ModelError(f"{where} must be a real number (got {type(value).__name__} {value!r})")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -546,9 +548,13 @@ class Model:
             return self.hinges[lock]
         text = lock.replace(" ", "")
         coeffs: dict[str, float] = {}
-        for tok in text.replace("-", "+-").split("+"):
-            if not tok:
-                continue
+        toks = text.replace("-", "+-").split("+")
+        if toks[0] == "" and text.startswith("-"):
+            toks = toks[1:]          # "-alpha…": the leading sign
+        for tok in toks:
+            if tok in ("", "-"):
+                raise ModelError(f"lock={lock!r}: a term of the combination is empty (a sign with nothing after "
+                                 f"it); write e.g. lock='alpha+beta' or lock='alpha-beta'")
             sign = -1.0 if tok.startswith("-") else 1.0
             name = tok.lstrip("-")
             if name not in self.coordinates[1:]:

@@ -109,6 +109,9 @@ def model_from_dict(data: dict, source: str = "<dict>") -> Model:
                     raise ModelFileError(f"{source}: unknown key builder.{key} for {name}; expected one of {sorted(params)}")
                 default = params[key].default
                 numeric = isinstance(default, (int, float)) and not isinstance(default, bool)
+                if numeric and isinstance(value, bool):
+                    raise ModelFileError(f"{source}: builder.{key} = {str(value).lower()} is a boolean; {key} is a "
+                                     f"number (e.g. {key} = {default})")
                 if numeric and isinstance(value, str):
                     raise ModelFileError(f"{source}: builder.{key} = {value!r} is text; a number is written without "
                                          f"quotes ({key} = {value})")
