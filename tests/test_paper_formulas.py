@@ -297,3 +297,42 @@ def test_hessians_of_props_2_and_4(lag):
         np.testing.assert_allclose(red.amended_potential_gradient(x), 0.0, atol=1e-13)
         np.testing.assert_allclose(red.amended_potential_hessian(x),
                                    np.diag([2 * MU * MASS / (r + s * L) ** 3, 0.0, 0.0]), rtol=1e-11, atol=1e-14)
+
+
+def _christoffel_of_49(r, a, b, l=L, m=MASS):
+    """Γ^i_jk of the printed metric (49), independently of routhlab's mechanics: the first-kind
+    symbols differentiated by sympy, raised with numpy's inverse of (49)."""
+    R, A, Bt = sp.symbols("r a b")
+    q = (R, sp.Symbol("nu"), A, Bt)
+    sa, sb, ca, cb = sp.sin(A), sp.sin(Bt), sp.cos(A), sp.cos(Bt)
+    M = sp.Matrix([[2 * m, m * l * (sa - sb), -m * l * sa, -m * l * sb],
+                   [m * l * (sa - sb), 2 * m * (R**2 + l**2 + l * R * ca + l * R * cb), -m * l * (l + R * ca),
+                    m * l * (l + R * cb)],
+                   [-m * l * sa, -m * l * (l + R * ca), 2 * m * l**2, 0],
+                   [-m * l * sb, m * l * (l + R * cb), 0, 2 * m * l**2]])
+    sub = {R: r, A: a, Bt: b}
+    low = np.array([[[float((sp.diff(M[s, j], q[k]) + sp.diff(M[s, k], q[j]) - sp.diff(M[j, k], q[s])).subs(sub)) / 2
+                      for k in range(4)] for j in range(4)] for s in range(4)])
+    return np.einsum("is,sjk->ijk", np.linalg.inv(paper_49(r, a, b, m, l)), low)
+
+
+@pytest.mark.parametrize("l", [L, 0.3])
+def test_appendix_84_87_are_the_printed_metric_but_gamma_1_12(l, rng):
+    """Appendix (84)–(87) as transcribed (routhlab.report.appendix) against the Christoffel symbols of (49)
+    computed without routhlab: 23 of 24 agree to rounding (measured ≤ 3e-11 relative; the worst is Γ²₂₂,
+    a difference of near-equal terms at small l), with the printed common denominator f = 2 det(49)/(m⁴l⁴);
+    the printed Γ¹₁₂ does not (ratio −1.0 … −6.3; session 12), and the numerator sympy gives does."""
+    from routhlab.report import appendix
+    for _ in range(3):
+        r, a, b = 1.0 + 0.2 * rng.uniform(-1, 1), rng.uniform(-2.5, 2.5), rng.uniform(-2.5, 2.5)
+        G = _christoffel_of_49(r, a, b, l=l)
+        f = appendix.f_printed(r, a, b, l)
+        assert 2 * np.linalg.det(paper_49(r, a, b, l=l)) / (MASS**4 * l**4) == pytest.approx(f, rel=1e-12)
+        for (i, j, k), N in appendix.PRINTED.items():
+            g = G[i - 1, j - 1, k - 1]
+            assert G[i - 1, k - 1, j - 1] == pytest.approx(g, rel=1e-14, abs=1e-300)
+            if (i, j, k) == (1, 1, 2):
+                assert abs(N(r, a, b, l) / f / g - 1) > 0.5          # the printed Γ¹₁₂ is wrong
+                assert appendix.gamma_1_12_correct(r, a, b, l) / f == pytest.approx(g, rel=1e-9)
+            else:
+                assert N(r, a, b, l) / f == pytest.approx(g, rel=1e-9), (i, j, k)

@@ -62,6 +62,14 @@ def test_errata_follow_the_evidence(report):
     ev = by["factor-2-82"]["evidence"]
     assert not by["factor-2-82"]["agrees"] and ev["max |h − (82)|"] == pytest.approx(0.005**2, rel=1e-10)
     assert ev["max |h(printed metric) − (82)|"] < 1e-15
+    # Appendix (84)–(87): 23 of the 24 printed symbols are the printed metric's, Γ¹₁₂ is not (its printed
+    # value is −1.2 … −3.6 times the computed one at the erratum's 8 states; session 12)
+    ev = by["appendix-84"]["evidence"]
+    per = ev["max relative difference per symbol"]
+    assert not by["appendix-84"]["agrees"] and len(per) == 24
+    assert per["112"] > 0.5 and max(v for k, v in per.items() if k != "112") < 1e-9
+    assert max(ev["printed/computed Γ¹₁₂"]) < 0 and ev["max |2 det M/(l⁴ f) − 1|"] < 1e-12
+    assert ev["max |Γ¹₁₂| physical"] < 1e-12 and ev["max relative difference of the correct Γ¹₁₂"] < 1e-8
     # Props. 2 and 4: a Hamiltonian spectrum has no stable direction without an unstable one
     for key in ("prop2-manifolds", "prop4-manifolds"):
         assert not by[key]["agrees"] and by[key]["evidence"]["stable"] == 0 and by[key]["evidence"]["unstable"] == 0

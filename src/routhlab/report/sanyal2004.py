@@ -140,6 +140,7 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
                        {"hessian_eigenvalues": x4.get("hessian_eigenvalues"), "spectrum": x4.get("spectrum")},
                        x4["verdict"] == "unstable"))
     out += manifold_errata(length)
+    out.append(appendix_erratum(length))
     out.append(energy_48_erratum(length))
     out += normal_form_errata(length, rows=normal_forms)
     out += nonintegrability_errata(length)
@@ -172,6 +173,49 @@ def manifold_errata(length: float = EPS) -> list[Erratum]:
              "centre": n_centre},
             n_stable > 0 and n_unstable == 0))
     return out
+
+
+def appendix_erratum(length: float = EPS) -> Erratum:
+    """The Appendix's 24 printed Christoffel symbols (84)–(87) (:mod:`routhlab.report.appendix`)
+    against ``christoffel`` of the printed metric, at 4 states for l = ``length`` and 4 for l = 0.3
+    (where the l-terms are not negligible), with their printed denominator f."""
+    from . import appendix
+    rng = np.random.default_rng(84)
+    pts = [(l, 1.0 + 0.2 * rng.uniform(-1, 1), rng.uniform(-2.5, 2.5), rng.uniform(-2.5, 2.5))
+           for l in (length, 0.3) for _ in range(4)]
+    mechs = {(metric, l): mechanics(hinged_pair(length=l, metric=metric))
+             for metric in ("paper", "lagrangian") for l in (length, 0.3)}
+    diff, ratio112, fdet, phys112, fix112 = {}, [], 0.0, 0.0, 0.0
+    for l, r, a, b in pts:
+        q = np.array([r, 0.0, a, b])
+        G = mechs["paper", l].christoffel(q)
+        f = appendix.f_printed(r, a, b, l)
+        fdet = max(fdet, abs(2 * np.linalg.det(mechs["paper", l].inertia(q)) / l**4 / f - 1))    # m = 1
+        for (i, j, k), N in appendix.PRINTED.items():
+            g = G[i - 1, j - 1, k - 1]
+            diff[i, j, k] = max(diff.get((i, j, k), 0.0), abs(N(r, a, b, l) / f - g) / abs(g))
+        ratio112.append(float(appendix.N112(r, a, b, l) / f / G[0, 0, 1]))
+        fix112 = max(fix112, abs(appendix.gamma_1_12_correct(r, a, b, l) / f / G[0, 0, 1] - 1))
+        phys112 = max(phys112, abs(mechs["lagrangian", l].christoffel(q)[0, 0, 1]))
+    good = {k: v for k, v in diff.items() if v < 1e-9}
+    bad = sorted(set(diff) - set(good))
+    name = ", ".join(f"Γ{''.join('⁰¹²³⁴'[c] for c in (i,))}{''.join('₀₁₂₃₄'[c] for c in (j, k))}" for i, j, k in bad)
+    return Erratum(
+        "appendix-84", "Appendix, eqs. (84)–(87)",
+        "the 24 non-zero Christoffel symbols of the hinged pair, each a numerator over the common f(r, α, β) = "
+        "l²(10 + 3cos 2α + 2cos(α−β) + 3cos 2β − 2cos(α+β)) + 2lr(7(cos α + cos β) + cos(2α+β) + cos(α+2β)) "
+        "+ r²(17 − cos 2(α+β)); Γ¹₁₂ = 2l[(4r + l cos α − r cos 2α + cos β(3l + r cos α)) sin α − (α↔β)]/f",
+        f"{len(good)} of the {len(diff)} are the printed metric (49)'s symbols (to {max(good.values()):.1e} "
+        f"relative), and f = 2 det M₍₄₉₎/(m⁴l⁴) (to {fdet:.1e}); {name or 'none'} {'is' if len(bad) == 1 else 'are'} "
+        f"not: the printed Γ¹₁₂ is {min(ratio112):.3g} … {max(ratio112):.3g} times the computed one over the "
+        f"8 states (l = ε and 0.3){', of the opposite sign at each' if max(ratio112) < 0 else ''}; over the same f "
+        "the correct numerator is −l[3l(sin 2α − sin 2β) + 2l sin(α−β) + 7r(sin α − sin β) + r(sin(2α+β) − "
+        f"sin(α+2β))] (to {fix112:.1e}), and for the physical metric (46) Γ¹₁₂ = 0 (computed: ≤ {phys112:.1e})",
+        {"max relative difference per symbol": {f"{i}{j}{k}": float(v) for (i, j, k), v in sorted(diff.items())},
+         "printed/computed Γ¹₁₂": ratio112, "max |2 det M/(l⁴ f) − 1|": fdet, "max |Γ¹₁₂| physical": phys112,
+         "max relative difference of the correct Γ¹₁₂": fix112,
+         "states (l, r, α, β)": [list(p) for p in pts]},
+        not bad)
 
 
 def energy_48_erratum(length: float = EPS, orbits: float = 2.0) -> Erratum:
