@@ -240,7 +240,7 @@ def test_shapes_validate_their_arguments():
         Lamina((0.0, 0.0, 0.0), Angle())
     with pytest.raises(ModelError, match=r"Lamina\(order=3\)"):
         Lamina((1.0, 1.0, 0.0), Angle(), order=3)
-    with pytest.raises(ModelError, match=r"shape\) must be a Rod, a Lamina or None \(got float\)"):
+    with pytest.raises(ModelError, match=r"shape\) must be a Rod, a Lamina, a Polygon or None \(got float\)"):
         PointMass(1.0, shape=1.0)
     with pytest.raises(ModelError, match=r"not one of the model's angular coordinates"):
         rl.Model("x", ("r", "alpha"), (PointMass(1.0, shape=Rod(1e-3, Angle({"beta": 1.0}))),))
@@ -273,7 +273,7 @@ def test_shapes_survive_files_locking_and_scaling(tmp_path):
     assert rl.mechanics(s).potential(q) == pytest.approx(rl.mechanics(m).potential(q * [2, 1, 1, 1]) * 2.0, rel=1e-14)
     bad = tmp_path / "bad.toml"
     bad.write_text('coordinates = ["r"]\n[[masses]]\nmass = 1.0\nshape = {kind = "disc"}\n')
-    with pytest.raises(rl.ModelFileError, match=r"masses\[0\]\.shape\.kind must be 'rod' or 'lamina'"):
+    with pytest.raises(rl.ModelFileError, match=r"masses\[0\]\.shape\.kind must be 'rod', 'lamina' or 'polygon'"):
         load_model(bad)
     bad.write_text('coordinates = ["r", "alpha"]\n[[masses]]\nmass = 1.0\n'
                    'shape = {kind = "lamina", moments = [1e-6, "x", 0.0], angle = {alpha = 1}}\n')
@@ -369,3 +369,133 @@ def test_lamina_with_wheel_survives_data_scaling_and_locking():
     assert locked.coordinates == ("r", "alpha") and locked.masses[0].shape.angle.coefficients == {"alpha": 1.0}
     assert isinstance(rl.models.rigid_body(mass=1.0, moments=(1e-6, 1e-6, 0.0), order=np.int64(2)).masses[0].shape.order,
                       int)
+
+
+def _plate_reference(vertices, r, alpha, mass, mu=1.0, degree=4):
+    """−μ(m/A)∬ dA/|ρ| of a plate (vertices about its centroid, body ξ axis at α to the radial line), and its
+    α-derivative: 30-digit Gauss–Legendre quadrature (3·2^(degree−1) = 24 nodes a side) over the fan of
+    triangles from the centroid (the integrand is smooth: the centre of attraction is outside the plate)."""
+    mpmath.mp.dps = 30
+    from mpmath.calculus.quadrature import GaussLegendre
+    # mpmath's own nodes: NumPy's carry 1e-16 errors, which the small torque (a fraction (ρ/R)² of the
+    # integrand) would amplify
+    xg, wg = zip(*GaussLegendre(mpmath.mp).calc_nodes(degree, mpmath.mp.prec))
+    vs = [(mpmath.mpf(x), mpmath.mpf(y)) for x, y in vertices]
+    c, s = mpmath.cos(alpha), mpmath.sin(alpha)
+    V = dV = A = mpmath.mpf(0)
+    for k in range(len(vs)):
+        (x1, y1), (x2, y2) = vs[k], vs[(k + 1) % len(vs)]
+        J = x1 * y2 - y1 * x2
+        A += J / 2
+        for xi, wi in zip(xg, wg):
+            u = (mpmath.mpf(xi) + 1) / 2
+            for xj, wj in zip(xg, wg):
+                v = (xj + 1) / 2 * (1 - u)
+                px, py = u * x1 + v * x2, u * y1 + v * y2
+                wx, wy = c * px - s * py + r, s * px + c * py
+                d = mpmath.sqrt(wx * wx + wy * wy)
+                w = wi * wj / 4 * (1 - u) * J
+                V += w / d
+                dV += w * r * wy / d**3          # ∂(1/d)/∂α = −(w·∂w/∂α)/d³, ∂w/∂α = (−wy, wx − r)
+    return float(-mu * mass / A * V), float(-mu * mass / A * dV)
+
+
+# four vertices each (one kernel structure for both and the rectangle below)
+PLATES = {"quadrilateral": [(0, 0), (0.004, 0), (0.005, 0.002), (0.001, 0.003)],
+          "dart (not convex, clockwise)": [(0, 0), (0.001, 0.002), (0, 0.004), (0.004, 0.002)]}
+
+
+@pytest.mark.parametrize("name", sorted(PLATES))
+def test_polygon_potential_and_torque_match_quadrature(name):
+    """A uniform polygonal plate (rigid_body(polygon=...)), convex and not, against 30-digit quadrature from
+    1.5 to 3e5 times its size: the potential to 1e-15 relative; the torque to 1e-12 up to 5 sizes (measured
+    ≤ 1.7e-13), to 3e-11 at 300 sizes (measured 1.2e-12 and 8.1e-12 for the dart: the edge sum's monopole and
+    first moment are taken out analytically; the plain edge sum lost (R/ρ)³ of the tidal part, 1e-8 there)
+    and to 3e-8 at 3e5 (measured 1.2e-9 and 5.7e-9: R/ρ·1e-16·C, like a point-mass body)."""
+    m = rl.models.rigid_body(mass=1.3, polygon=PLATES[name], mu=0.9)
+    mech = rl.mechanics(m)
+    verts = m.masses[0].shape.vertices
+    for r, a, torque_rel in [(0.0065, -2.0, 1e-12), (0.02, 1.1, 1e-12), (1.0, 0.3, 3e-11), (1e3, 0.7, 3e-8)]:
+        V, dV = _plate_reference(verts, r, a, 1.3, mu=0.9)
+        q = np.array([r, 0.0, a])
+        assert mech.potential(q) == pytest.approx(V, rel=1e-15, abs=0)
+        assert mech.potential_gradient(q)[2] == pytest.approx(dV, rel=torque_rel, abs=0)
+
+
+def test_polygon_plate_pitch_tends_to_3_B_minus_A_over_C_and_to_its_lamina():
+    """A uniform 2w × w rectangle: B = Jxx = m w²/3, A = Jyy = m w²/12, (ω_p/ω)² → 3(B − A)/C = 1.8; the
+    exact plate and its MacCullagh lamina (same moments) differ by O((w/R)²) — the octupole vanishes by
+    symmetry — measured 1.522 w² and 1.525 w² at w = 2e-2, 2e-3; the plate's own deviation from 1.8 is
+    4.44 w² and 4.45 w². Radial attitudes are nonlinearly stable, along-track unstable."""
+    diffs, devs = [], []
+    for w in (2e-2, 2e-3):
+        plate = rl.models.rigid_body(mass=1.0, polygon=[(-w, -w / 2), (w, -w / 2), (w, w / 2), (-w, w / 2)])
+        J = plate.masses[0].shape.second_moments(1.0)
+        assert J[0] == pytest.approx(w**2 / 3, rel=1e-14) and J[1] == pytest.approx(w**2 / 12, rel=1e-14)
+        verdicts = {round(abs(e.x[1]) / (math.pi / 2)): e.stability.verdict
+                    for e in rl.relative_equilibria(plate, radius=1.0)}
+        assert verdicts == {0: "nonlinearly stable", 1: "unstable", 2: "nonlinearly stable"}
+        lam = rl.models.rigid_body(mass=1.0, moments=J)
+        diffs.append((_pitch2(plate) - _pitch2(lam)) / w**2)
+        devs.append((_pitch2(plate) - 1.8) / w**2)
+    assert 1.0 < diffs[0] < 2.0 and diffs[1] == pytest.approx(diffs[0], rel=1e-2)
+    assert 3.0 < devs[0] < 6.0 and devs[1] == pytest.approx(devs[0], rel=1e-2)
+
+
+def test_polygon_shapes_are_checked_and_share_kernels(tmp_path):
+    """Vertices are validated; a clockwise plate is the same plate; plates that differ only in their vertices'
+    values share one kernel module (the vertex count is structure); TOML takes them."""
+    from routhlab.model import Polygon
+    body = Angle({"alpha": 1.0})
+    for bad, msg in [([(0, 0), (1, 0)], "at least 3 vertices"), ([(0, 0), (1, 0), (2, 0)], "no area"),
+                     ([(0, 0), (2, 2), (2, 0), (0, 1)], "edges 1 and 3 cross"),
+                     ([(0, 0), (1, 0), (0, 1)], r"centre of mass is at \(0.333333, 0.333333\)"),
+                     ([(0, 0), (1, 0), ("a", 1)], r"Polygon\(vertices\[2\]\) ξ must be a real number")]:
+        with pytest.raises(ModelError, match=msg):
+            Polygon(tuple(bad), body)
+    with pytest.raises(ModelError, match="give points= or polygon=, not both"):
+        rl.models.rigid_body(polygon=[(0, 0), (1, 0), (0, 1)], points=[(1, 0, 0), (1, 1, 0)])
+    ccw = rl.models.rigid_body(polygon=[(0, 0), (0.002, 0), (0.002, 0.001)])
+    cw = rl.models.rigid_body(polygon=[(0, 0), (0.002, 0.001), (0.002, 0)])
+    a, b = ccw.masses[0].shape, cw.masses[0].shape           # the same boundary, counter-clockwise, from
+    assert sorted(a.vertices) == sorted(b.vertices) and a.area == b.area > 0     # another vertex
+    assert set(zip(a.vertices, a.vertices[1:] + a.vertices[:1])) == set(zip(b.vertices, b.vertices[1:] + b.vertices[:1]))
+    big = rl.models.rigid_body(polygon=[(0, 0), (0.02, 0), (0.02, 0.01)])
+    assert big.structure_key == ccw.structure_key
+    assert rl.Model.from_data(big.to_data()).key == big.key
+    np.testing.assert_allclose(big.scaled(2.0).masses[0].shape.vertices, np.array(big.masses[0].shape.vertices) / 2)
+    f = tmp_path / "plate.toml"
+    f.write_text('name = "plate"\ncoordinates = ["r", "alpha"]\n[[masses]]\nmass = 1.0\n'
+                 'shape = { kind = "polygon", vertices = [[-1e-3, -1e-3], [1e-3, -1e-3], [1e-3, 1e-3], [-1e-3, 1e-3]], '
+                 'angle = { alpha = 1.0 } }\n')
+    m = rl.load_model(f)
+    assert m.masses[0].inertia == pytest.approx(2 * (1e-3) ** 2 / 3, rel=1e-14)     # a square: m(a² + a²)/3
+    with pytest.raises(ModelError, match=r"vertices\[0\] must be a pair of numbers"):
+        f.write_text(f.read_text().replace("[-1e-3, -1e-3]", "[true, -1e-3]"))
+        rl.load_model(f)
+
+
+def test_atanh_minus_has_no_cancellation_in_any_of_its_forms():
+    """g(x) = atanh(x) − x, the polygon's edge term: scalar (kernels), NumPy (lambdify), truncated series
+    (normal forms) and SymPy (derivative, evalf) against 30-digit mpmath, from x = 1e-8 to 0.99
+    (measured ≤ 2.3e-16 relative; the plain difference loses 3/x² ulp: 100% at 1e-8)."""
+    from routhlab.mechanics.special import _numpy, atanh_minus, atanh_minus_scalar
+    from routhlab.normalform import poly
+    mpmath.mp.dps = 30
+    xs = [1e-8, 1e-4, 0.05, 0.3, 0.4999, 0.5, 0.7, 0.99, -0.2]
+    ref = [float(mpmath.atanh(mpmath.mpf(x)) - mpmath.mpf(x)) for x in xs]
+    for x, r in zip(xs, ref):
+        assert atanh_minus_scalar(x) == pytest.approx(r, rel=4e-16 if abs(x) < 0.5 else 2e-15)
+    np.testing.assert_allclose(_numpy(np.array(xs)), ref, rtol=2e-15)
+    u = sp.Symbol("u")
+    assert sp.diff(atanh_minus(u), u) == u**2 / (1 - u**2)
+    assert float(atanh_minus(sp.Float(1e-6)).evalf(30)) == pytest.approx(float(mpmath.mpf(1e-6) ** 3 / 3), rel=1e-12)
+    assert atanh_minus(-u) == -atanh_minus(u)
+    # the series form: coefficients of g(c + t) = g(c) + c²/(1 − c²) t + … against sympy's Taylor expansion
+    ring = poly.Ring(1, 4)
+    c = 0.1
+    got = poly.atanh_minus(poly.Poly.linear(ring, [1.0], c)).terms()
+    t = sp.Symbol("t")
+    taylor = sp.series(sp.atanh(sp.Rational(1, 10) + t) - sp.Rational(1, 10) - t, t, 0, 5).removeO()
+    for k in range(5):
+        assert got[(k,)] == pytest.approx(float(taylor.coeff(t, k)), rel=1e-14)

@@ -8,7 +8,7 @@ __version__ = "0.1.0"
 
 # model layer
 from . import model as models
-from .model import (Angle, Lamina, Model, ModelError, ModelFileError, PointMass, RigidBody, Rod, Segment,
+from .model import (Angle, Lamina, Model, ModelError, ModelFileError, PointMass, Polygon, RigidBody, Rod, Segment,
                     TorsionSpring, load_model)
 
 # mechanics layer
@@ -28,7 +28,7 @@ from . import examples
 __all__ = [
     "__version__",
     # model
-    "models", "Angle", "Model", "ModelError", "ModelFileError", "PointMass", "Rod", "Lamina", "RigidBody", "Segment",
+    "models", "Angle", "Model", "ModelError", "ModelFileError", "PointMass", "Rod", "Lamina", "Polygon", "RigidBody", "Segment",
     "TorsionSpring", "load_model",
     # mechanics
     "mechanics", "Mechanics", "Reduced", "ConfigurationError", "SingularConfigurationError",

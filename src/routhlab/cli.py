@@ -16,7 +16,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from .model import BUILDERS, Lamina, Model, ModelError, Rod, load_model
+from .model import BUILDERS, Lamina, Model, ModelError, Polygon, Rod, load_model
 from .paper import DEFAULT_EQUILIBRIUM
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
@@ -379,6 +379,11 @@ def _parts(m):
                 f"{rho:.1e}/R of the gravity-gradient term kept (R the distance of its centre)"
                 if pm.shape.order == 2 else
                 f"{pm.name or 'body'}: point mass at its centre (order 0: no gravity-gradient torque)")
+        elif isinstance(pm.shape, Polygon):
+            row("uniform plate", pm.name, f"m = {pm.mass:g}, {len(pm.shape.vertices)}-gon, area {pm.shape.area:g}",
+                f"centre {path}, ξ axis along u({_angle(pm.shape.angle)})")
+            gravity.append(f"{pm.name or 'plate'}: exact (closed-form potential of a uniform polygon, its edges' "
+                           "atanh terms with the monopole and first moment taken out analytically)")
         else:
             row("point mass", pm.name, f"m = {pm.mass:g}", path)
     for b in m.bodies:

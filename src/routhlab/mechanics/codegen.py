@@ -43,6 +43,7 @@ from types import ModuleType
 from ..model.core import Model
 from . import scalarstep
 from .printing import python_printer
+from .special import python_source as special_source
 
 __all__ = ["cache_dir", "kernel_module", "kernel_variant", "generate_source", "kernel_sources", "source_location",
            "CODEGEN_VERSION"]
@@ -338,6 +339,7 @@ def generate_source(model: Model, symbolic=None) -> str:
         "import numpy as np",
         "from numba import njit, prange",
         "",
+        special_source(),
         f"N = {n}",
         f"NQ = {nq}",
         f"NMASS = {len(S.positions)}",

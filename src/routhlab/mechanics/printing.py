@@ -21,6 +21,9 @@ def python_printer():
                 pos = "*".join([base] * k + [root])
                 return f"(1.0/({pos}))" if e.p < 0 else f"({pos})"
             return super()._print_Pow(expr, rational=rational)
+
+        def _print_atanh_minus(self, expr):      # defined in every generated module (mechanics/special.py)
+            return f"_atanhm({self._print(expr.args[0])})"
     return P({"fully_qualified_modules": True, "standard": "python3"})
 
 
@@ -41,4 +44,12 @@ def c_printer():
                 base = self.parenthesize(b, 100)
                 return f"({base}*{base})"
             return super()._print_Pow(expr)
+
+        def _print_atanh_minus(self, expr):      # inline: the series below |x| = SMALL, the difference above
+            from .special import _COEFFS, SMALL
+            u = f"({self._print(expr.args[0])})"
+            horner = "0.0"
+            for c in _COEFFS[::-1]:
+                horner = f"({c!r} + {u}*{u}*{horner})"
+            return f"(fabs({u}) < {SMALL!r} ? {u}*{u}*{u}*{horner} : atanh({u}) - {u})"
     return CP()

@@ -17,7 +17,7 @@ from functools import cached_property
 
 import sympy as sp
 
-from ..model.core import Angle, Lamina, Model, Rod
+from ..model.core import Angle, Lamina, Model, Polygon, Rod
 
 __all__ = ["Symbolic", "derive"]
 
@@ -252,8 +252,8 @@ def derive(model: Model) -> Symbolic:
     sym = dict(zip(names, x))
     nu, nudot, p = sp.Symbol("nu", real=True), sp.Symbol("nudot", real=True), sp.Symbol("p", real=True)
     slots = model.slots()
-    slot_syms = tuple(sp.Symbol(f"P_{k}", real=True, positive=kind not in ("theta0", "J"))
-                      for k, (kind, _, _) in enumerate(slots))     # a lamina's Jxy may be ≤ 0
+    slot_syms = tuple(sp.Symbol(f"P_{k}", real=True, positive=kind not in ("theta0", "J", "v"))
+                      for k, (kind, _, _) in enumerate(slots))     # a lamina's Jxy, a vertex may be ≤ 0
     it = iter(slot_syms)
     mu = next(it)
 
@@ -276,6 +276,8 @@ def derive(model: Model) -> Symbolic:
             shape = ("rod", next(it), angle(pm.shape.angle))
         elif isinstance(pm.shape, Lamina):
             shape = ("lamina", (next(it), next(it), next(it)), angle(pm.shape.angle), pm.shape.order)
+        elif isinstance(pm.shape, Polygon):
+            shape = ("polygon", [(next(it), next(it)) for _ in pm.shape.vertices], angle(pm.shape.angle))
         vectors.append((m, vec, shape))
     n = len(x)
     gxx = sp.zeros(n, n)
@@ -297,9 +299,12 @@ def derive(model: Model) -> Symbolic:
         elif shape[0] == "rod":
             V += _rod_potential(mu, m, vec, shape[1], shape[2])
             bodies.append((m * shape[1] ** 2 / 12, shape[2]))
-        else:
+        elif shape[0] == "lamina":
             V += _lamina_potential(mu, m, vec, *shape[1:])
             bodies.append((shape[1][0] + shape[1][1], shape[2]))
+        else:
+            V += _polygon_potential(mu, m, vec, shape[1], shape[2])
+            bodies.append((_polygon_polar_moment(m, shape[1]), shape[2]))
         positions.append((sp.Add(*[c * sp.cos(f) for c, f in vec]), sp.Add(*[c * sp.sin(f) for c, f in vec])))
     for b in model.bodies:
         bodies.append((next(it), angle(b.angle)))
@@ -330,6 +335,51 @@ def _rod_potential(mu, m, centre, L, phi):
     d1 = sp.sqrt(_vec_dot(centre + [(L / 2, phi)], centre + [(L / 2, phi)]))
     d2 = sp.sqrt(_vec_dot(centre + [(L / 2, phi + sp.pi)], centre + [(L / 2, phi + sp.pi)]))
     return -2 * mu * m / L * sp.atanh(L / (d1 + d2))
+
+
+def _polygon_potential(mu, m, centre, verts, theta):
+    """A uniform polygonal plate of mass m, vertices ``verts`` = ((ξ, η), …) counter-clockwise in body
+    axes about its centre of mass ``centre`` (a Σ c·u(φ) vector), ξ along u(theta). Exact, with the
+    monopole and the first moment taken out analytically (model.core.Polygon, docs/gravity.md):
+    ∬ dA/|ρ| = Σₑ hₑ Fₑ, Fₑ = 2 atanh(Lₑ/(d₁ + d₂)) = Lₑ/R − Lₑ R̂·mₑ/R² + Gₑ (mₑ the edge's midpoint), and
+    Σ hₑLₑ = 2A, Σ hₑLₑ R̂·mₑ = A R, so V = −μm/R − (μm/A) Σₑ hₑ Gₑ, with
+    Gₑ = 2 g(xₑ) + (Lₑ/R)((R̂·mₑ)(δ₁ + δ₂) − R(ε₁ + ε₂))/(R(d₁ + d₂)), g = atanh − id, xₑ = Lₑ/(d₁ + d₂),
+    δᵢ = dᵢ − R = (2R·wᵢ + wᵢ²)/(dᵢ + R), εᵢ = δᵢ − R̂·wᵢ = (R wᵢ² − (R·wᵢ)δᵢ)/(R(dᵢ + R)).
+    Each term hₑGₑ is of the size of the tidal part times R/ρ, and so is its derivative along the
+    attitude: the potential and the torque lose R/ρ of their digits, as the point masses' sums do."""
+    from .special import atanh_minus
+    a = sp.Add(*[c * sp.cos(f - theta) for c, f in centre])   # the centre along the body's ξ axis
+    b = sp.Add(*[c * sp.sin(f - theta) for c, f in centre])   # and along η
+    R = sp.sqrt(_vec_dot(centre, centre))
+    n = len(verts)
+    A2 = sp.Add(*[verts[k][0] * verts[(k + 1) % n][1] - verts[(k + 1) % n][0] * verts[k][1] for k in range(n)])
+    d = [sp.sqrt((a + xi) ** 2 + (b + eta) ** 2) for xi, eta in verts]
+    Rw = [a * xi + b * eta for xi, eta in verts]
+    delta = [(2 * Rw[k] + xi**2 + eta**2) / (d[k] + R) for k, (xi, eta) in enumerate(verts)]
+    eps = [(R * (xi**2 + eta**2) - Rw[k] * delta[k]) / (R * (d[k] + R)) for k, (xi, eta) in enumerate(verts)]
+    S = sp.Integer(0)
+    for k in range(n):
+        j = (k + 1) % n
+        (x1, y1), (x2, y2) = verts[k], verts[j]
+        dx, dy = x2 - x1, y2 - y1
+        L = sp.sqrt(dx**2 + dy**2)
+        h = ((a + x1) * dy - (b + y1) * dx) / L      # outward normal (dy, −dx)/L of a counter-clockwise boundary
+        Rm = (Rw[k] + Rw[j]) / (2 * R)                # R̂·mₑ
+        dd = d[k] + d[j]
+        G = 2 * atanh_minus(L / dd) + L * (Rm * (delta[k] + delta[j]) - R * (eps[k] + eps[j])) / (R**2 * dd)
+        S += h * G
+    return -mu * m / R - 2 * mu * m * S / A2
+
+
+def _polygon_polar_moment(m, verts):
+    """m/A ∬ (ξ² + η²) dA of a counter-clockwise polygon."""
+    n = len(verts)
+    s = sp.Integer(0)
+    for k in range(n):
+        (x0, y0), (x1, y1) = verts[k], verts[(k + 1) % n]
+        s += (x0 * y1 - x1 * y0) * (x0**2 + x0 * x1 + x1**2 + y0**2 + y0 * y1 + y1**2)
+    A2 = sp.Add(*[verts[k][0] * verts[(k + 1) % n][1] - verts[(k + 1) % n][0] * verts[k][1] for k in range(n)])
+    return m * s / (6 * A2)
 
 
 def _lamina_potential(mu, m, centre, J, theta, order):

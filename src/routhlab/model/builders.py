@@ -6,7 +6,7 @@ import inspect
 import math
 from typing import Mapping, Sequence
 
-from .core import Angle, Lamina, Model, ModelError, PointMass, RigidBody, Rod, Segment, TorsionSpring
+from .core import Angle, Lamina, Model, ModelError, PointMass, Polygon, RigidBody, Rod, Segment, TorsionSpring
 
 __all__ = ["hinged_pair", "dumbbell", "chain", "point_mass", "rigid_body", "BUILDERS", "with_keyword", "builder_of", "rebuild"]
 
@@ -260,7 +260,8 @@ def point_mass(mass: float = 1.0, mu: float = 1.0) -> Model:
 
 def rigid_body(mass: float = 1.0, moments: Sequence[float] = (1e-5, 5e-6, 0.0), mu: float = 1.0,
                points: Sequence[Sequence[float]] = (), order: int = 2, wheel: float = 0.0,
-               actuators: str | Sequence[str] | Mapping[str, float] = "") -> Model:
+               actuators: str | Sequence[str] | Mapping[str, float] = "",
+               polygon: Sequence[Sequence[float]] = ()) -> Model:
     """A lone planar rigid body in orbit (the gravity-gradient pitch problem).
 
     Coordinates x = (r, alpha): r is the orbit radius of the centre of mass, α the angle of the body's
@@ -276,6 +277,9 @@ def rigid_body(mass: float = 1.0, moments: Sequence[float] = (1e-5, 5e-6, 0.0), 
         O(μ m ρ³/R⁴)) or 0 (point mass: no gravity-gradient torque, the lumped model).
     points: instead of mass and moments, the body as point masses ``[(m, ξ, η), …]`` in body axes (any
         origin: they are taken about their centre of mass) — exact gravity, no expansion.
+    polygon: instead of moments, the body as a uniform plate of ``mass`` bounded by the polygon
+        ``[(ξ, η), …]`` (body axes, any origin: taken about its centroid; either orientation) — exact
+        gravity in closed form (:class:`Polygon`).
     wheel: axial inertia J > 0 of a momentum wheel at the centre of mass (as for :func:`dumbbell`).
     actuators: as for :func:`hinged_pair` (the only hinge is ``"wheel"``).
     """
@@ -283,7 +287,23 @@ def rigid_body(mass: float = 1.0, moments: Sequence[float] = (1e-5, 5e-6, 0.0), 
     mu = _num(fn, "mu", mu)
     body = Angle({"alpha": 1.0})
     params = dict(mu=mu, order=order, wheel=wheel)
-    if points is not None and len(points) > 0:
+    if polygon is not None and len(polygon) > 0 and points is not None and len(points) > 0:
+        raise ModelError(f"{fn}: give points= or polygon=, not both")
+    if polygon is not None and len(polygon) > 0:
+        vs = []
+        for k, v in enumerate(polygon):
+            if not isinstance(v, (list, tuple)) or len(v) != 2:
+                raise ModelError(f"{fn}(polygon[{k}]={v!r}): each vertex is (xi, eta), its body-axis position")
+            vs.append((_num(fn, f"polygon[{k}] xi", v[0], positive=False), _num(fn, f"polygon[{k}] eta", v[1],
+                                                                                 positive=False)))
+        from .core import _polygon_centroid, _shoelace
+        if len(vs) < 3 or not abs(_shoelace(vs)) > 0:
+            raise ModelError(f"{fn}(polygon={polygon!r}): a plate needs at least 3 vertices that enclose an area")
+        cx, cy = _polygon_centroid(vs)
+        m = _num(fn, "mass", mass)
+        pts = [PointMass(m, (), "body", shape=Polygon(tuple((x - cx, y - cy) for x, y in vs), body))]
+        params.update(mass=m, polygon=[list(v) for v in vs])
+    elif points is not None and len(points) > 0:
         pts_in = []
         for k, pt in enumerate(points):
             if not isinstance(pt, (list, tuple)) or len(pt) != 3:

@@ -25,6 +25,7 @@ __all__ = [
     "PointMass",
     "Rod",
     "Lamina",
+    "Polygon",
     "RigidBody",
     "TorsionSpring",
     "Model",
@@ -184,10 +185,106 @@ class Lamina:
         if isinstance(self.order, bool) or self.order not in (0, 2):
             raise ModelError(f"Lamina(order={self.order!r}): the gravity expansion order must be 2 (MacCullagh, "
                              "default) or 0 (point mass, the paper's lumped model); give the body as point masses "
-                             "for an exact potential")
+                             "or as a Polygon (a uniform plate) for an exact potential")
 
     def to_data(self) -> dict:
         return {"kind": "lamina", "moments": list(self.moments), "angle": self.angle.to_data(), "order": self.order}
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """The shape of a uniform planar plate bounded by a polygon, centred on the :class:`PointMass`
+    that carries it (its mass): ``vertices`` = ((ξ₁, η₁), …) in body axes about the plate's centre of
+    mass (ξ along u(``angle``), η along u(``angle`` + π/2)), in either orientation (stored
+    counter-clockwise), simple (no two edges cross).
+
+    Its potential in the point-mass field is exact, in closed form. In the plane ∇·(ρ/|ρ|) = 1/|ρ|,
+    so ∬ dA/|ρ| = Σₑ hₑ · 2 atanh(Lₑ/(d₁ + d₂)) over the edges (hₑ the distance of the edge's line
+    from the centre of attraction, Lₑ its length, d₁, d₂ the distances of its ends), written as
+    2A/R + Σₑ hₑ (2(atanh xₑ − xₑ) − Lₑ(δ₁ + δ₂)/(R(d₁ + d₂))) (Σₑ hₑLₑ = 2A), δᵢ = dᵢ − R =
+    (2R·wᵢ + wᵢ²)/(dᵢ + R), R the centre of mass, wᵢ the vertices about it, so that the tidal part
+    loses no more digits to cancellation than the point masses' sums do (docs/gravity.md).
+    """
+
+    vertices: tuple[tuple[float, float], ...]
+    angle: Angle
+
+    def __post_init__(self) -> None:
+        try:
+            vs = [(_finite(v[0], f"Polygon(vertices[{k}]) ξ"), _finite(v[1], f"Polygon(vertices[{k}]) η"))
+                  for k, v in enumerate(self.vertices)]
+        except (TypeError, IndexError, KeyError):
+            raise ModelError(f"Polygon(vertices={self.vertices!r}) must be pairs (ξ, η)") from None
+        if any(len(v) != 2 for v in self.vertices):
+            raise ModelError(f"Polygon(vertices={self.vertices!r}) must be pairs (ξ, η)")
+        if len(vs) < 3:
+            raise ModelError(f"Polygon(vertices={self.vertices!r}): a polygon needs at least 3 vertices")
+        a2 = _shoelace(vs)
+        size = max(math.hypot(x, y) for x, y in vs)
+        if not abs(a2) > 1e-12 * size * size:
+            raise ModelError(f"Polygon(vertices={self.vertices!r}): the polygon has no area (collinear or repeated "
+                             "vertices)")
+        n = len(vs)
+        for i in range(n):
+            for j in range(i + 1, n):
+                if j in (i + 1, (i - 1) % n) or (i == 0 and j == n - 1):
+                    continue
+                if _segments_cross(vs[i], vs[(i + 1) % n], vs[j], vs[(j + 1) % n]):
+                    raise ModelError(f"Polygon(vertices={self.vertices!r}): edges {i + 1} and {j + 1} cross; give the "
+                                     "vertices in order around the boundary")
+        if a2 < 0:
+            vs = vs[::-1]
+        cx, cy = _polygon_centroid(vs)
+        if math.hypot(cx, cy) > 1e-9 * size:
+            raise ModelError(f"Polygon(vertices=...): the plate's centre of mass is at ({cx:.6g}, {cy:.6g}), not at "
+                             "the origin of the body axes; give the vertices about it (subtract it), or use "
+                             "routhlab.models.rigid_body(polygon=...), which does")
+        object.__setattr__(self, "vertices", tuple(vs))
+        if not isinstance(self.angle, Angle):
+            raise ModelError(f"Polygon(angle) must be an Angle (got {type(self.angle).__name__})")
+
+    @property
+    def area(self) -> float:
+        return _shoelace(self.vertices) / 2
+
+    def second_moments(self, mass: float) -> tuple[float, float, float]:
+        """(Jxx, Jyy, Jxy) = mass/A · ∬ (ξ², η², ξη) dA about the centre of mass, in body axes."""
+        vs, n = self.vertices, len(self.vertices)
+        sxx = syy = sxy = 0.0
+        for k in range(n):
+            (x0, y0), (x1, y1) = vs[k], vs[(k + 1) % n]
+            c = x0 * y1 - x1 * y0
+            sxx += c * (x0 * x0 + x0 * x1 + x1 * x1)
+            syy += c * (y0 * y0 + y0 * y1 + y1 * y1)
+            sxy += c * (x0 * y1 + 2 * x0 * y0 + 2 * x1 * y1 + x1 * y0)
+        A = self.area
+        return (mass * sxx / 12 / A, mass * syy / 12 / A, mass * sxy / 24 / A)
+
+    def to_data(self) -> dict:
+        return {"kind": "polygon", "vertices": [list(v) for v in self.vertices], "angle": self.angle.to_data()}
+
+
+def _shoelace(vs) -> float:
+    """Twice the signed area (counter-clockwise > 0)."""
+    n = len(vs)
+    return sum(vs[k][0] * vs[(k + 1) % n][1] - vs[(k + 1) % n][0] * vs[k][1] for k in range(n))
+
+
+def _polygon_centroid(vs) -> tuple[float, float]:
+    n, a2 = len(vs), _shoelace(vs)
+    cx = sum((vs[k][0] + vs[(k + 1) % n][0]) * (vs[k][0] * vs[(k + 1) % n][1] - vs[(k + 1) % n][0] * vs[k][1])
+             for k in range(n)) / (3 * a2)
+    cy = sum((vs[k][1] + vs[(k + 1) % n][1]) * (vs[k][0] * vs[(k + 1) % n][1] - vs[(k + 1) % n][0] * vs[k][1])
+             for k in range(n)) / (3 * a2)
+    return cx, cy
+
+
+def _segments_cross(p1, p2, p3, p4) -> bool:
+    def orient(a, b, c):
+        return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+    d1, d2 = orient(p3, p4, p1), orient(p3, p4, p2)
+    d3, d4 = orient(p1, p2, p3), orient(p1, p2, p4)
+    return d1 * d2 < 0 and d3 * d4 < 0
 
 
 def _shape_from_data(d: dict | None):
@@ -198,7 +295,9 @@ def _shape_from_data(d: dict | None):
         return Rod(d["length"], ang)
     if d.get("kind") == "lamina":
         return Lamina(tuple(d["moments"]), ang, d.get("order", 2))
-    raise ModelError(f"shape kind {d.get('kind')!r}: expected 'rod' or 'lamina'")
+    if d.get("kind") == "polygon":
+        return Polygon(tuple(tuple(v) for v in d["vertices"]), ang)
+    raise ModelError(f"shape kind {d.get('kind')!r}: expected 'rod', 'lamina' or 'polygon'")
 
 
 @dataclass(frozen=True)
@@ -209,15 +308,15 @@ class PointMass:
     base point as two SymPy expressions in the coordinate symbols (escape hatch for positions
     that are not sums of links).
 
-    ``shape``, if given (:class:`Rod` or :class:`Lamina`), makes it the centre of mass of an
-    extended rigid body: the shape adds its rotational inertia and its gravity gradient.
+    ``shape``, if given (:class:`Rod`, :class:`Lamina` or :class:`Polygon`), makes it the centre of
+    mass of an extended rigid body: the shape adds its rotational inertia and its gravity gradient.
     """
 
     mass: float
     path: tuple[Segment, ...] = ()
     name: str = ""
     expression: tuple[Any, Any] | None = None
-    shape: "Rod | Lamina | None" = None
+    shape: "Rod | Lamina | Polygon | None" = None
 
     def __post_init__(self) -> None:
         label = f"PointMass({self.name!r})" if self.name else "PointMass"
@@ -231,8 +330,9 @@ class PointMass:
                 raise ModelError(f"{label}: give either path or expression, not both")
             if len(self.expression) != 2:
                 raise ModelError(f"{label}(expression) must be a pair (X, Y) of SymPy expressions")
-        if self.shape is not None and not isinstance(self.shape, (Rod, Lamina)):
-            raise ModelError(f"{label}(shape) must be a Rod, a Lamina or None (got {type(self.shape).__name__})")
+        if self.shape is not None and not isinstance(self.shape, (Rod, Lamina, Polygon)):
+            raise ModelError(f"{label}(shape) must be a Rod, a Lamina, a Polygon or None (got "
+                             f"{type(self.shape).__name__})")
 
     @property
     def inertia(self) -> float:
@@ -241,6 +341,9 @@ class PointMass:
             return self.mass * self.shape.length**2 / 12
         if isinstance(self.shape, Lamina):
             return self.shape.moments[0] + self.shape.moments[1]
+        if isinstance(self.shape, Polygon):
+            jxx, jyy, _ = self.shape.second_moments(self.mass)
+            return jxx + jyy
         return 0.0
 
     def to_data(self) -> dict:
@@ -352,7 +455,7 @@ class Model:
                         + [(f"rod length of {pm.name or i}", pm.shape.length) for i, pm in enumerate(self.masses)
                            if isinstance(pm.shape, Rod)]
                         + [(f"moment of inertia of {pm.name or i}", pm.inertia) for i, pm in enumerate(self.masses)
-                           if isinstance(pm.shape, Lamina)]):
+                           if isinstance(pm.shape, (Lamina, Polygon))]):
             if not (1e-100 <= abs(float(v)) <= 1e100):
                 raise ModelError(f"Model: the {what} is {float(v):g}, outside 1e-100 … 1e100 where products of "
                                  "masses, lengths and μ overflow or underflow; use units in which they are of "
@@ -501,6 +604,9 @@ class Model:
                 out.append(("l", f"masses[{i}].shape.length", pm.shape.length))
             elif isinstance(pm.shape, Lamina):
                 out += [("J", f"masses[{i}].shape.moments[{k}]", v) for k, v in enumerate(pm.shape.moments)]
+            elif isinstance(pm.shape, Polygon):
+                out += [("v", f"masses[{i}].shape.vertices[{k}][{c}]", v[c]) for k, v in enumerate(pm.shape.vertices)
+                        for c in (0, 1)]
         for i, b in enumerate(self.bodies):
             out.append(("I", f"bodies[{i}].inertia", b.inertia))
         for c in self.coordinates:
@@ -530,6 +636,8 @@ class Model:
             if "shape" in m:
                 m["shape"].pop("length", None)
                 m["shape"].pop("moments", None)
+                if "vertices" in m["shape"]:        # their number is structure, their values parameters
+                    m["shape"]["vertices"] = len(m["shape"]["vertices"])
         for b in d["bodies"]:
             b.pop("inertia")
             b.pop("name")
@@ -649,6 +757,8 @@ def _reach(pm: PointMass) -> float:
         return pm.shape.length / 2
     if isinstance(pm.shape, Lamina):
         return math.sqrt(pm.inertia / pm.mass)
+    if isinstance(pm.shape, Polygon):
+        return max(math.hypot(x, y) for x, y in pm.shape.vertices)
     return 0.0
 
 
@@ -657,6 +767,8 @@ def _with_angle(shape, subst):
         return Rod(shape.length, subst(shape.angle))
     if isinstance(shape, Lamina):
         return Lamina(shape.moments, subst(shape.angle), shape.order)
+    if isinstance(shape, Polygon):
+        return Polygon(shape.vertices, subst(shape.angle))
     return None
 
 
@@ -665,4 +777,6 @@ def _scaled_shape(shape, R: float, m: float):
         return Rod(shape.length / R, shape.angle)
     if isinstance(shape, Lamina):
         return Lamina(tuple(v / (m * R**2) for v in shape.moments), shape.angle, shape.order)
+    if isinstance(shape, Polygon):
+        return Polygon(tuple((x / R, y / R) for x, y in shape.vertices), shape.angle)
     return None

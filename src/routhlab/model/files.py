@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from .builders import BUILDERS
-from .core import Angle, Lamina, Model, ModelError, PointMass, RigidBody, Rod, Segment, TorsionSpring
+from .core import Angle, Lamina, Model, ModelError, PointMass, Polygon, RigidBody, Rod, Segment, TorsionSpring
 
 __all__ = ["load_model", "model_from_dict", "ModelFileError"]
 
@@ -42,7 +42,7 @@ _NUM = (int, float)
 _TOP = {"name": str, "mu": _NUM, "coordinates": list, "masses": list, "bodies": list, "springs": list,
         "coordinate_inertia": dict, "builder": dict, "hinges": dict, "actuators": dict}
 _MASS = {"mass": _NUM, "name": str, "path": list, "shape": dict}
-_SHAPE = {"kind": str, "length": _NUM, "moments": list, "angle": dict, "offset": _NUM, "order": int}
+_SHAPE = {"kind": str, "length": _NUM, "moments": list, "angle": dict, "offset": _NUM, "order": int, "vertices": list}
 _SEG = {"length": _NUM, "angle": dict, "offset": _NUM}
 _BODY = {"inertia": _NUM, "angle": dict, "offset": _NUM, "name": str}
 _SPRING = {"stiffness": _NUM, "angle": dict, "offset": _NUM, "rest_angle": _NUM, "name": str}
@@ -87,7 +87,14 @@ def _shape(where: str, d: dict | None, src: str):
             if isinstance(v, bool) or not isinstance(v, _NUM):
                 raise ModelFileError(f"{src}: {w}.moments[{k}] must be a number (got {v!r})")
         return Lamina(tuple(d["moments"]), ang, d.get("order", 2))
-    raise ModelFileError(f"{src}: {w}.kind must be 'rod' or 'lamina' (got {d['kind']!r})")
+    if d["kind"] == "polygon":
+        _check(w, d, {k: _SHAPE[k] for k in ("kind", "vertices", "angle", "offset")}, src, ("vertices",))
+        for k, v in enumerate(d["vertices"]):
+            if not (isinstance(v, list) and len(v) == 2
+                    and all(isinstance(c, _NUM) and not isinstance(c, bool) for c in v)):
+                raise ModelFileError(f"{src}: {w}.vertices[{k}] must be a pair of numbers [xi, eta] (got {v!r})")
+        return Polygon(tuple(tuple(v) for v in d["vertices"]), ang)
+    raise ModelFileError(f"{src}: {w}.kind must be 'rod', 'lamina' or 'polygon' (got {d['kind']!r})")
 
 
 def model_from_dict(data: dict, source: str = "<dict>") -> Model:

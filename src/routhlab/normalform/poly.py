@@ -569,7 +569,20 @@ def atanh(f):
     return f._powers_sum(coeffs)
 
 
-TPS_FUNCTIONS = {"sin": sin, "cos": cos, "sqrt": sqrt, "exp": exp, "atanh": atanh}
+def atanh_minus(f):
+    """atanh(u) − u of a series (the polygon's edge terms, mechanics/special.py): atanh's coefficients
+    with the constant and linear ones taken without cancellation, g(c) and c²/(1 − c²)."""
+    from ..mechanics.special import atanh_minus_scalar
+    if not isinstance(f, Poly):
+        return atanh_minus_scalar(f)
+    c, _ = f._split()
+    c = float(c.real if isinstance(c, complex) else c)
+    coeffs = [atanh_minus_scalar(c), c * c / (1 - c * c)] + [0.5 * ((1 - c) ** -k + (-1) ** (k - 1) * (1 + c) ** -k) / k
+                                                          for k in range(2, f.ring.order + 1)]
+    return f._powers_sum(coeffs[:f.ring.order + 1])
+
+
+TPS_FUNCTIONS = {"sin": sin, "cos": cos, "sqrt": sqrt, "exp": exp, "atanh": atanh, "atanh_minus": atanh_minus}
 
 
 def compose_linear(f: Poly, L, dtype=None) -> Poly:
