@@ -422,10 +422,17 @@ def test_outputs_of_plot_sweep_and_continue_are_checked_first(tmp_path):
     assert run.read_bytes() == before             # the run is untouched
 
 
-def test_a_trailing_comma_and_a_leading_sign_still_parse():
-    """The empty-entry check keeps the two forms that are not typos: "1," (a one-entry list) and "-alpha"."""
+def test_a_trailing_comma_is_refused_and_a_leading_sign_parses():
+    """The session-12 tally: "--masses 1," became a one-link chain (the trailing entry dropped); builder
+    options name themselves in their errors (they said only "expected a number")."""
     res = runner.invoke(app, ["show", "chain", "--masses", "1,1,", "--lengths", "0.1,0.1"])
-    assert res.exit_code == 0, res.output
+    assert res.exit_code == 2 and "'1,1,' has an empty entry" in " ".join(res.output.split())
+    res = runner.invoke(app, ["show", "hinged-pair", "--length", "nan"])
+    assert res.exit_code == 2 and "--length 'nan' of model 'hinged-pair': must be a finite number" in \
+        " ".join(res.output.split())
+    res = runner.invoke(app, ["show", "point-mass", "--mass", "2**10000"])
+    assert res.exit_code == 2 and "--mass '2**10000' of model 'point-mass': expected a number" in \
+        " ".join(res.output.split())
     m = rl.models.hinged_pair()
     assert dict(m.lock_angle("-alpha+beta").coefficients) == {"alpha": -1.0, "beta": 1.0}
 

@@ -3,6 +3,7 @@ sweep chunks are refused or recomputed — never resumed or merged as data — a
 umask."""
 
 import json
+import math
 import os
 
 import numpy as np
@@ -391,3 +392,88 @@ def test_lenient_coercions_are_refused_with_the_argument_named(tmp_path):
     f.write_text('[builder]\nname = "hinged_pair"\nlength = true\n')
     with pytest.raises(rl.ModelError, match=r"builder\.length = true is a boolean; length is a number"):
         rl.load_model(f)
+
+
+def test_outputs_replace_only_their_own_kind_of_file(tmp_path):
+    """The session-12 tally's twelve data losses: an --out that held a foreign file, a TOML model, another
+    command's output or an unfinished run was replaced with exit 0. Each now refuses and leaves the file."""
+    from typer.testing import CliRunner
+    from routhlab.cli import app
+    run = CliRunner().invoke
+    m = rl.models.point_mass()
+    toml = tmp_path / "model.toml"
+    toml.write_text('[builder]\nname = "point_mass"\n')
+    noise = tmp_path / "noise.nc"
+    noise.write_bytes(os.urandom(3000))
+    for f, what in [(toml, "a file routhlab did not write"), (noise, "a file routhlab did not write")]:
+        before = f.read_bytes()
+        with pytest.raises(ValueError, match=f"holds {what}, not a run"):
+            rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=f)
+        assert f.read_bytes() == before
+    good = tmp_path / "run.nc"
+    rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=good)        # a run may replace a run
+    rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.2, dt=0.01, out=good)
+    (tmp_path / "run.nc.parts").mkdir()
+    (tmp_path / "run.nc.parts" / "00000.npz").write_bytes(b"x")
+    with pytest.raises(ValueError, match=r"holds the chunks of an unfinished run; continue it with resume=True"):
+        rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=good)
+    before = good.read_bytes()
+    cases = [["continue", "point-mass", "--param", "radius", "--from", "1", "--to", "2", "--steps", "2", "--out",
+              str(good)],
+             ["sweep", "point-mass", "--param", "mass=1:2:2", "--scheduler", "serial", "--out", str(toml)],
+             ["plot", str(good), "--out", str(toml)],
+             ["plot", str(good), "--out", str(tmp_path / "p.xyz")],
+             ["analyze", "point-mass", "--out", str(good)],
+             ["control", "transfer", "dumbbell", "--wheel", "0.01", "--radius", "1", "--equilibrium", "F1",
+              "--inputs", "wheel", "--target", "radius=1.0002", "--out", str(toml / "p.nc")]]
+    for args in cases:
+        r = run(app, args)
+        assert r.exit_code == 2 and "Traceback" not in r.output, (args, r.output)
+    assert good.read_bytes() == before and toml.read_text() == '[builder]\nname = "point_mass"\n'
+    assert not (tmp_path / "p.xyz").exists()
+
+
+def test_session12_tally_tracebacks_and_wrong_ok_cases(tmp_path):
+    """The tally's eight tracebacks and three wrong results under "ok", each now a one-line error or a
+    right answer."""
+    import json
+    import warnings
+    from typer.testing import CliRunner
+    from routhlab.cli import app
+    run = CliRunner().invoke
+    binary = tmp_path / "b.toml"
+    binary.write_bytes(b"\xfe\xff\x00\x01" * 10)
+    r = run(app, ["simulate", "point-mass", "--x0", "1", "--xdot0", "0", "--nu-dot0", "1", "--t-end", "0.1",
+                  "--dt", "0.01", "--out", str(tmp_path / "s.nc"), "--feedback", str(binary), "--json"])
+    assert r.exit_code == 2 and "cannot read it as JSON (UnicodeDecodeError" in json.loads(r.stdout)["error"]
+    # E₀ = 0 (parabolic): the energy error is over the energy scale, not inf
+    r = run(app, ["simulate", "point-mass", "--x0", "1", "--xdot0", "-1", "--nu-dot0", "1", "--t-end", "0.1",
+                  "--dt", "0.01", "--out", str(tmp_path / "e.nc"), "--json"])
+    doc = json.loads(r.stdout)
+    assert r.exit_code == 0 and math.isfinite(doc["result"]["energy_error"]) and doc["result"]["energy_error"] < 1e-4
+    r = run(app, ["plot", str(tmp_path / "e.nc"), "--out", str(tmp_path / "e.png")])
+    assert r.exit_code == 0
+    with pytest.raises(ValueError, match=r"the angle alpha = 1e\+300 rad is so large that a step's change of it "
+                                         r"rounds away"):
+        rl.simulate(rl.models.dumbbell(), [1.0, 1e300], [0.0, 0.0], nu_dot0=1.0, t_end=0.1, dt=0.01)
+    pair = rl.models.hinged_pair()
+    with pytest.raises(ValueError, match=r"lock=123\): give a hinge name or an angle combination as text"):
+        rl.relative_equilibria(pair, radius=1.0, lock=123)
+    with pytest.raises(ValueError, match=r"labeler='x'\): a function"):
+        rl.relative_equilibria(pair, radius=1.0, labeler="x")
+    with pytest.raises(SweepError, match=r"sweep\(orbits=1e\+300\): 3.2e\+301 steps per member"):
+        sweep(pair, ["radius=1:1.1:2"], "ensemble", tmp_path / "w.nc", scheduler="serial", orbits=1e300)
+    with pytest.raises(SweepError, match=r"START and STOP must be finite numbers"):
+        sweep(pair, ["radius=nan:1:2"], "equilibria", tmp_path / "w.nc", scheduler="serial")
+    with pytest.raises(SweepError, match=r"sweep\(scheduler='nonsense'\): give 'serial' or the address"):
+        sweep(pair, ["radius=1:2:2"], "equilibria", tmp_path / "w.nc", scheduler="nonsense")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # the step-adjustment notice
+        tr = rl.simulate(rl.models.point_mass(), [1.0], [0.0], nu_dot0=1.0, t_end=1e-300, dt=0.01)
+    assert tr.status == "ok" and tr.time[-1] == 1e-300       # one step of t_end (it was 0 steps under "ok")
+    with pytest.raises(rl.ModelError, match="a folder, not a model file"):
+        rl.load_model(tmp_path)
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + b'[builder]\nname = "point_mass"\n')
+    with pytest.raises(rl.ModelError, match=r"byte-order mark"):
+        rl.load_model(bom)

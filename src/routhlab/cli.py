@@ -54,18 +54,21 @@ def _parse_value(text: str, default):
             return _entries(text)
         except ValueError:
             raise UsageError(f"expected comma-separated numbers (got {text!r})") from None
+    if text.strip().lower().lstrip("+-") in ("nan", "inf", "infinity"):
+        raise UsageError(f"must be a finite number (got {text!r})")
     try:
-        return _number(text)
-    except (ValueError, SyntaxError, TypeError, KeyError, ZeroDivisionError):
+        v = _number(text)
+    except (ValueError, SyntaxError, TypeError, KeyError, ZeroDivisionError, OverflowError, RecursionError):
         raise UsageError(f"expected a number (got {text!r}): e.g. 0.5, 1e-3, pi, pi/6") from None
+    if not math.isfinite(v):
+        raise UsageError(f"must be a finite number (got {text!r} = {v})")
+    return v
 
 
 def _split(text: str, sep: str = ",") -> list[str]:
-    """``text`` split at ``sep``; one trailing separator is allowed ("1," is the list [1]), an empty
-    entry anywhere else is refused (``1,,1`` is a typo, not two numbers)."""
+    """``text`` split at ``sep``; an empty entry is refused (``1,,1`` and ``1,`` are typos: they were
+    read as [1, 1] and [1], a list shorter than written)."""
     parts = [v.strip() for v in text.split(sep)]
-    if len(parts) > 1 and parts[-1] == "":
-        parts.pop()
     if any(v == "" for v in parts):
         raise UsageError(f"{text!r} has an empty entry between {sep!r}s: give every entry (e.g. 1{sep}0.5{sep}1)")
     return parts
@@ -124,7 +127,10 @@ def parse_model(spec: str, options: list[str]) -> Model:
         if arg not in params:
             valid = ", ".join("--" + p.replace("_", "-") for p in params)
             raise UsageError(f"model {spec!r} has no option --{key}; its options are {valid}")
-        kwargs[arg] = _parse_value(val, params[arg].default)
+        try:
+            kwargs[arg] = _parse_value(val, params[arg].default)
+        except UsageError as exc:
+            raise UsageError(f"--{key} {val!r} of model {spec!r}: {exc}") from None
     return fn(**kwargs)
 
 
@@ -622,7 +628,7 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
 
     m = _model(ctx, model)
     if out is not None:
-        _check_out("--out", out)
+        _check_out("--out", out, replaces={"continuation-csv"}, what="a continuation table")
     if radius is None and momentum is None and param not in ("radius", "momentum"):
         radius = 1.0
     try:
@@ -728,8 +734,9 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         from .control import ControlError, feedback_from_data
         try:
             force = feedback_from_data(m, json.loads(Path(feedback).read_text()))
-        except (OSError, json.JSONDecodeError) as exc:
-            _fail(f"--feedback {feedback}: cannot read it as JSON ({exc})")
+        except (OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+            _fail(f"--feedback {feedback}: cannot read it as JSON ({type(exc).__name__}: {exc}); give the file "
+                  "`routhlab control lqr ... --out` wrote")
         except ControlError as exc:
             _fail(f"--feedback {feedback}: {exc}")
     if control is not None:
@@ -773,8 +780,11 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
     e = traj.energy
     forced = force is not None and len(e)
     bal = e - e[0] - (traj.work if forced else 0.0)     # with a force: the energy balance E − E₀ − W
-    drift = float(abs(bal).max() / abs(e[0])) if len(e) else float("nan")
-    what = "max relative energy-balance error |E − E₀ − W|/|E₀|" if forced else "max relative energy error"
+    # relative to the run's energy scale max(|E₀|, |V(x₀)|): E₀ = 0 (a parabolic orbit) gave inf
+    scale = float(traj.attrs.get("energy_scale", 0.0)) or (abs(float(e[0])) if len(e) else 0.0)
+    drift = float(abs(bal).max() / scale) if len(e) and scale > 0 else 0.0 if len(e) else None
+    what = ("max energy-balance error |E − E₀ − W| over the energy scale max(|E₀|, |V₀|)" if forced else
+            "max energy error over the energy scale max(|E₀|, |V₀|)")
     if as_json:
         last = {k: (getattr(traj, k)[-1] if len(traj.time) else None) for k in ("x", "xdot", "nu", "nu_dot")}
         _emit({"status": traj.status, "message": traj.message, "out": out, "method": traj.method, "dt": traj.dt,
@@ -783,7 +793,7 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
                "final": last, ("energy_balance_error" if forced else "energy_error"): drift})
     else:
         _console().print(f"{traj.status}: {traj.message}\nwrote {out}: {len(traj.time)} saved states, "
-                        f"{what} {drift:.3e}", highlight=False)
+                        f"{what} {'—' if drift is None else format(drift, '.3e')}", highlight=False)
     if traj.status != "ok":
         raise typer.Exit(1)
 
@@ -814,8 +824,9 @@ def _locked(m, lock: str, x0: list, xdot0: list):
     return locked, [x0[i] for i in keep], [xdot0[i] for i in keep]
 
 
-def _check_out(option: str, out: Path, resume: bool = False) -> None:
-    """Refuse an output path that cannot be written, before any computation."""
+def _check_out(option: str, out: Path, resume: bool = False, replaces=None, what: str = "") -> None:
+    """Refuse an output path that cannot be written, before any computation; with ``replaces`` (the
+    kinds of file this command writes), also an existing file of any other kind (integrity.check_replaceable)."""
     import os
     if str(out).strip() in ("", "."):
         _fail(f"{option} {str(out)!r}: give a file name")
@@ -831,6 +842,12 @@ def _check_out(option: str, out: Path, resume: bool = False) -> None:
             break
     if out.exists() and not os.access(out, os.W_OK):
         _fail(f"{option} {out}: the file exists and is not writable")
+    if replaces is not None and not resume:
+        from .integrity import check_replaceable
+        try:
+            check_replaceable(option, out, replaces, what)
+        except ValueError as exc:
+            _fail(str(exc))
 
 
 @app.command()
@@ -855,7 +872,9 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     if not run_file.exists():
         _fail(f"plot: no such file {run_file}")
     target = out or run_file.with_suffix(".png")
-    _check_out("--out", target)
+    if target.suffix.lower() != ".png":
+        _fail(f"--out {target}: plot writes PNG images; give a name ending in .png")
+    _check_out("--out", target, replaces={"png"}, what="a PNG image")
     if target.exists() and target.resolve() == run_file.resolve():    # the run overwritten by its own plot
         _fail(f"plot --out {target}: that is the file being plotted; give another name (e.g. "
               f"{run_file.with_suffix('.png')})")
@@ -889,10 +908,14 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
         axes[i].set_ylabel(c)
     axes[-3].plot(tr.time, tr.nu_dot)
     axes[-3].set_ylabel("ν̇")
-    axes[-2].semilogy(tr.time, abs(tr.energy - tr.energy[0]) / abs(tr.energy[0]) + 1e-18)
-    axes[-2].set_ylabel("|ΔE/E|")
-    axes[-1].plot(tr.time, (tr.momentum - tr.momentum[0]) / abs(tr.momentum[0]))
-    axes[-1].set_ylabel("Δp/p")
+    # errors over their scales; with E₀ = 0 or p = 0 (a parabolic orbit, a radial fall) the absolute error
+    # (a division by zero drew nan and inf)
+    es = float(tr.attrs.get("energy_scale", 0.0)) or abs(float(tr.energy[0]))
+    ps = abs(float(tr.momentum[0]))
+    axes[-2].semilogy(tr.time, abs(tr.energy - tr.energy[0]) / (es or 1.0) + 1e-18)
+    axes[-2].set_ylabel("|ΔE|/scale" if es else "|ΔE|")
+    axes[-1].plot(tr.time, (tr.momentum - tr.momentum[0]) / (ps or 1.0))
+    axes[-1].set_ylabel("Δp/p" if ps else "Δp")
     axes[-1].set_xlabel("time")
     fig.suptitle(f"{tr.method}, dt={tr.dt:g}: {tr.status}")
     fig.tight_layout()
@@ -944,7 +967,7 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
             _fail(f"--out {out}: a file, not a Zarr store (a folder); give another name")
         _check_out("--out", out.parent / "x")
     else:
-        _check_out("--out", out)
+        _check_out("--out", out, replaces={"atlas-equilibria", "atlas-ensemble"}, what="an atlas")
         if resume and out.exists():     # --resume continues an atlas; it never replaces another file
             from .ncfile import kind as file_kind
             try:
@@ -1050,6 +1073,10 @@ def analyze(ctx: typer.Context, model: str = typer.Argument(..., help="builder n
     from .report import analyze as run
 
     m = _model(ctx, model)
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: a file, not a folder; analyze writes a folder (report.md, analysis.json, figures): "
+              "give another name")
+    _check_out("--out", out / "report.md")
     _compile_notice(m)
     con = _console(stderr=True)
     try:
@@ -1080,6 +1107,8 @@ def _control_equilibrium(m, radius, momentum, equilibrium, at, index):
         _fail(str(exc))
     if at is None:
         return _pick(eqs, equilibrium, index)
+    if index is not None:
+        _fail("give --at (a point of a family) or --index (a listed equilibrium), not both")
     fam = [f for f in eqs.families if f.label == equilibrium]
     if not fam:
         _fail(f"--at: {equilibrium!r} is not a family here; families: {sorted(f.label for f in eqs.families)}")
@@ -1148,6 +1177,8 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
     from .control import ControlError, transfer
 
     m = _model(ctx, model)
+    if out is not None:     # before the solve (an --out under a file failed after it, the plan lost)
+        _check_out("--out", out, replaces={"plan"}, what="a plan")
     tgt = _pairs("--target", target)
     e = _control_equilibrium(m, radius, momentum, equilibrium, at, index)
     try:

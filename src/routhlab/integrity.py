@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CorruptFileError", "checksum", "stamp", "verify", "array_checksum", "output_lock", "umask_mode",
+__all__ = ["CorruptFileError", "what_is_there", "check_replaceable", "checksum", "stamp", "verify", "array_checksum", "output_lock", "umask_mode",
            "write_atomic"]
 
 KEY = "sha256"
@@ -25,6 +25,61 @@ KEY = "sha256"
 
 class CorruptFileError(ValueError):
     """A file's contents do not match the checksum written with them."""
+
+
+def what_is_there(path) -> str | None:
+    """What an existing output path holds, without trusting it: None (nothing), "empty", "folder",
+    a routhlab netCDF kind ("trajectory", "trajectory-partial", "atlas-equilibria", "plan", …),
+    "png", "continuation-csv", or a description of a file routhlab did not write."""
+    p = Path(path)
+    if not p.exists() and not p.is_symlink():
+        return None
+    if p.is_dir():
+        return "folder"
+    try:
+        with open(p, "rb") as f:
+            head = f.read(64)
+    except OSError as exc:
+        return f"an unreadable file ({exc.strerror or exc})"
+    if not head:
+        return "empty"
+    if head.startswith(b"\x89HDF") or head.startswith(b"CDF"):
+        try:
+            import xarray as xr
+            from .ncfile import is_netcdf3
+            with xr.open_dataset(p, engine="scipy" if is_netcdf3(p) else "h5netcdf") as ds:
+                kind = str(ds.attrs.get("routhlab_kind", ""))
+                if kind == "trajectory" and str(ds.attrs.get("status", "")) == "partial":
+                    return "trajectory-partial"
+                return kind or "a netCDF file routhlab did not write"
+        except Exception:
+            return "a damaged or foreign netCDF/HDF5 file"
+    if head.startswith(b"\x89PNG"):
+        return "png"
+    if head.startswith(b"equilibrium,"):
+        return "continuation-csv"
+    return "a file routhlab did not write"
+
+
+_WORDS = {"trajectory": "a routhlab run", "trajectory-partial": "an unfinished routhlab run",
+          "atlas-equilibria": "a routhlab atlas", "atlas-ensemble": "a routhlab ensemble atlas",
+          "plan": "a routhlab manoeuvre plan", "png": "a PNG image", "continuation-csv": "a continuation table",
+          "folder": "a folder"}
+
+
+def check_replaceable(where: str, path, allowed, what: str) -> None:
+    """Refuse to replace an existing ``path`` unless it holds one of the ``allowed`` kinds (the
+    command's own output: an explicit --out may overwrite a previous result of the same command) or
+    nothing (an empty file). Raises ValueError naming what is there and what to do."""
+    there = what_is_there(path)
+    if there is None or there == "empty" or there in allowed:
+        return
+    desc = _WORDS.get(there, there)
+    if there == "trajectory-partial":
+        raise ValueError(f"{where} {path}: holds an unfinished run; continue it with resume=True (routhlab simulate "
+                         "... --resume), or delete it to start again")
+    raise ValueError(f"{where} {path}: the file exists and holds {desc}, not {what}; routhlab replaces only its "
+                     f"own {what} there — remove the file or choose another name")
 
 
 def umask_mode(path) -> None:

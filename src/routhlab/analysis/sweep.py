@@ -63,7 +63,9 @@ class Param:
                 if len(parts) not in (3, 4):
                     raise ValueError
                 a, b, c = float(parts[0]), float(parts[1]), int(parts[2])
-                if c < 1 or not (math.isfinite(a) and math.isfinite(b)):
+                if not (math.isfinite(a) and math.isfinite(b)):
+                    raise SweepError(f"--param {text!r}: START and STOP must be finite numbers")
+                if c < 1:
                     raise ValueError
                 if c > MAX_POINTS:
                     raise SweepError(f"--param {text!r}: {c} values; a sweep holds at most {MAX_POINTS} grid points "
@@ -305,6 +307,7 @@ GUARD = ("Dask's local worker processes start by importing your script again (th
 _REAL = {"radius": "a finite number > 0", "momentum": "a finite non-zero number",
          "amplitude": "a finite number >= 0", "orbits": "a finite number > 0"}
 _COUNT = {"members": 1, "segments": 1, "starts": 1, "refresh": 1, "steps_per_orbit": 1, "seed": 0}
+_COUNT_MAX = {"members": 10**6, "segments": 10**6, "starts": 10**6, "steps_per_orbit": 10**6}
 
 
 def _check_options(task: str, options: dict) -> None:
@@ -319,7 +322,13 @@ def _check_options(task: str, options: dict) -> None:
         elif name in _COUNT:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < _COUNT[name]:
                 raise SweepError(f"sweep({name}={v!r}): must be a whole number >= {_COUNT[name]}")
+            if v > _COUNT_MAX.get(name, math.inf):
+                raise SweepError(f"sweep({name}={v!r}): at most {_COUNT_MAX[name]:.0e} per grid point")
     if task == "ensemble":
+        steps = options.get("orbits", 100) * options.get("steps_per_orbit", 32)
+        if not steps <= 1e9:
+            raise SweepError(f"sweep(orbits={options.get('orbits', 100)!r}): {steps:.3g} steps per member (at "
+                             f"{options.get('steps_per_orbit', 32)} a orbit); at most 1e9 — fewer orbits")
         from ..integrators.methods import get_method
         try:
             get_method(options.get("method", "midpoint"))
@@ -386,8 +395,13 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
     if total > MAX_POINTS:
         raise SweepError(f"sweep: the grid has {total} points ({' × '.join(str(len(p.values)) for p in params)}); at "
                          f"most {MAX_POINTS} — about {total / 20:.3g} s of work at 50 ms a point; split the sweep")
-    if workers is not None and not (isinstance(workers, int) and workers >= 1):
-        raise SweepError(f"sweep(workers={workers!r}): must be a whole number >= 1")
+    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
+        raise SweepError(f"sweep(workers={workers!r}): must be a whole number from 1 to 1024 (one process each; "
+                         f"this machine has {os.cpu_count()} cores)")
+    if scheduler is not None and scheduler != "serial" and not (isinstance(scheduler, str)
+                                                               and scheduler.startswith(("tcp://", "tls://", "inproc://"))):
+        raise SweepError(f"sweep(scheduler={scheduler!r}): give 'serial' or the address of a Dask scheduler "
+                         "(tcp://HOST:PORT)")
     pts = grid_points(params)
     nworkers = workers or os.cpu_count() or 1
     if chunk_size is None:   # independent of the worker count, so that --resume elsewhere finds the same chunks

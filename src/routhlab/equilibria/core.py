@@ -320,6 +320,17 @@ def relative_equilibria(model: Model, radius: float | None = None, momentum: flo
         if isinstance(v, bool) or not float(v).is_integer() or int(v) < lo:
             raise ValueError(f"relative_equilibria({name}={v!r}): {name} must be a whole number >= {lo}")
     starts, samples, max_iterations = int(starts), int(samples), int(max_iterations)
+    for name, v, hi in (("starts", starts, 10**6), ("samples", samples, 10**4), ("max_iterations", max_iterations,
+                                                                                   10**4)):
+        if v > hi:     # --samples 1e5 ran for minutes, 1e30 failed in numpy
+            raise ValueError(f"relative_equilibria({name}={v}): at most {hi:.0e}")
+    if lock is not None and not isinstance(lock, str):
+        raise ValueError(f"relative_equilibria(lock={lock!r}): give a hinge name or an angle combination as text "
+                         "('hinge', 'alpha+beta')")
+    if labeler is not None and not callable(labeler):
+        raise ValueError(f"relative_equilibria(labeler={labeler!r}): a function (model, x, tangent or None) → label")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))):
+        raise ValueError(f"relative_equilibria(seed={seed!r}): a whole number")
     mech = mechanics(model)
     if lock is not None:
         model.lock_angle(lock)

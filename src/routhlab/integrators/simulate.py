@@ -155,7 +155,7 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
         raise ValueError(f"simulate(dt={dt!r}): t_end/dt = {t_end / dt:.3g} steps; choose a larger dt")
     nsteps = int(round(t_end / dt))
     dt_requested = dt
-    if abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end) and not resume:
+    if (abs(nsteps * dt - t_end) > 1e-9 * max(1.0, t_end) or (nsteps == 0 and t_end > 0)) and not resume:
         # not a whole number of steps: the next whole number, each step a little shorter than asked
         # (never longer: no less accurate), with a notice; a resumed run keeps its stored dt (_resume)
         nsteps = max(math.ceil(t_end / dt - 1e-9), 1)      # dt ≫ t_end: one step of t_end (was 1/0)
@@ -165,6 +165,11 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
                       "— give t_end = k·dt to keep dt exactly", StepAdjusted, stacklevel=2)
     x0 = _vec("x0", x0, n, model.coordinates)
     xd0 = _vec("xdot0", xdot0, n, model.coordinates)
+    big = np.abs(x0[1:]) > 1e7      # the tally's α = 1e300 stayed frozen under "ok" (α + δ == α)
+    if big.any():
+        i = int(np.argmax(big)) + 1
+        raise ValueError(f"simulate(x0=...): the angle {model.coordinates[i]} = {x0[i]:.6g} rad is so large that a "
+                         "step's change of it rounds away (beyond 1e7 rad its spacing is 2e-9); give it modulo 2π")
     if (nu_dot0 is None) == (momentum is None):
         raise ValueError("simulate: give exactly one of nu_dot0= or momentum=")
     given = ("nu_dot0", nu_dot0) if nu_dot0 is not None else ("momentum", momentum)
@@ -218,6 +223,14 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
                       progress, raise_on_failure)
     with output_lock(out, "simulate"):
         import shutil
+
+        from ..integrity import check_replaceable
+        # an explicit out= replaces an earlier run, never another file, nor an unfinished run (resume that)
+        check_replaceable("simulate(out=...)", out, {"trajectory"}, "a run")
+        if Trajectory.parts_dir(out).is_dir() and any(Trajectory.parts_dir(out).iterdir()):
+            raise ValueError(f"simulate(out={str(out)!r}): {Trajectory.parts_dir(out).name}/ holds the chunks of an "
+                             "unfinished run; continue it with resume=True (routhlab simulate ... --resume), or delete "
+                             "both to start again")
         shutil.rmtree(Trajectory.parts_dir(out), ignore_errors=True)     # a fresh run: no parts of an older one
         return _start(mech, m, meta, x0, xd0, y0, nu0, nud0, p, dt, nsteps, save_every, force, out, chunk_steps,
                       progress, raise_on_failure)

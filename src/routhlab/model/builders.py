@@ -155,10 +155,7 @@ def actuators_of(fn: str, actuators, hinges: dict) -> dict:
         return {}
     if isinstance(actuators, str):
         items = {}
-        parts = [v.strip() for v in actuators.split(",")]
-        if len(parts) > 1 and parts[-1] == "":
-            parts.pop()
-        for part in parts:
+        for part in [v.strip() for v in actuators.split(",")]:
             name, eq, val = part.partition("=")
             if not name:
                 raise ModelError(f"{fn}(actuators={actuators!r}): an entry is empty; write NAME or NAME=BOUND, "

@@ -173,11 +173,19 @@ def model_from_dict(data: dict, source: str = "<dict>") -> Model:
 
 def load_model(path: str | Path) -> Model:
     """Read a TOML model file (see the module docstring for its schema)."""
+    if not isinstance(path, (str, Path)):
+        raise ModelFileError(f"load_model(path={path!r}): give the path of a TOML model file (str or Path)")
     p = Path(path)
+    if p.is_dir():
+        raise ModelFileError(f"load_model(path={str(path)!r}): a folder, not a model file")
     if not p.is_file():
         raise ModelFileError(f"load_model(path={str(path)!r}): no such file")
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        text = p.read_text(encoding="utf-8")
+        if text.startswith("\ufeff"):
+            raise ModelFileError(f"{p}: starts with a byte-order mark (U+FEFF), which TOML does not allow; save the "
+                                 "file as UTF-8 without BOM")
+        data = tomllib.loads(text)
     except UnicodeDecodeError as exc:
         raise ModelFileError(f"{p}: not a text file in UTF-8 ({exc.reason} at byte {exc.start}); a model file is "
                              "TOML text (see examples/*.toml)") from None
