@@ -203,3 +203,23 @@ def test_gauss_methods_cross_the_near_collinear_stretch_of_section7_x3():
         z = np.array([inertial(*row) for row in zip(tr.x, tr.xdot, tr.nu, tr.nu_dot)])
         err_x, err_v = np.abs(z[:, :4] - truth[:, :4]).max(), np.abs(z[:, 4:] - truth[:, 4:]).max()
         assert err_x < tol and err_v < max(tol, 8e-13), (method, err_x, err_v)
+
+
+def test_a_scheme_that_steps_across_the_collinear_set_stops_there():
+    """Issue 17: discrete_routh stepped across the collinear chart of the massless pair under "ok" (here:
+    sin(α+β) from 0.02 to −0.04 in 30 steps, rates up to 371, |ΔE/E| 1.2e-5 inside the energy limit). The
+    saved rows are now checked for a hinge angle whose sine changes sign where the metric is nearly
+    singular: status "singular metric" at the crossing, the rows before it kept. A hinge mass makes the
+    same crossing regular, and it runs."""
+    import warnings
+    warnings.simplefilter("ignore")
+    x0, xd0 = [1.0, 0.0, np.pi - 0.02], [0.0, 0.0, 0.2]           # α + β reaches π at t = 0.1
+    tr = rl.simulate(rl.models.hinged_pair(length=0.005), x0, xd0, nu_dot0=1.0, t_end=0.3, dt=0.01,
+                     method="discrete_routh")
+    assert tr.status == "singular metric" and "stepped across the collinear set of 'hinge'" in tr.message
+    s = np.sin(tr.x[:, 1] + tr.x[:, 2])
+    assert np.all(s > 0) and 0.05 < tr.time[-1] < 0.2              # every kept row on the starting side
+    reg = rl.simulate(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), x0, xd0, nu_dot0=1.0, t_end=0.3,
+                      dt=0.01, method="discrete_routh")
+    s = np.sin(reg.x[:, 1] + reg.x[:, 2])
+    assert reg.status == "ok" and s.min() < 0 < s.max()             # it does cross, regularly

@@ -411,7 +411,11 @@ def _check_rows(mech, meta, piece):
         e_bad = ~(err <= limit)
     first_c = int(np.argmax(bad)) if bad.any() else None
     first_e = int(np.argmax(e_bad)) if e_bad.any() else None
+    cross = _hinge_crossing(mech, meta, piece)
+    if cross is not None and all(f is None or cross[0] <= f for f in (first_c, first_e)):
+        return cross
     if first_c is None and first_e is None:
+        meta["last_x"] = np.array(X[-1], float)     # the next piece's crossing test starts from it
         return None
     if first_c is not None and (first_e is None or first_c <= first_e):
         who, r = body[first_c]
@@ -437,6 +441,36 @@ def _check_rows(mech, meta, piece):
     return first_e, 5, (f"|E − E₀ − W| = {err:.3g} of the energy scale "
                         f"{scale:.3g} > energy_limit {limit:g}; the step dt={meta['dt']:g} does not resolve the motion "
                         f"(reduce dt, or use a higher-order method; energy_limit=inf turns the check off){near_centre}")
+
+
+def _hinge_crossing(mech, meta, piece):
+    """(row, 2, reason) where the saved rows step across a hinge's collinear set (sin of the hinge
+    angle changes sign) at a nearly singular metric (massless links: det h ∝ sin²): the reduced
+    equations are singular there and a scheme that steps across (discrete_routh did, status ok,
+    rates 4.5e3) follows no motion. A regular hinge (a hinge mass, massive links) crosses freely."""
+    model, X = mech.model, piece["x"]
+    if len(X) < 2 and "last_x" not in meta:
+        return None
+    prev = meta.get("last_x")
+    rows = np.vstack([prev[None, :], X]) if prev is not None else X
+    names = list(model.coordinates)
+    for hinge, ang in model.hinges.items():
+        c = np.zeros(len(names))
+        for k, v in ang.coefficients.items():
+            c[names.index(k)] = v
+        s = np.sin(rows @ c + ang.offset)
+        flips = np.nonzero(s[:-1] * s[1:] < 0)[0]
+        for i in flips:
+            cond = max(_scaled_condition(mech, meta, rows[i]), _scaled_condition(mech, meta, rows[i + 1]))
+            if cond > SINGULAR_CONDITION:
+                j = int(i + 1 - (prev is not None))      # the first row on the far side, in this piece
+                what = " + ".join(f"{v:g}·{k}" for k, v in ang.coefficients.items())
+                return j, 2, (f"the run stepped across the collinear set of {hinge!r} (sin({what}) changed sign "
+                              f"between two saved states) where the metric is nearly singular (Jacobi-scaled "
+                              f"condition number {cond:.2g}): massless links there are taut or folded, and the "
+                              "chart's equations follow no motion across it; regularise the model (hinge_mass, "
+                              "link_mass) or lock the joint (routhlab simulate --lock hinge; Model.locked)")
+    return None
 
 
 #: a failure (Newton, energy) where the unit-diagonal reduced metric has a larger condition number is
