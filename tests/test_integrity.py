@@ -477,3 +477,25 @@ def test_session12_tally_tracebacks_and_wrong_ok_cases(tmp_path):
     bom.write_bytes(b"\xef\xbb\xbf" + b'[builder]\nname = "point_mass"\n')
     with pytest.raises(rl.ModelError, match=r"byte-order mark"):
         rl.load_model(bom)
+
+
+def test_session12_tally_api_types_are_named():
+    """The tally's API cases: [True], complex and string arrays were taken as numbers, a string was truthy
+    for raise_on_failure, out=123 and load_trajectory(None) ended in pathlib's TypeError, and a
+    continuation to inf blamed 'r = nan'."""
+    from routhlab.equilibria.continuation import continue_equilibria
+    m = rl.models.point_mass()
+    kw = dict(x0=[1.0], xdot0=[0.0], nu_dot0=1.0, t_end=0.1, dt=0.01)
+    for bad, msg in [({"x0": [True]}, r"x0=\[True\]\): x0 must be 1 number"),
+                     ({"xdot0": [1 + 2j]}, r"xdot0=\[\(1\+2j\)\]\): xdot0 must be 1 number .* of reals"),
+                     ({"x0": np.array(["1.0"])}, r"x0 must be 1 number"),
+                     ({"raise_on_failure": "no"}, r"raise_on_failure='no'\): True or False"),
+                     ({"out": 123}, r"out=123\): a file name")]:
+        with pytest.raises(ValueError, match=msg):
+            rl.simulate(m, **{**kw, **bad})
+    with pytest.raises(ValueError, match=r"load_trajectory\(path=None\)"):
+        load_trajectory(None)
+    with pytest.raises(ValueError, match=r"continue_equilibria\(stop=inf\): stop must be a finite number"):
+        continue_equilibria(rl.models.hinged_pair(metric="paper"), "radius", 1.0, math.inf, steps=3)
+    with pytest.raises(ValueError, match=r"continue_equilibria\(steps=10000000\)"):
+        continue_equilibria(rl.models.hinged_pair(metric="paper"), "radius", 1.0, 2.0, steps=10**7)

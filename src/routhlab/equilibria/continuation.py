@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import inspect
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -161,6 +162,12 @@ def continue_equilibria(model: Model, parameter: str, start: float, stop: float,
     if parameter not in names:
         raise ValueError(f"continue_equilibria(parameter={parameter!r}): unknown parameter for model "
                          f"{model.name!r}; expected one of {names}")
+    for name, v in (("start", start), ("stop", stop)):     # --to inf read "r must be > 0 (got r=nan)"
+        if isinstance(v, (bool, str)) or not isinstance(v, (int, float, np.floating, np.integer)) \
+                or not math.isfinite(v) or abs(v) > 1e100:
+            raise ValueError(f"continue_equilibria({name}={v!r}): {name} must be a finite number (|value| ≤ 1e100)")
+    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= 10**6:
+        raise ValueError(f"continue_equilibria(steps={steps!r}): a whole number from 1 to 1e6")
     if (radius is None) == (momentum is None):
         if parameter in ("radius", "momentum") and radius is None and momentum is None:
             radius, momentum = (start, None) if parameter == "radius" else (None, start)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import time
 import warnings
 from pathlib import Path
@@ -55,9 +56,12 @@ def _vec(name, v, n, names):
     if v is None or isinstance(v, (str, bytes, bool)):
         raise ValueError(f"simulate({name}={v!r}): {name} must be {n} number{'s' if n != 1 else ''} {names} (a list or array)")
     try:
-        a = np.asarray(v, dtype=float).ravel()
+        raw = np.asarray(v)
+        if raw.dtype.kind not in "fiu":     # [True], [1+2j], ['1.0'] were taken as numbers (the imaginary part dropped)
+            raise TypeError
+        a = raw.astype(float).ravel()
     except (TypeError, ValueError):
-        raise ValueError(f"simulate({name}={v!r}): {name} must be {n} number{'s' if n != 1 else ''} {names} (a list or array)") from None
+        raise ValueError(f"simulate({name}={v!r}): {name} must be {n} number{'s' if n != 1 else ''} {names} (a list or array of reals)") from None
     if a.shape != (n,):
         raise ValueError(f"simulate({name}=...): {name} must have {n} entries {names} (got {a.size})")
     if not np.all(np.isfinite(a)):
@@ -120,6 +124,11 @@ def simulate(model: Model, x0, xdot0, nu_dot0: float | None = None, momentum: fl
     """
     if not isinstance(model, Model):
         raise ModelError(f"simulate(model=...): expected a routhlab Model (got {type(model).__name__})")
+    for name, v in (("resume", resume), ("raise_on_failure", raise_on_failure)):
+        if not isinstance(v, (bool, np.bool_)):
+            raise ValueError(f"simulate({name}={v!r}): True or False")
+    if out is not None and not isinstance(out, (str, os.PathLike)):
+        raise ValueError(f"simulate(out={out!r}): a file name (str or Path), or None for no file")
     m = get_method(method)
     force = check_force(force, model)
     mech = mechanics(model)

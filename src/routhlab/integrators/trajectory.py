@@ -348,6 +348,8 @@ def _part_index(p: Path) -> int:
 def load_trajectory(path) -> Trajectory:
     """Read a trajectory written by :meth:`Trajectory.to_netcdf` or by a file-backed run:
     ``path`` plus its unmerged parts (an interrupted run), as one trajectory."""
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"load_trajectory(path={path!r}): the name of a run file (str or Path)")
     path = Path(path)
     base = _read(path) if path.is_file() else None
     merged = int(base.attrs.get("parts_merged", 0)) if base is not None else 0
