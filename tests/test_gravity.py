@@ -479,7 +479,7 @@ def test_atanh_minus_has_no_cancellation_in_any_of_its_forms():
     """g(x) = atanh(x) − x, the polygon's edge term: scalar (kernels), NumPy (lambdify), truncated series
     (normal forms) and SymPy (derivative, evalf) against 30-digit mpmath, from x = 1e-8 to 0.99
     (measured ≤ 2.3e-16 relative; the plain difference loses 3/x² ulp: 100% at 1e-8)."""
-    from routhlab.mechanics.special import _numpy, atanh_minus, atanh_minus_scalar
+    from routhlab.mechanics.special import _numpy, atanh_minus, atanh_minus_scalar    # noqa: F401 (PEP 562)
     from routhlab.normalform import poly
     mpmath.mp.dps = 30
     xs = [1e-8, 1e-4, 0.05, 0.3, 0.4999, 0.5, 0.7, 0.99, -0.2]

@@ -545,6 +545,7 @@ def equilibria(ctx: typer.Context, model: str = typer.Argument(..., help="builde
 
 def _pick(eqs, equilibrium: str, index: int):
     """Member ``index`` of the equilibria labelled ``equilibrium`` (--equilibrium, --index)."""
+    index = 0 if index is None else index
     match = [e for e in eqs if e.family == equilibrium]
     if not match:
         _fail(f"--equilibrium {equilibrium!r}: no such equilibrium; found {sorted({e.family for e in eqs})}")
@@ -558,7 +559,7 @@ def normal_form_(ctx: typer.Context, model: str = typer.Argument(..., help="buil
                  radius: float = typer.Option(None, "--radius", help="orbit radius of the base point"),
                  momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
                  equilibrium: str = typer.Option(..., "--equilibrium", help="family label (x1…x5 for the hinged pair)"),
-                 index: int = typer.Option(0, "--index", help="which member when the label has several"),
+                 index: int = typer.Option(None, "--index", help="which member when the label has several (default 0)"),
                  order: int = typer.Option(4, "--order", min=2, max=10, help="normalisation order N (2 … 10; the work grows like the number of monomials of degree ≤ N in 2n variables)"),
                  as_json: bool = _json_option()):
     """Birkhoff(–Gustavson) normal form at one relative equilibrium: Z, resonances, verdict.
@@ -872,12 +873,12 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     if not run_file.exists():
         _fail(f"plot: no such file {run_file}")
     target = out or run_file.with_suffix(".png")
-    if target.suffix.lower() != ".png":
-        _fail(f"--out {target}: plot writes PNG images; give a name ending in .png")
-    _check_out("--out", target, replaces={"png"}, what="a PNG image")
     if target.exists() and target.resolve() == run_file.resolve():    # the run overwritten by its own plot
         _fail(f"plot --out {target}: that is the file being plotted; give another name (e.g. "
               f"{run_file.with_suffix('.png')})")
+    if target.suffix.lower() != ".png":
+        _fail(f"--out {target}: plot writes PNG images; give a name ending in .png")
+    _check_out("--out", target, replaces={"png"}, what="a PNG image")
     from .ncfile import kind as file_kind
     try:
         kind = file_kind(run_file)
@@ -1151,7 +1152,7 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                      momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
                      equilibrium: str = typer.Option(..., "--equilibrium", help="the start: a family label (x2, …)"),
                      at: str = typer.Option(None, "--at", help="a member of a family: COORDINATE=VALUE"),
-                     index: int = typer.Option(0, "--index", help="which member when the label has several"),
+                     index: int = typer.Option(None, "--index", help="which member when the label has several (default 0)"),
                      target: str = typer.Option(..., "--target",
                                                 help="energy=ΔE (orbital energy of the centre of mass) or radius=R1 "
                                                      "(a circular orbit; needs a wheel)"),
@@ -1236,7 +1237,7 @@ def control_lqr(ctx: typer.Context, model: str = typer.Argument(..., help="build
                 momentum: float = typer.Option(None, "--momentum", help="conserved momentum p"),
                 equilibrium: str = typer.Option(..., "--equilibrium", help="family label (x1…x5 for the hinged pair)"),
                 at: str = typer.Option(None, "--at", help="a member of a family: COORDINATE=VALUE (e.g. alpha=0.5236)"),
-                index: int = typer.Option(0, "--index", help="which member when the label has several"),
+                index: int = typer.Option(None, "--index", help="which member when the label has several (default 0)"),
                 inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges, comma-separated (default: all)"),
                 as_json: bool = _json_option()):
     """Controllability (mode by mode) and the LQR feedback at one relative equilibrium.

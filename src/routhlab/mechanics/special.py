@@ -3,12 +3,14 @@ series (normal forms) and CasADi forms — the edge terms of a polygon's exact p
 
 from __future__ import annotations
 
+import functools
 import math
+import sys
 
 import numpy as np
-import sympy as sp
 
-__all__ = ["atanh_minus", "atanh_minus_scalar", "SMALL"]
+# also atanh_minus, the SymPy class, built on first access (module __getattr__)
+__all__ = ["atanh_minus_scalar", "SMALL"]
 
 SMALL = 0.5
 # x³/3 + x⁵/5 + … + x⁶¹/61: below |x| = 0.5 the next term is < 1e-18 of the sum (above it, the
@@ -49,48 +51,61 @@ def _any(x):
     if isinstance(x, np.ndarray):
         return _numpy(x)
     mod = type(x).__module__
-    if mod.startswith("routhlab.normalform"):
-        from ..normalform.poly import atanh_minus as series
-        return series(x)
+    if hasattr(x, "_powers_sum"):       # a truncated power series: its own module's form
+        return sys.modules[mod].atanh_minus(x)
     if mod.startswith("casadi"):
         import casadi
         return casadi.atanh(x) - x
     return _numpy(x)
 
 
-class atanh_minus(sp.Function):
-    """atanh(x) − x. Its derivative x²/(1 − x²) has no cancellation either."""
+def __getattr__(name):
+    # the SymPy class is built on first use (PEP 562): the warm path (kernels from the cache) imports
+    # this module for its scalar form and must not import SymPy
+    if name == "atanh_minus":
+        return _sympy_class()
+    raise AttributeError(name)
 
-    nargs = 1
-    _imp_ = staticmethod(_any)
 
-    def fdiff(self, argindex=1):
-        x = self.args[0]
-        return x**2 / (1 - x**2)
+@functools.lru_cache(maxsize=1)
+def _sympy_class():
+    import sympy as sp
 
-    @classmethod
-    def eval(cls, x):
-        if x.is_zero:
-            return sp.S.Zero
-        if isinstance(x, sp.Float):
-            return sp.Float(atanh_minus_scalar(float(x)))
-        if x.could_extract_minus_sign():
-            return -cls(-x)
-        return None
+    class atanh_minus(sp.Function):
+        """atanh(x) − x. Its derivative x²/(1 − x²) has no cancellation either."""
 
-    def _eval_evalf(self, prec):
-        x = self.args[0]._eval_evalf(prec)
-        if x is None or not x.is_number:
+        nargs = 1
+        _imp_ = staticmethod(_any)
+
+        def fdiff(self, argindex=1):
+            x = self.args[0]
+            return x**2 / (1 - x**2)
+
+        @classmethod
+        def eval(cls, x):
+            if x.is_zero:
+                return sp.S.Zero
+            if isinstance(x, sp.Float):
+                return sp.Float(atanh_minus_scalar(float(x)))
+            if x.could_extract_minus_sign():
+                return -cls(-x)
             return None
-        return (sp.atanh(x) - x)._eval_evalf(prec)
 
-    def _eval_rewrite_as_atanh(self, x, **kwargs):
-        return sp.atanh(x) - x
+        def _eval_evalf(self, prec):
+            x = self.args[0]._eval_evalf(prec)
+            if x is None or not x.is_number:
+                return None
+            return (sp.atanh(x) - x)._eval_evalf(prec)
 
-    def _latex(self, printer, exp=None):
-        arg = printer._print(self.args[0])
-        s = rf"\left(\operatorname{{atanh}}{{\left({arg} \right)}} - {arg}\right)"
-        return s if exp is None else rf"{s}^{{{exp}}}"
+        def _eval_rewrite_as_atanh(self, x, **kwargs):
+            return sp.atanh(x) - x
+
+        def _latex(self, printer, exp=None):
+            arg = printer._print(self.args[0])
+            s = rf"\left(\operatorname{{atanh}}{{\left({arg} \right)}} - {arg}\right)"
+            return s if exp is None else rf"{s}^{{{exp}}}"
+    atanh_minus.__module__, atanh_minus.__qualname__ = __name__, "atanh_minus"
+    return atanh_minus
 
 
 def python_source() -> str:
