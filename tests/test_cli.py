@@ -430,6 +430,10 @@ def test_a_trailing_comma_is_refused_and_a_leading_sign_parses():
     res = runner.invoke(app, ["show", "hinged-pair", "--length", "nan"])
     assert res.exit_code == 2 and "--length 'nan' of model 'hinged-pair': must be a finite number" in \
         " ".join(res.output.split())
+    res = runner.invoke(app, ["show", "chain", "--masses", "1,nan", "--lengths", "0.1,0.1"])     # lists too
+    assert res.exit_code == 2 and "'1,nan': every entry must be a finite number" in " ".join(res.output.split())
+    res = runner.invoke(app, ["show", "point-mass", "--mass", "True"])                           # not 1.0
+    assert res.exit_code == 2 and "expected a number (got 'True')" in " ".join(res.output.split())
     res = runner.invoke(app, ["show", "point-mass", "--mass", "2**10000"])
     assert res.exit_code == 2 and "--mass '2**10000' of model 'point-mass': expected a number" in \
         " ".join(res.output.split())

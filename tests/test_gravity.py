@@ -490,6 +490,14 @@ def test_atanh_minus_has_no_cancellation_in_any_of_its_forms():
     u = sp.Symbol("u")
     assert sp.diff(atanh_minus(u), u) == u**2 / (1 - u**2)
     assert float(atanh_minus(sp.Float(1e-6)).evalf(30)) == pytest.approx(float(mpmath.mpf(1e-6) ** 3 / 3), rel=1e-12)
+    # high precision keeps its digits (the review found 12 lost at 1e-6 and a 40-digit Float rounded to double)
+    mpmath.mp.dps = 60
+    tiny = mpmath.mpf(1) / 10**6
+    exact = mpmath.atanh(tiny) - tiny
+    assert abs(mpmath.mpf(atanh_minus(sp.Rational(1, 10**6)).evalf(30)._mpf_) / exact - 1) < 1e-28
+    assert abs(mpmath.mpf(atanh_minus(sp.Float("0.1", 40))._mpf_) / (mpmath.atanh(mpmath.mpf("0.1")) - mpmath.mpf("0.1"))
+               - 1) < 1e-38
+    mpmath.mp.dps = 30
     assert atanh_minus(-u) == -atanh_minus(u)
     # the series form: coefficients of g(c + t) = g(c) + c²/(1 − c²) t + … against sympy's Taylor expansion
     ring = poly.Ring(1, 4)

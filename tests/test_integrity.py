@@ -410,6 +410,12 @@ def test_outputs_replace_only_their_own_kind_of_file(tmp_path):
         with pytest.raises(ValueError, match=f"holds {what}, not a run"):
             rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=f)
         assert f.read_bytes() == before
+    from pathlib import Path
+    from routhlab.integrity import what_is_there
+    old = tmp_path / "old.nc"            # a run file of routhlab 0.1 (netCDF-3, no routhlab_kind) is a run
+    old.write_bytes((Path(__file__).parent / "data" / "run_v1_netcdf3.nc").read_bytes())
+    assert what_is_there(old) == "trajectory"
+    rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=old)
     good = tmp_path / "run.nc"
     rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=good)        # a run may replace a run
     rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.2, dt=0.01, out=good)

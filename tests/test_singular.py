@@ -219,7 +219,10 @@ def test_a_scheme_that_steps_across_the_collinear_set_stops_there():
     assert tr.status == "singular metric" and "stepped across the collinear set of 'hinge'" in tr.message
     s = np.sin(tr.x[:, 1] + tr.x[:, 2])
     assert np.all(s > 0) and 0.05 < tr.time[-1] < 0.2              # every kept row on the starting side
-    reg = rl.simulate(rl.models.hinged_pair(length=0.005, hinge_mass=0.1), x0, xd0, nu_dot0=1.0, t_end=0.3,
-                      dt=0.01, method="discrete_routh")
-    s = np.sin(reg.x[:, 1] + reg.x[:, 2])
-    assert reg.status == "ok" and s.min() < 0 < s.max()             # it does cross, regularly
+    # a hinge mass makes it regular, however badly conditioned (1e-3: condition 2e3 at the crossing, which
+    # a test on the neighbouring rows took for singular — the review of session 12)
+    for hm in (0.1, 1e-3):
+        reg = rl.simulate(rl.models.hinged_pair(length=0.005, hinge_mass=hm), x0, xd0, nu_dot0=1.0, t_end=0.3,
+                          dt=0.01, method="discrete_routh")
+        s = np.sin(reg.x[:, 1] + reg.x[:, 2])
+        assert reg.status == "ok" and s.min() < 0 < s.max(), (hm, reg.message)      # it does cross

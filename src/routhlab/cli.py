@@ -75,7 +75,10 @@ def _split(text: str, sep: str = ",") -> list[str]:
 
 
 def _entries(text: str) -> list[float]:
-    return [float(v) for v in _split(text)]
+    vals = [float(v) for v in _split(text)]
+    if not all(math.isfinite(v) for v in vals):     # '1,nan' passed as [1, nan]
+        raise UsageError(f"{text!r}: every entry must be a finite number")
+    return vals
 
 
 def _number(text: str) -> float:
@@ -85,7 +88,7 @@ def _number(text: str) -> float:
     ops = {ast.Add: op.add, ast.Sub: op.sub, ast.Mult: op.mul, ast.Div: op.truediv, ast.USub: op.neg, ast.UAdd: op.pos}
 
     def ev(node):
-        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)):
+        if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
             return float(node.value)
         if isinstance(node, ast.Name) and node.id.lower() in ("pi", "π"):
             return math.pi
@@ -876,9 +879,9 @@ def plot(run_file: Path = typer.Argument(..., help="a netCDF file written by rou
     if target.exists() and target.resolve() == run_file.resolve():    # the run overwritten by its own plot
         _fail(f"plot --out {target}: that is the file being plotted; give another name (e.g. "
               f"{run_file.with_suffix('.png')})")
+    _check_out("--out", target, replaces={"png"}, what="a PNG image")
     if target.suffix.lower() != ".png":
         _fail(f"--out {target}: plot writes PNG images; give a name ending in .png")
-    _check_out("--out", target, replaces={"png"}, what="a PNG image")
     from .ncfile import kind as file_kind
     try:
         kind = file_kind(run_file)

@@ -48,8 +48,12 @@ def what_is_there(path) -> str | None:
             import xarray as xr
             from .ncfile import is_netcdf3
             with xr.open_dataset(p, engine="scipy" if is_netcdf3(p) else "h5netcdf") as ds:
-                kind = str(ds.attrs.get("routhlab_kind", ""))
-                if kind == "trajectory" and str(ds.attrs.get("status", "")) == "partial":
+                a = ds.attrs
+                kind = str(a.get("routhlab_kind", ""))
+                if not kind:        # files of routhlab 0.1 (netCDF-3 runs, plans) have no routhlab_kind
+                    kind = ("trajectory" if "model_key" in a and "steps_done" in a else
+                            "plan" if "routhlab_plan" in a else "")
+                if kind == "trajectory" and str(a.get("status", "")) == "partial":
                     return "trajectory-partial"
                 return kind or "a netCDF file routhlab did not write"
         except Exception:

@@ -453,33 +453,49 @@ def _check_rows(mech, meta, piece):
 
 
 def _hinge_crossing(mech, meta, piece):
-    """(row, 2, reason) where the saved rows step across a hinge's collinear set (sin of the hinge
-    angle changes sign) at a nearly singular metric (massless links: det h ∝ sin²): the reduced
-    equations are singular there and a scheme that steps across (discrete_routh did, status ok,
-    rates 4.5e3) follows no motion. A regular hinge (a hinge mass, massive links) crosses freely."""
+    """(row, 2, reason) where the saved rows step across a hinge's collinear set (the sine of the
+    hinge angle changes sign) and the metric is singular *there* (massless links: det h ∝ sin²): the
+    reduced equations are singular at the crossing and a scheme that steps across (discrete_routh did,
+    status ok, rates 371) follows no motion. The condition number is taken at the crossing itself
+    (linear interpolation of the angle between the two rows): a regular hinge — a hinge mass, massive
+    links, even one whose metric is badly conditioned there (hinge_mass = 1e-3: 2e3) — crosses freely."""
     model, X = mech.model, piece["x"]
-    if len(X) < 2 and "last_x" not in meta:
-        return None
     prev = meta.get("last_x")
     rows = np.vstack([prev[None, :], X]) if prev is not None else X
+    if len(rows) < 2 or not model.hinges:
+        return None
     names = list(model.coordinates)
+    best = None
     for hinge, ang in model.hinges.items():
         c = np.zeros(len(names))
         for k, v in ang.coefficients.items():
             c[names.index(k)] = v
-        s = np.sin(rows @ c + ang.offset)
-        flips = np.nonzero(s[:-1] * s[1:] < 0)[0]
-        for i in flips:
-            cond = max(_scaled_condition(mech, meta, rows[i]), _scaled_condition(mech, meta, rows[i + 1]))
-            if cond > SINGULAR_CONDITION:
-                j = int(i + 1 - (prev is not None))      # the first row on the far side, in this piece
-                what = " + ".join(f"{v:g}·{k}" for k, v in ang.coefficients.items())
-                return j, 2, (f"the run stepped across the collinear set of {hinge!r} (sin({what}) changed sign "
-                              f"between two saved states) where the metric is nearly singular (Jacobi-scaled "
-                              f"condition number {cond:.2g}): massless links there are taut or folded, and the "
-                              "chart's equations follow no motion across it; regularise the model (hinge_mass, "
-                              "link_mass) or lock the joint (routhlab simulate --lock hinge; Model.locked)")
-    return None
+        th = rows @ c + ang.offset
+        s = np.sin(th)
+        for i in np.nonzero(s[:-1] * s[1:] < 0)[0]:
+            if best is not None and i >= best[0]:
+                break
+            k = np.floor(max(th[i], th[i + 1]) / np.pi)        # the multiple of π between them
+            t = float(np.clip((k * np.pi - th[i]) / (th[i + 1] - th[i]), 0.0, 1.0))
+            cond = _scaled_condition(mech, meta, rows[i] + t * (rows[i + 1] - rows[i]))
+            if cond > SINGULAR_AT_CROSSING:
+                best = (int(i), hinge, ang, cond)
+                break
+    if best is None:
+        return None
+    i, hinge, ang, cond = best
+    what = " + ".join(f"{v:g}·{k}" for k, v in ang.coefficients.items())
+    return int(i + 1 - (prev is not None)), 2, (
+        f"the run stepped across the collinear set of {hinge!r} (sin({what}) changed sign between two saved "
+        f"states), where the metric is singular (Jacobi-scaled condition number {cond:.2g} at the crossing): "
+        "massless links there are taut or folded, and the chart's equations follow no motion across it; "
+        "regularise the model (hinge_mass, link_mass) or lock the joint (routhlab simulate --lock hinge; "
+        "Model.locked)")
+
+
+#: the condition number at a hinge's collinear crossing above which the metric counts as singular
+#: there (massless links: ∞ or rounding-limited ~1e16; a hinge mass of 1e-3 gives 2e3)
+SINGULAR_AT_CROSSING = 1e10
 
 
 #: a failure (Newton, energy) where the unit-diagonal reduced metric has a larger condition number is
@@ -612,6 +628,7 @@ def _resume(mech, m, path, t_end, definition, force, chunk_steps, progress, rais
         raise ValueError(f"simulate(resume=True): {path} already holds {done} steps (t = {done * prev.dt:.6g}), beyond "
                          f"this t_end = {nsteps * prev.dt:.6g}; give a t_end at or after the stored end")
     meta = dict(model=mech.model, method=m, dt=prev.dt, p=float(a["p"]), save_every=definition["save_every"],
+                last_x=np.array(prev.x[-1], float) if len(prev.x) else None,
                 nsteps=nsteps, tol=definition["tol"], max_newton=definition["max_newton"], force=force,
                 definition=definition)
     for key in ("energy_scale", "energy_start", "start_radius"):

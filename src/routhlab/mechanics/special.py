@@ -85,17 +85,27 @@ def _sympy_class():
         def eval(cls, x):
             if x.is_zero:
                 return sp.S.Zero
-            if isinstance(x, sp.Float):
+            if isinstance(x, sp.Float) and x._prec <= 53 and abs(float(x)) < 1:    # a double: the scalar form
                 return sp.Float(atanh_minus_scalar(float(x)))
             if x.could_extract_minus_sign():
                 return -cls(-x)
             return None
 
         def _eval_evalf(self, prec):
-            x = self.args[0]._eval_evalf(prec)
-            if x is None or not x.is_number:
+            import mpmath
+            x = self.args[0]._eval_evalf(prec + 10)
+            if x is None or not x.is_number or not x.is_real:
                 return None
-            return (sp.atanh(x) - x)._eval_evalf(prec)
+            xf = mpmath.mpf(x._mpf_) if isinstance(x, sp.Float) else mpmath.mpf(float(x))
+            if abs(xf) >= 1:
+                return (sp.atanh(x) - x)._eval_evalf(prec)
+            # atanh(x) − x cancels ≈ 2·log₂(1/|x|) bits: work with that many more
+            extra = int(2 * abs(mpmath.log(abs(xf), 2))) + 10 if xf else 0
+            with mpmath.workprec(prec + extra):
+                x = self.args[0]._eval_evalf(prec + extra)
+                xf = mpmath.mpf(x._mpf_)
+                v = mpmath.atanh(xf) - xf
+            return sp.Float._new(v._mpf_, prec)
 
         def _eval_rewrite_as_atanh(self, x, **kwargs):
             return sp.atanh(x) - x
