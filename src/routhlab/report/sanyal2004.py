@@ -206,8 +206,10 @@ def appendix_erratum(length: float = EPS) -> Erratum:
         "l²(10 + 3cos 2α + 2cos(α−β) + 3cos 2β − 2cos(α+β)) + 2lr(7(cos α + cos β) + cos(2α+β) + cos(α+2β)) "
         "+ r²(17 − cos 2(α+β)); Γ¹₁₂ = 2l[(4r + l cos α − r cos 2α + cos β(3l + r cos α)) sin α − (α↔β)]/f",
         f"{len(good)} of the {len(diff)} are the printed metric (49)'s symbols (to {max(good.values()):.1e} "
-        f"relative), and f = 2 det M₍₄₉₎/(m⁴l⁴) (to {fdet:.1e}); {name or 'none'} {'is' if len(bad) == 1 else 'are'} "
-        f"not: the printed Γ¹₁₂ is {min(ratio112):.3g} … {max(ratio112):.3g} times the computed one over the "
+        f"relative; for {len(appendix.UNSURE)} of them the extracted text loses a sign or a bracket, and the "
+        "reading kept is the one that agrees), and f = 2 det M₍₄₉₎/(m⁴l⁴) (to "
+        f"{fdet:.1e}); {name or 'none'} {'is' if len(bad) == 1 else 'are'} "
+        f"not: the printed Γ¹₁₂ (legible, no reading chosen) is {min(ratio112):.3g} … {max(ratio112):.3g} times the computed one over the "
         f"8 states (l = ε and 0.3){', of the opposite sign at each' if max(ratio112) < 0 else ''}; over the same f "
         "the correct numerator is −l[3l(sin 2α − sin 2β) + 2l sin(α−β) + 7r(sin α − sin β) + r(sin(2α+β) − "
         f"sin(α+2β))] (to {fix112:.1e}), and for the physical metric (46) Γ¹₁₂ = 0 (computed: ≤ {phys112:.1e})",
