@@ -666,7 +666,7 @@ def continue_(ctx: typer.Context, model: str = typer.Argument(..., help="builder
 
 def _floats(name: str, text: str) -> list[float]:
     try:
-        vals = _entries(text)
+        vals = [float(v) for v in _split(text)]
     except UsageError as exc:
         _fail(f"--{name}: {exc}")
     except ValueError:
@@ -971,7 +971,7 @@ def sweep(ctx: typer.Context, model: str = typer.Argument(..., help="builder nam
             _fail(f"--out {out}: a file, not a Zarr store (a folder); give another name")
         _check_out("--out", out.parent / "x")
     else:
-        _check_out("--out", out, replaces={"atlas-equilibria", "atlas-ensemble"}, what="an atlas")
+        _check_out("--out", out, resume, replaces={"atlas-equilibria", "atlas-ensemble"}, what="an atlas")
         if resume and out.exists():     # --resume continues an atlas; it never replaces another file
             from .ncfile import kind as file_kind
             try:

@@ -82,8 +82,8 @@ def check_replaceable(where: str, path, allowed, what: str) -> None:
     if there == "trajectory-partial":
         raise ValueError(f"{where} {path}: holds an unfinished run; continue it with resume=True (routhlab simulate "
                          "... --resume), or delete it to start again")
-    raise ValueError(f"{where} {path}: the file exists and holds {desc}, not {what}; routhlab replaces only its "
-                     f"own {what} there — remove the file or choose another name")
+    raise ValueError(f"{where} {path}: the file exists and holds {desc}, not {what}; an output replaces only a "
+                     "file of its own kind — choose another name or remove the file")
 
 
 def umask_mode(path) -> None:
