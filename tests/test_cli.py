@@ -456,3 +456,10 @@ def test_sweep_options_are_checked_before_the_sweep_and_an_all_failed_sweep_fail
     import xarray as xr
     with xr.open_dataset(tmp_path / "c.nc") as ds:       # the atlas is kept: it records each point's reason
         assert [str(v) for v in ds["status"].values.ravel()] == ["no equilibrium 'x9' at this point"] * 2
+
+
+def test_at_with_index_is_refused_before_any_work():
+    """The session-12 tally: `control lqr ... --at alpha=pi/6 --index 99` ignored --index silently."""
+    res = runner.invoke(app, ["control", "lqr", "hinged-pair", "--metric", "paper", "--radius", "1", "--equilibrium",
+                              "x4", "--at", "alpha=pi/6", "--index", "99"])
+    assert res.exit_code == 2 and "give --at (a point of a family) or --index" in " ".join(res.output.split())

@@ -1105,14 +1105,14 @@ def _control_equilibrium(m, radius, momentum, equilibrium, at, index):
     from .equilibria import EquilibriumError, relative_equilibria
     if (radius is None) == (momentum is None):
         _fail("give exactly one of --radius R or --momentum P")
+    if at is not None and index is not None:        # before the equilibria are computed
+        _fail("give --at (a point of a family) or --index (a listed equilibrium), not both")
     try:
         eqs = relative_equilibria(m, radius=radius, momentum=momentum)
     except (EquilibriumError, ModelError, ValueError) as exc:
         _fail(str(exc))
     if at is None:
         return _pick(eqs, equilibrium, index)
-    if index is not None:
-        _fail("give --at (a point of a family) or --index (a listed equilibrium), not both")
     fam = [f for f in eqs.families if f.label == equilibrium]
     if not fam:
         _fail(f"--at: {equilibrium!r} is not a family here; families: {sorted(f.label for f in eqs.families)}")
