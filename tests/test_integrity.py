@@ -424,17 +424,19 @@ def test_outputs_replace_only_their_own_kind_of_file(tmp_path):
     with pytest.raises(ValueError, match=r"holds the chunks of an unfinished run; continue it with resume=True"):
         rl.simulate(m, [1.0], [0.0], nu_dot0=1.0, t_end=0.1, dt=0.01, out=good)
     before = good.read_bytes()
-    cases = [["continue", "point-mass", "--param", "radius", "--from", "1", "--to", "2", "--steps", "2", "--out",
-              str(good)],
-             ["sweep", "point-mass", "--param", "mass=1:2:2", "--scheduler", "serial", "--out", str(toml)],
-             ["plot", str(good), "--out", str(toml)],
-             ["plot", str(good), "--out", str(tmp_path / "p.xyz")],
-             ["analyze", "point-mass", "--out", str(good)],
-             ["control", "transfer", "dumbbell", "--wheel", "0.01", "--radius", "1", "--equilibrium", "F1",
-              "--inputs", "wheel", "--target", "radius=1.0002", "--out", str(toml / "p.nc")]]
-    for args in cases:
+    cases = [(["continue", "point-mass", "--param", "radius", "--from", "1", "--to", "2", "--steps", "2", "--out",
+               str(good)], "holds a routhlab run, not a continuation table"),
+             (["sweep", "point-mass", "--param", "mass=1:2:2", "--scheduler", "serial", "--out", str(toml)],
+              "holds a file routhlab did not write, not an atlas"),
+             (["plot", str(good), "--out", str(toml)], "holds a file routhlab did not write, not a PNG image"),
+             (["plot", str(good), "--out", str(tmp_path / "p.xyz")], "plot writes PNG images"),
+             (["analyze", "point-mass", "--out", str(good)], "a file, not a folder; analyze writes a folder"),
+             (["control", "transfer", "dumbbell", "--wheel", "0.01", "--radius", "1", "--equilibrium", "F1",
+               "--inputs", "wheel", "--target", "radius=1.0002", "--orbits", "0.5", "--out", str(toml / "p.nc")],
+              "is a file, not a folder")]
+    for args, msg in cases:
         r = run(app, args)
-        assert r.exit_code == 2 and "Traceback" not in r.output, (args, r.output)
+        assert r.exit_code == 2 and msg in " ".join(r.output.split()), (args, r.output)
     assert good.read_bytes() == before and toml.read_text() == '[builder]\nname = "point_mass"\n'
     assert not (tmp_path / "p.xyz").exists()
 
@@ -505,3 +507,16 @@ def test_session12_tally_api_types_are_named():
         continue_equilibria(rl.models.hinged_pair(metric="paper"), "radius", 1.0, math.inf, steps=3)
     with pytest.raises(ValueError, match=r"continue_equilibria\(steps=10000000\)"):
         continue_equilibria(rl.models.hinged_pair(metric="paper"), "radius", 1.0, 2.0, steps=10**7)
+
+
+def test_counts_are_bounded_with_the_argument_named(tmp_path):
+    """The session-12 tally: --samples 1e5 ran for minutes (1e30 failed inside NumPy), --workers 1e30 was
+    killed for memory, --members 1e30 failed inside NumPy."""
+    d = rl.models.dumbbell()
+    with pytest.raises(ValueError, match=r"relative_equilibria\(samples=100000\): at most 1e\+04"):
+        rl.relative_equilibria(d, radius=1.0, samples=10**5)
+    with pytest.raises(SweepError, match=r"sweep\(workers=2000\): must be a whole number from 1 to 1024"):
+        sweep(d, ["length=0.01:0.02:2"], "equilibria", tmp_path / "a.nc", scheduler="serial", workers=2000)
+    with pytest.raises(SweepError, match=r"sweep\(members=10000000\): at most 1e\+06 per grid point"):
+        sweep(d, ["length=0.01:0.02:2"], "ensemble", tmp_path / "a.nc", scheduler="serial", members=10**7)
+    assert not (tmp_path / "a.nc").exists()
