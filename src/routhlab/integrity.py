@@ -45,19 +45,16 @@ def what_is_there(path) -> str | None:
         return "empty"
     if head.startswith(b"\x89HDF") or head.startswith(b"CDF"):
         try:
-            import xarray as xr
-            from .ncfile import is_netcdf3
-            with xr.open_dataset(p, engine="scipy" if is_netcdf3(p) else "h5netcdf") as ds:
-                a = ds.attrs
-                kind = str(a.get("routhlab_kind", ""))
-                if not kind:        # files of routhlab 0.1 (netCDF-3 runs, plans) have no routhlab_kind
-                    kind = ("trajectory" if "model_key" in a and "steps_done" in a else
-                            "plan" if "routhlab_plan" in a else "")
-                if kind == "trajectory" and str(a.get("status", "")) == "partial":
-                    return "trajectory-partial"
-                return kind or "a netCDF file routhlab did not write"
+            from .ncfile import attributes
+            a = attributes(p)
         except Exception:
             return "a damaged or foreign netCDF/HDF5 file"
+        kind = str(a.get("routhlab_kind", ""))
+        if not kind:        # files of routhlab 0.1 (netCDF-3 runs, plans) have no routhlab_kind
+            kind = "trajectory" if "model_key" in a and "steps_done" in a else "plan" if "routhlab_plan" in a else ""
+        if kind == "trajectory" and str(a.get("status", "")) == "partial":
+            return "trajectory-partial"
+        return kind or "a netCDF file routhlab did not write"
     if head.startswith(b"\x89PNG"):
         return "png"
     if head.startswith(b"equilibrium,"):

@@ -107,15 +107,20 @@ def read(path, group: str | None = None, *, check: bool = True):
     return ds
 
 
-def kind(path) -> str:
-    """The ``routhlab_kind`` attribute of a file ("trajectory", "atlas-equilibria", …; "" if none),
-    without reading its data."""
+def attributes(path) -> dict:
+    """The global attributes of a netCDF file (netCDF-3 or -4) or a Zarr store, without reading its data."""
     import xarray as xr
     engine = "scipy" if is_netcdf3(path) else "h5netcdf"
     if Path(path).is_dir():
         engine = "zarr"
     with xr.open_dataset(path, engine=engine) as ds:
-        return str(ds.attrs.get("routhlab_kind", ""))
+        return dict(ds.attrs)
+
+
+def kind(path) -> str:
+    """The ``routhlab_kind`` attribute of a file ("trajectory", "atlas-equilibria", …; "" if none),
+    without reading its data."""
+    return str(attributes(path).get("routhlab_kind", ""))
 
 
 def decode_strings(ds):
