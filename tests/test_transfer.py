@@ -139,6 +139,86 @@ def test_fuel_free_orbit_energy_manoeuvre_replays_to_its_target(energy_plan, ben
     assert plan.cost == pytest.approx(plan.dt * float((plan.u ** 2).sum()), rel=1e-9)
 
 
+def _periapsis_momentum(model, e, ecc):
+    """p of the equilibrium's configuration at rest in the orbit frame at periapsis of an orbit of
+    eccentricity ecc (written here from the vis-viva relation, apart from transfer's own)."""
+    from routhlab.control.orbit import centre_of_mass
+    yc = centre_of_mass(model, e.x, np.zeros(model.n), np.zeros(1), np.zeros(1))[0][0]
+    nud = math.sqrt(model.mu * (1 + ecc) / np.linalg.norm(yc) ** 3)
+    return rl.mechanics(model).inertia(np.insert(e.x, 1, 0.0))[1, 1] * nud
+
+
+def test_apse_precession_closed_form_linearisation_and_simulation():
+    """The free apse precession of a rigid dumbbell (masses 1 at ±l/2), three routes. By hand (the
+    quadrupole Lagrangian L = ½M(ṙ² + r²ν̇²) + ½S(ν̇ + α̇)² + μM/r + μS(3cos²α − 1)/(2r³), S = l²/2,
+    pitch free, linearised at fixed p; docs/control.md): ω = ω₀(1 + 3q/2), κ = ω₀(1 − 9q/2), q =
+    l²/(4R²), so ϖ̇ = ω − κ = 3ω₀l²/(2R²). The exact linearisation (apse_precession) agrees to O(q)
+    relative (measured 5.4e-4, 8.4e-5 at l = 0.05, 0.02: ∝ l²). A simulated orbit of eccentricity 0.02
+    and 0.05 (gauss8, 60 orbits) turns its apse at the rate of the equilibrium of the same p to
+    O(e²) + fitting (measured 0.28 %, 0.42 %) — and not at the periapsis radius's (6 %, 16 % off)."""
+    for l, measured in ((0.02, 8.4e-5), (0.05, 5.4e-4)):      # the simulations below use the last, l = 0.05
+        d = rl.models.dumbbell(length=l)
+        e = [x for x in rl.relative_equilibria(d, radius=1.0) if x.family == "E1"][0]
+        ap = control.apse_precession(d, e)
+        w0 = math.sqrt(d.mu / e.x[0] ** 3)
+        q = l * l / (4 * e.x[0] ** 2)
+        assert ap.orbital_rate / w0 - 1 == pytest.approx(1.5 * q, rel=4 * measured)
+        assert ap.kappa / w0 - 1 == pytest.approx(-4.5 * q, rel=4 * measured)
+        assert ap.rate == pytest.approx(6 * q * w0, rel=2 * measured)
+        assert ap.per_orbit == pytest.approx(2 * math.pi * ap.rate / ap.orbital_rate, rel=1e-14)
+    for ecc, wrong in ((0.02, 0.064), (0.05, 0.156)):
+        p = _periapsis_momentum(d, e, ecc)
+        T = 2 * math.pi * math.sqrt((e.x[0] / (1 - ecc)) ** 3 / d.mu)
+        tr = rl.simulate(d, e.x, np.zeros(2), momentum=p, t_end=60 * T, dt=T / 64, method="gauss8")
+        el = control.orbit_elements(d, tr)
+        assert el.e[0] == pytest.approx(ecc, rel=1e-12)                  # the start is the periapsis
+        fit = np.polyfit(el.time, el.apse, 1)[0]
+        guide = [x for x in rl.relative_equilibria(d, momentum=p) if x.family == "E1"][0]
+        assert fit == pytest.approx(control.apse_precession(d, guide).rate, rel=0.01)
+        assert abs(fit / control.apse_precession(d, e).rate - 1) > 0.5 * wrong
+
+
+def test_apse_turning_manoeuvre_replays_to_its_target(bent_pair):
+    """Turn the apse line of an eccentric orbit (e₀ = 0.05) by the hinge torque alone, the attitude and
+    the hinge back at rest at their start angles. The bent pair's apse advances by itself by 0.160 rad
+    in two orbits (the free discrete motion; apse_precession at the equilibrium of the same p says
+    0.163); the program turns it 0.01 further (measured: 13 IPOPT iterations, ∫u² = 4.5e-7, max |u|
+    3.7e-4). The gauss8 replay reaches the turn to 6e-12, DOP853 on the unreduced equations to
+    3.4e-10; p exact."""
+    model, e3 = bent_pair
+    ecc = 0.05
+    with pytest.warns(RuntimeWarning, match="did not converge"):     # one iteration: only the free motion is wanted
+        free = control.transfer(model, e3, {"apse": 0.1}, orbits=2, inputs="hinge", eccentricity=ecc,
+                                max_iter=1).planned["free_apse_change"]
+    p = _periapsis_momentum(model, e3, ecc)
+    guide = min(rl.relative_equilibria(model, momentum=p), key=lambda x: np.abs(x.x[1:] - e3.x[1:]).max())
+    assert free == pytest.approx(2 * control.apse_precession(model, guide).per_orbit, rel=0.04)  # measured 2 %
+    goal = free + 0.01
+    plan = control.transfer(model, e3, {"apse": goal}, orbits=2, inputs="hinge", eccentricity=ecc)
+    assert plan.converged, plan.status
+    assert plan.momentum == pytest.approx(p, rel=1e-14)
+    assert plan.planned["apse"] == pytest.approx(goal, abs=1e-9)
+    rep = plan.replay()
+    assert rep.trajectory.ok
+    assert rep.achieved["apse"] == pytest.approx(goal, abs=1e-9)         # measured 6e-12
+    assert rep.deviation < 1e-9                                         # measured 6e-11
+    assert rep.momentum_error < 1e-14
+    assert rep.achieved["body_rest_error"] < 1e-8                       # measured 2e-10
+    assert rep.achieved["eccentricity"] == pytest.approx(ecc, rel=0.01)
+    ref = plan.replay("reference")
+    assert ref.achieved["apse"] == pytest.approx(goal, abs=1e-8)         # measured 3.4e-10
+    assert ref.momentum_error < 1e-12
+    assert 0 < plan.cost < 1e-5 and plan.max_input["hinge"] < 1e-3
+    # bad requests: no apse on a circle, an eccentricity out of range, a turn beyond π
+    with pytest.raises(ControlError, match="circular orbit has no apse line"):
+        control.transfer(model, e3, {"apse": 0.01}, orbits=2, inputs="hinge")
+    for bad in (-0.1, 0.9, True, "0.1", math.nan):
+        with pytest.raises(ControlError, match="eccentricity="):
+            control.transfer(model, e3, {"apse": 0.01}, orbits=2, inputs="hinge", eccentricity=bad)
+    with pytest.raises(ControlError, match="must lie in"):
+        control.transfer(model, e3, {"apse": 4.0}, orbits=2, inputs="hinge", eccentricity=ecc)
+
+
 def test_program_equations_are_the_integrators(bent_pair):
     """The program's discrete equations, solved step by step (Transcription.simulate, CasADi's
     Newton), against simulate(method="gauss8") with the same held inputs: one scheme."""
@@ -352,8 +432,12 @@ def test_pumping_resonances_and_the_averaged_rates(chains):
     assert res.frequency == res.orbital_frequency
     assert res.rate == pytest.approx(res.predicted, rel=0.1)
     assert res.eccentricity[-1] > 10 * res.eccentricity[0]
+    # the pumped epicycle has frequency Ω in the orbit frame: its apse turns at ω − Ω (measured 2 %)
+    assert res.apse_rate == pytest.approx(res.predicted_apse_rate, rel=0.05)
+    assert res.predicted_apse_rate == pytest.approx(e.orbital_rate - res.frequency, rel=1e-14)
     off = control.pumping(m, e, amplitude=0.02, frequency=0.7 * res.orbital_frequency, orbits=8)
     assert off.predicted == 0.0 and abs(off.rate) < 0.1 * res.rate
+    assert math.isnan(off.predicted_apse_rate)      # two epicycles of comparable size: no single rate
     ms, es = chains["straight"]
     lin = control.pumping(ms, es, amplitude=0.02, orbits=8)
     assert lin.rate < 0.02 * res.rate and lin.predicted < 0.02 * res.predicted
@@ -393,9 +477,10 @@ def test_bad_options_of_the_new_paths(energy_plan, chains, tmp_path):
         model_from_dict({"coordinates": ["r", "alpha"], "masses": [{"mass": 1.0}], "hinges": {"motor": 1.0}})
     base = ["control", "transfer", "dumbbell", "--wheel", "0.01", "--radius", "1", "--equilibrium", "F1",
             "--orbits", "4", "--inputs", "wheel", "--nodes", "200", "--no-reference"]
-    for target, msg in (("radius=big", "is not a number"), ("apse=0.1", "give one target"),
-                        ("radius", "NAME=VALUE")):
-        res = CliRunner().invoke(app, base + ["--target", target])
+    for target, msg in (("radius=big", "is not a number"), ("spin=0.1", "give one target"),
+                        ("radius", "NAME=VALUE"), ("apse=0.1", "circular orbit has no apse line"),
+                        ("apse=0.1 --eccentricity 0.9", "eccentricity=0.9")):
+        res = CliRunner().invoke(app, base + ["--target"] + target.split())
         assert res.exit_code == 2 and msg in res.output, (target, res.output)
     res = CliRunner().invoke(app, base + ["--target", "radius=1.0002", "--bound", "wheel=-1"])
     assert res.exit_code == 2 and "torque bound must be > 0" in res.output

@@ -1157,8 +1157,13 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                      at: str = typer.Option(None, "--at", help="a member of a family: COORDINATE=VALUE"),
                      index: int = typer.Option(None, "--index", help="which member when the label has several (default 0)"),
                      target: str = typer.Option(..., "--target",
-                                                help="energy=ΔE (orbital energy of the centre of mass) or radius=R1 "
-                                                     "(a circular orbit; needs a wheel)"),
+                                                help="energy=ΔE (orbital energy of the centre of mass), radius=R1 "
+                                                     "(a circular orbit; needs a wheel) or apse=Δϖ (turn the apse "
+                                                     "line, rad; needs --eccentricity)"),
+                     eccentricity: float = typer.Option(0.0, "--eccentricity",
+                                                        help="start at periapsis of an orbit of this eccentricity "
+                                                             "(the equilibrium's configuration at rest; default 0: "
+                                                             "the equilibrium itself)"),
                      orbits: float = typer.Option(..., "--orbits", help="duration, in orbits of the start"),
                      inputs: str = typer.Option("hinges", "--inputs", help="actuated hinges/wheels, comma-separated"),
                      bound: str = typer.Option(None, "--bound", help="torque bounds NAME=VALUE, comma-separated"),
@@ -1174,6 +1179,10 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
 
     Example: routhlab control transfer dumbbell --wheel 0.01 --radius 1 --equilibrium F1
     --target radius=1.0002 --orbits 4 --inputs wheel --out plan.nc
+
+    Turning the apse of an eccentric orbit: routhlab control transfer hinged-pair --length 0.05
+    --hinge-mass 0.1 --hinge-stiffness 0.01 --hinge-rest-angle 2.0944 --radius 1 --equilibrium E3
+    --eccentricity 0.05 --target apse=0.17 --orbits 2 --inputs hinge
     """
     _json_mode("control transfer", as_json)
     import warnings
@@ -1189,7 +1198,7 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             plan = transfer(m, e, tgt, orbits=orbits, inputs=_inputs(inputs), bounds=_pairs("--bound", bound),
-                            nodes=nodes, method=method)
+                            nodes=nodes, method=method, eccentricity=eccentricity)
             rep = plan.replay()
             ref = plan.replay("reference") if reference else None
     except (ControlError, ImportError) as exc:
@@ -1213,6 +1222,9 @@ def control_transfer(ctx: typer.Context, model: str = typer.Argument(..., help="
                   f"({plan.solve_seconds:.1f} s)", highlight=False)
         con.print(f"cost ∫|u|² dt = {plan.cost:.6e}; max |u| " +
                   ", ".join(f"{k} {v:.4e}" for k, v in plan.max_input.items()), highlight=False)
+        if plan.planned.get("free_apse_change") is not None:
+            con.print(f"the free motion alone turns the apse by {plan.planned['free_apse_change']:+.6g} rad in the same "
+                      f"time (the body's quadrupole)", highlight=False)
         con.print(f"replay ({rep.method}): {key} {rep.achieved.get(key, float('nan')):+.12g}, deviation from the plan "
                   f"{rep.deviation:.2e}, |Δp|/|p| {rep.momentum_error:.1e}", highlight=False)
         if ref is not None:

@@ -8,16 +8,18 @@ with the energy and angular momentum split between orbit and body; optimal manoe
 (``transfer``: the forced discrete Euler–Lagrange equations as constraints, IPOPT through CasADi),
 replayed by the forced simulation; reorientation by shape loops against the geometric phase
 (``shape_loop``); orbit pumping by shape oscillation against the averaged resonant theory
-(``pumping``). See docs/control.md for what is not built yet.
+(``pumping``) and the free apse precession of a near-circular orbit (``apse_precession``).
+See docs/control.md for what is not built yet.
 """
 
 from .linear import (Attraction, ControlError, LinearControl, Mode, controllability, feedback_from_data, input_matrix,
                      lqr, region_of_attraction)
 from .orbit import OrbitElements, centre_of_mass, orbit_elements
-from .phase import Pumping, ShapeLoop, connection_and_curvature, pumping, shape_loop
+from .phase import ApsePrecession, Pumping, ShapeLoop, apse_precession, connection_and_curvature, pumping, shape_loop
 from .transfer import Plan, Replay, load_plan, transfer
 
 __all__ = ["Attraction", "ControlError", "LinearControl", "Mode", "controllability", "input_matrix", "lqr",
            "region_of_attraction", "feedback_from_data", "OrbitElements",
            "centre_of_mass", "orbit_elements", "Plan", "Replay", "transfer", "load_plan",
-           "ShapeLoop", "connection_and_curvature", "shape_loop", "Pumping", "pumping"]
+           "ShapeLoop", "connection_and_curvature", "shape_loop", "Pumping", "pumping", "ApsePrecession",
+           "apse_precession"]

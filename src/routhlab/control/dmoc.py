@@ -54,7 +54,8 @@ def _to_casadi(exprs, symbols, args):
 
 def routhian(model, p: float):
     """The model's Routhian at momentum p as a CasADi function ``R(x, v)``, from its SymPy derivation,
-    with the point masses (``masses``), as a dict."""
+    with the ν rate ``nu_rate(x, v)``, the centre of mass ``com(x, v)`` → (position, inertial velocity)
+    in orbit-frame components, and the point masses (``masses``), as a dict."""
     from ..mechanics import mechanics
     ca = casadi()
     S = mechanics(model).symbolic
@@ -73,8 +74,17 @@ def routhian(model, p: float):
     A = Gxn / gnn
     Vp = V + p * p / (2 * gnn)
     R = 0.5 * ca.dot(v, h @ v) + p * ca.dot(A, v) - Vp
+    masses = np.array([pm.mass for pm in model.masses], float)
+    # the centre of mass in the orbit frame, and the ν rate: for targets on the inertial orbit (the apse)
+    pos = _to_casadi([num(c) for X, Y in S.positions for c in (X, Y)], syms, args)
+    yc = sum((float(mk) * ca.vertcat(pos[2 * k], pos[2 * k + 1]) for k, mk in enumerate(masses)),
+             ca.SX.zeros(2)) / float(masses.sum())
+    nud = (p - ca.dot(Gxn, v)) / gnn                       # ν̇ = (p − g_xν·ẋ)/g_νν
+    vc = ca.jacobian(yc, x) @ v + nud * ca.vertcat(-yc[1], yc[0])     # ẏ_C + ν̇ J y_C (orbit-frame components)
     return {"R": ca.Function("R", [x, v], [R]),
-            "masses": np.array([pm.mass for pm in model.masses], float)}
+            "nu_rate": ca.Function("nu_rate", [x, v], [nud]),
+            "com": ca.Function("com", [x, v], [yc, vc]),
+            "masses": masses}
 
 
 @dataclass
@@ -93,18 +103,23 @@ class Solution:
     iterations: int
     seconds: float
     constraint_violation: float
+    nu_end: float = float("nan")      # ν at the last node (when the transcription carries ν)
 
 
 class Transcription:
     """The forced discrete Euler–Lagrange equations over N steps as an NLP.
 
     R: CasADi Function R(x, v); G (n × m) the input matrix; x0, y0 the fixed start; dt, N, stages;
-    scales: v_scale (n), y_scale (n), u_scale (m); ``jit``: compile the step function in C. Constraints on the end state are added
-    with :meth:`end` (functions of (x_N, v_N), v_N the end velocity with ∂R/∂v(x_N, v_N) = y_N);
+    scales: v_scale (n), y_scale (n), u_scale (m); ``jit``: compile the step function in C. ``nu_rate``
+    (a CasADi Function ν̇(x, v)) carries the cyclic angle as a quadrature, ν_{k+1} = ν_k + Δt Σ b_i ν̇(X_i, V_i)
+    from ``nu0`` — what ``simulate``'s Gauss schemes do — for targets on the inertial orbit. Constraints
+    on the end state are added with :meth:`end` (functions of (x_N, v_N), or of (x_N, v_N, ν_N) with
+    ``nu=True``; v_N the end velocity with ∂R/∂v(x_N, v_N) = y_N);
     the objective is Σ_k Δt u_kᵀ W u_k (+ optional ``stage_cost(x, y, u)`` and ``end_cost(x, y)``).
     """
 
-    def __init__(self, R, G, x0, y0, dt, N, stages, *, v_scale=None, y_scale=None, u_scale=None, W=None, jit=False):
+    def __init__(self, R, G, x0, y0, dt, N, stages, *, v_scale=None, y_scale=None, u_scale=None, W=None, jit=False,
+                 nu_rate=None, nu0=0.0):
         from ..integrators.methods import gauss_legendre_tableau
         ca = casadi()
         self.ca = ca
@@ -142,13 +157,19 @@ class Transcription:
         jopts = {"jit": True, "compiler": "shell", "jit_cleanup": True, "jit_options": {"flags": ["-O2"]}} \
             if jit else {}
         self.step = ca.Function("step", [xk, yk, Vk, uk], [ca.vertcat(*res), x1, y1], jopts)
+        self.nu0 = float(nu0)
+        self.nu_step = None if nu_rate is None else ca.Function(
+            "nu_step", [xk, Vk], [self.dt * sum(b[i] * nu_rate(X[i], V[i]) for i in range(self.s))])
         self._end: list = []
         self._end_cost = None
         self._stage_cost = None
 
-    def end(self, fn, value, scale=1.0):
-        """Require fn(x_N, v_N) = value (CasADi expression builder; ``scale``: its natural size)."""
-        self._end.append((fn, np.atleast_1d(np.asarray(value, float)), float(scale)))
+    def end(self, fn, value, scale=1.0, nu=False):
+        """Require fn(x_N, v_N) = value, or fn(x_N, v_N, ν_N) = value with ``nu`` (CasADi expression
+        builder; ``scale``: its natural size)."""
+        if nu and self.nu_step is None:
+            raise ValueError("Transcription.end(nu=True): the transcription carries no ν (give nu_rate)")
+        self._end.append((fn, np.atleast_1d(np.asarray(value, float)), float(scale), bool(nu)))
 
     def costs(self, stage=None, end=None):
         """Extra terms: ``stage(x_k, y_k, u_k)`` summed with Δt over k < N, ``end(x_N, y_N)``."""
@@ -176,10 +197,16 @@ class Transcription:
         lbg, ubg = [np.zeros(n * s * N), np.zeros(n * N), np.zeros(n * N)], None
         xN, yN = opti_x[:, N], opti_y[:, N] * ca.DM(self.ys)
         vN = v_end * ca.DM(self.vs)
+        nuN = None
+        if self.nu_step is not None:     # ν at the nodes as unknowns, tied step by step (a banded Jacobian: the
+            opti_nu = ca.MX.sym("NU", 1, N + 1)   # sum Σ_k Δν_k written into the end target made its Hessian dense)
+            g.append(ca.vec(opti_nu[:, 1:] - opti_nu[:, :N] - self.nu_step.map(N, "serial")(opti_x[:, :N], Vr)))
+            lbg.append(np.zeros(N))
+            nuN = opti_nu[0, N]
         g.append((self.Rv(xN, vN) - yN) / ca.DM(self.ys))
         lbg.append(np.zeros(n))
-        for fn, val, sc in self._end:
-            g.append((fn(xN, vN) - ca.DM(val)) / sc)
+        for fn, val, sc, with_nu in self._end:
+            g.append(((fn(xN, vN, nuN) if with_nu else fn(xN, vN)) - ca.DM(val)) / sc)
             lbg.append(np.zeros(val.size))
         lbg = np.concatenate(lbg)
         ubg = lbg.copy()
@@ -193,11 +220,14 @@ class Transcription:
                 J += self.dt * self._stage_cost(opti_x[:, k], opti_y[:, k] * ca.DM(self.ys), U[:, k]) / self._jscale
         if self._end_cost is not None:
             J += self._end_cost(xN, yN) / self._jscale
-        w = ca.vertcat(ca.vec(opti_x), ca.vec(opti_y), ca.vec(opti_v), ca.vec(opti_u), v_end)
+        w = ca.vertcat(ca.vec(opti_x), ca.vec(opti_y), ca.vec(opti_v), ca.vec(opti_u), v_end,
+                       *([] if nuN is None else [ca.vec(opti_nu)]))
         nw = w.shape[0]
         lbw, ubw = -np.inf * np.ones(nw), np.inf * np.ones(nw)
         # the start is fixed
         lbw[:n] = ubw[:n] = self.x0
+        if nuN is not None:
+            lbw[nw - N - 1] = ubw[nw - N - 1] = self.nu0
         off = n * (N + 1)
         lbw[off:off + n] = ubw[off:off + n] = self.y0 / self.ys
         if bounds is not None:
@@ -219,7 +249,10 @@ class Transcription:
         st = solver.stats()
         wv = np.asarray(r["x"]).ravel()
         gv = np.asarray(r["g"]).ravel()
-        return self._unpack(wv, float(r["f"]), st, secs, float(np.abs(gv - lbg).max()))
+        sol = self._unpack(wv, float(r["f"]), st, secs, float(np.abs(gv - lbg).max()))
+        if nuN is not None:
+            sol.nu_end = float(wv[-1])
+        return sol
 
     def simulate(self, u) -> dict:
         """The discrete motion under inputs u (m × N) from the start — the same equations, solved step
@@ -242,16 +275,20 @@ class Transcription:
         X = np.empty((n, N + 1)); Y = np.empty((n, N + 1)); V = np.zeros((N, s, n))
         X[:, 0], Y[:, 0] = self.x0, self.y0 / self.ys
         v = np.zeros(n * s)
+        NU = np.full(N + 1, self.nu0)
         for k in range(N):
             par = np.concatenate([X[:, k], Y[:, k], us[:, k]])
             v = np.asarray(self._rf(v, par)).ravel()
             x1, y1 = self._adv(v, par)
+            if self.nu_step is not None:
+                NU[k + 1] = NU[k] + float(self.nu_step(X[:, k], v.reshape(s, n).T))
             X[:, k + 1], Y[:, k + 1] = np.asarray(x1).ravel(), np.asarray(y1).ravel()
             V[k] = v.reshape(s, n) * self.vs
             if not np.all(np.isfinite(X[:, k + 1])):
                 return None
         vend = np.asarray(self._vend(np.zeros(n), np.concatenate([X[:, N], Y[:, N] * self.ys]))).ravel() * self.vs
-        return {"x": X, "y": Y * self.ys[:, None], "stages": V, "u": np.asarray(u, float), "v_end": vend}
+        return {"x": X, "y": Y * self.ys[:, None], "stages": V, "u": np.asarray(u, float), "v_end": vend,
+                "nu": NU, "nu_end": float(NU[-1]) if self.nu_step is not None else float("nan")}
 
     def _guess(self, guess):
         n, m, N, s = self.n, self.m, self.N, self.s
@@ -267,7 +304,11 @@ class Transcription:
             V = np.stack([(np.asarray(gx["stages"])[k] / self.vs).ravel() for k in range(N)], axis=1)
             U = np.asarray(gx["u"]) / self.us[:, None]
             vN = np.asarray(gx.get("v_end", np.zeros(n))) / self.vs
-        return np.concatenate([X.ravel(order="F"), Y.ravel(order="F"), V.ravel(order="F"), U.ravel(order="F"), vN])
+        parts = [X.ravel(order="F"), Y.ravel(order="F"), V.ravel(order="F"), U.ravel(order="F"), vN]
+        if self.nu_step is not None:
+            nu = None if guess is None else (guess.get("nu") if isinstance(guess, dict) else getattr(guess, "nu", None))
+            parts.append(np.full(N + 1, self.nu0) if nu is None else np.asarray(nu, float))
+        return np.concatenate(parts)
 
     def _unpack(self, wv, cost, st, secs, viol) -> Solution:
         n, m, N, s = self.n, self.m, self.N, self.s

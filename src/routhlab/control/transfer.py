@@ -14,8 +14,21 @@ A manoeuvre starts at a relative equilibrium (at rest in the orbit frame) and en
 * ``{"radius": R₁}``: a steady motion on a circular orbit of radius R₁ — the configuration at rest
   in the orbit frame with zero acceleration and zero input (wheels spinning at whatever rate takes
   the angular momentum the larger orbit needs: p is conserved, so a larger circle needs a wheel);
+* ``{"apse": Δϖ}``: the apse line of the centre of mass's osculating orbit turned by Δϖ (rad,
+  counter-clockwise, inertial) from where it starts, the attitude and every joint back at their start
+  angles and at rest in the orbit frame, as for the energy. From a circular orbit the apse is
+  undefined: this needs an eccentric start (``eccentricity``). The body's quadrupole turns the apse
+  by itself (the free precession ω − κ: :func:`routhlab.control.apse_precession`); Δϖ counts from
+  the start, and the plan reports what the free motion would have done over the same time
+  (``plan.planned["free_apse_change"]``);
 
 at minimum ∫|u|² dt under |u_j| ≤ bound_j. All inputs are internal torques: p is exact.
+
+The start is the relative equilibrium — or, with ``eccentricity=e₀``, its configuration at rest in the
+orbit frame at the periapsis of an orbit of eccentricity e₀: the same x, ẋ = 0, and the momentum
+p = g_νν(x)·ν̇ with ν̇² = μ(1 + e₀)/|y_C|³ (y_C the centre of mass; at rest in the orbit frame the
+centre of mass moves perpendicular to its radius, so the start is an apsis of the osculating orbit,
+of eccentricity e₀ exactly).
 """
 
 from __future__ import annotations
@@ -31,7 +44,9 @@ from .linear import ControlError, _equilibrium, actuator_bounds, input_matrix
 
 __all__ = ["Plan", "Replay", "transfer", "load_plan", "TARGETS"]
 
-TARGETS = ("energy", "radius")
+TARGETS = ("energy", "radius", "apse")
+#: the largest start eccentricity (the linear-mode checks of the start are made at the equilibrium)
+MAX_ECCENTRICITY = 0.5
 #: the largest |s|·Δt allowed for the start's fastest linear mode: at 0.5 the gauss8 program's plan
 #: reaches its target in the reference replay to 1e-9 (hinged pair, ε = 0.005, 400 nodes over 4 orbits);
 #: at 2.5 (400 nodes over 20 orbits) gauss4's plan exploited a discrete resonance the true motion lacks
@@ -235,26 +250,41 @@ def _orbit_energy(model, x, xdot, nu_dot):
 
 def _achieved(plan: Plan, tr) -> dict:
     key = next(iter(plan.target))
+    rest = lambda: float(max(np.abs(tr.x[-1, 1:] - tr.x[0, 1:]).max(),     # noqa: E731
+                             np.abs(tr.xdot[-1, 1:]).max() / abs(plan.orbital_rate)))
+    if key == "apse":
+        from .orbit import orbit_elements
+        el = orbit_elements(plan.model, tr)
+        return {"apse": float(el.apse[-1] - el.apse[0]), "eccentricity": float(el.e[-1]),
+                "energy": float(tr.energy[-1] - tr.energy[0]), "body_rest_error": rest()}
     if key == "energy":
         e0 = _orbit_energy(plan.model, tr.x[0], tr.xdot[0], tr.nu_dot[0])
         e1 = _orbit_energy(plan.model, tr.x[-1], tr.xdot[-1], tr.nu_dot[-1])
         return {"energy": float(tr.energy[-1] - tr.energy[0]), "orbit_energy": e1 - e0,
-                "body_rest_error": float(max(np.abs(tr.x[-1, 1:] - tr.x[0, 1:]).max(),
-                                             np.abs(tr.xdot[-1, 1:]).max() / abs(plan.orbital_rate)))}
+                "body_rest_error": rest()}
     return {"radius": float(tr.x[-1, 0]), "radial_rate": float(tr.xdot[-1, 0])}
 
 
-def _target(target, model, e, wheels, inputs):
+def _target(target, model, e, wheels, inputs, eccentricity):
     if not isinstance(target, dict) or len(target) != 1 or next(iter(target)) not in TARGETS:
         raise ControlError(f"transfer(target={target!r}): give one target, {{'energy': ΔE}} (raise the orbital energy "
-                           f"of the centre of mass by ΔE) or {{'radius': R1}} (a circular orbit of radius R1)")
+                           f"of the centre of mass by ΔE), {{'radius': R1}} (a circular orbit of radius R1) or "
+                           f"{{'apse': Δϖ}} (turn the apse line by Δϖ rad; from an eccentric start)")
     key, val = next(iter(target.items()))
     try:
         val = float(val)
     except (TypeError, ValueError):
         raise ControlError(f"transfer(target={target!r}): the value must be a number") from None
-    if not math.isfinite(val) or val == 0 and key == "energy":
+    if not math.isfinite(val) or val == 0 and key in ("energy", "apse"):
         raise ControlError(f"transfer(target={target!r}): the {key} target must be finite and nonzero")
+    if key == "apse":
+        if not abs(val) < math.pi:
+            raise ControlError(f"transfer(target={target!r}): an apse turn must lie in (−π, π) rad (it is the angle "
+                               f"between the start's and the end's apse lines)")
+        if eccentricity == 0:
+            raise ControlError(f"transfer(target={target!r}): a circular orbit has no apse line to turn; start on an "
+                               f"eccentric orbit with eccentricity=e0 (e.g. 0.05; the start is then the "
+                               f"equilibrium's configuration at rest at periapsis)")
     if key == "radius":
         if not val > 0:
             raise ControlError(f"transfer(target={target!r}): a radius must be > 0")
@@ -266,6 +296,33 @@ def _target(target, model, e, wheels, inputs):
                 f"inputs and the body at rest cannot hold the difference; the momentum must be moved into a momentum "
                 f"wheel — give the model wheel=J and name the input 'wheel'")
     return key, val
+
+
+def _eccentricity(value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not 0 <= float(value) <= MAX_ECCENTRICITY:
+        raise ControlError(f"transfer(eccentricity={value!r}): expected a number from 0 (the relative equilibrium "
+                           f"itself) to {MAX_ECCENTRICITY} (the start at periapsis of an orbit of that eccentricity)")
+    return float(value)
+
+
+def _apse_function(ca, com, mu):
+    """e⃗(x, v, ν): the eccentricity vector of the centre of mass, inertial ((|V|² − μ/|R|)R − (R·V)V)/μ
+    in the orbit frame, turned by ν."""
+    x, v = ca.SX.sym("x", com.size1_in(0)), ca.SX.sym("v", com.size1_in(1))
+    nu = ca.SX.sym("nu")
+    y, u = com(x, v)
+    ev = ((ca.dot(u, u) - mu / ca.norm_2(y)) * y - ca.dot(y, u) * u) / mu
+    c, s = ca.cos(nu), ca.sin(nu)
+    return ca.Function("apse", [x, v, nu], [ca.vertcat(c * ev[0] - s * ev[1], s * ev[0] + c * ev[1])])
+
+
+def _turn(ca, ev, ux, uy):
+    return ca.atan2(ux * ev[1] - uy * ev[0], ux * ev[0] + uy * ev[1])
+
+
+def _wrap(a: float) -> float:
+    return float((a + math.pi) % (2 * math.pi) - math.pi)
 
 
 def _resonant_guess(tr, gain, target, w, us, bnd):
@@ -291,7 +348,7 @@ def _resonant_guess(tr, gain, target, w, us, bnd):
 def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", bounds: dict | None = None,
              nodes: int | None = None, method: str = "gauss8", weights=None, tol: float = 1e-8,
              feasibility_tol: float = 1e-10, max_iter: int = 3000,
-             print_level: int = 0, jit: bool = False) -> Plan:
+             print_level: int = 0, jit: bool = False, eccentricity: float = 0.0) -> Plan:
     """The minimum-∫|u|² manoeuvre from the relative equilibrium ``start`` to ``target`` within
     ``orbits`` orbits (of the start), by DMOC with ``nodes`` steps (default: |s|·Δt = 0.5 for the
     start's fastest linear mode, at least 50) of ``method`` (a Gauss–Legendre
@@ -299,7 +356,10 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
     constant on each step, |u_j| ≤ ``bounds[j]`` (default: the model's actuator bounds, ``model.actuators``). ``weights``: W of ∫uᵀWu (default I). The step must
     resolve the start's fastest linear mode (|s|·Δt ≤ MAX_PHASE_STEP, else ControlError naming the
     nodes needed). ``jit``: compile the step function with the system C compiler (≈ 50 s, then each
-    IPOPT iteration ~5× faster: for large programs). ``tol``: IPOPT's optimality tolerance;
+    IPOPT iteration ~5× faster: for large programs). ``eccentricity``: start at the periapsis of an
+    orbit of this eccentricity (the equilibrium's configuration at rest in the orbit frame; the module
+    says how), 0 ≤ e₀ ≤ MAX_ECCENTRICITY; ``orbits`` then counts the start's osculating Kepler period
+    2π√(a³/μ) (for e₀ = 0: the relative equilibrium's period). ``tol``: IPOPT's optimality tolerance;
     ``feasibility_tol``: its constraint tolerance (scaled: the discrete equations relative to their
     terms, the target relative to its size) — the replay reaches the target to this.
 
@@ -324,17 +384,26 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         raise ControlError(f"transfer(weights=...): W must be a symmetric positive definite {len(names)}×{len(names)} "
                            f"matrix on the inputs {list(names)}")
     wheels = _wheels(model)
-    key, val = _target(target, model, e, wheels, names)
+    ecc = _eccentricity(eccentricity)
+    key, val = _target(target, model, e, wheels, names, ecc)
     mech = mechanics(model)
-    red = mech.reduce(e.momentum)
     x0 = e.x
+    from .orbit import centre_of_mass
+    yc0 = centre_of_mass(model, x0, np.zeros(model.n), np.zeros(1), np.zeros(1))[0][0]
+    rc0 = float(np.linalg.norm(yc0))
+    if ecc > 0:     # at rest in the orbit frame at periapsis: |V| = ν̇|y_C| ⟂ y_C, so e = ν̇²|y_C|³/μ − 1
+        nud0 = math.copysign(math.sqrt(model.mu * (1 + ecc) / rc0 ** 3), e.orbital_rate)
+        p_start = float(mech.inertia(np.insert(x0, 1, 0.0))[1, 1] * nud0)
+    else:
+        p_start = e.momentum
+    red = mech.reduce(p_start)
     h0 = red.metric(x0)
     if np.linalg.cond(h0) > 1e10:
         raise ControlError(f"transfer(start=...): the reduced metric is singular at the start (cond {np.linalg.cond(h0):.3g}: "
                            f"a singular chart, e.g. the massless links of the physical hinged pair in line); use a "
                            f"regular model (hinge_mass > 0, massive links)")
     w = abs(e.orbital_rate)
-    T = orbits * 2 * math.pi / w
+    T = orbits * 2 * math.pi / w if ecc == 0 else orbits * 2 * math.pi * math.sqrt((rc0 / (1 - ecc)) ** 3 / model.mu)
     dt = T / nodes if nodes is not None else math.nan
     from .linear import controllability
     lin = controllability(model, e, names)
@@ -353,11 +422,12 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
     y0 = red.canonical_momentum(x0, np.zeros(model.n))
     from .dmoc import Transcription, casadi, routhian
     ca = casadi()
-    fns = routhian(model, e.momentum)
+    fns = routhian(model, p_start)
     eff = 1.0 / np.diag(G.T @ np.linalg.solve(h0, G))               # the inputs' effective inertias
     us = np.where(np.isfinite(bnd), bnd, w * w * eff)
     ys = np.abs(np.diag(h0)) * w + np.abs(y0)
-    tr = Transcription(fns["R"], G, x0, y0, dt, nodes, s, v_scale=np.full(model.n, w), y_scale=ys, u_scale=us, W=W, jit=jit)
+    tr = Transcription(fns["R"], G, x0, y0, dt, nodes, s, v_scale=np.full(model.n, w), y_scale=ys, u_scale=us, W=W, jit=jit,
+                       nu_rate=fns["nu_rate"] if key == "apse" else None)
     M = float(fns["masses"].sum())
     mu = model.mu
 
@@ -369,7 +439,20 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
     Rexpr = fns["R"](xs, vs_)
     energy = ca.Function("energy", [xs, vs_], [ca.dot(vs_, ca.gradient(Rexpr, vs_)) - Rexpr])   # ½vᵀhv + V_p
     guess = None
-    if key == "energy":
+    if ecc > 0:     # the start is no equilibrium: begin IPOPT from the free discrete motion, not the start held
+        guess = tr.simulate(np.zeros((len(names), nodes)))
+    if key == "apse":
+        free = guess
+        apse = _apse_function(ca, fns["com"], mu)
+        pw0 = math.atan2(yc0[1], yc0[0])                        # periapsis: e⃗ along y_C (ν₀ = 0)
+        goal = pw0 + val
+        ux, uy = math.cos(goal), math.sin(goal)
+        # the angle from the goal's direction to e⃗(x_N, v_N, ν_N): atan2(û × e⃗, û · e⃗) = 0 (smooth near 0)
+        tr.end(lambda x, v, nu: _turn(ca, apse(x, v, nu), ux, uy), [0.0], nu=True)
+        rest = [i for i in range(1, model.n) if i not in idx_wheel]
+        tr.end(lambda x, v: ca.vertcat(*[x[i] for i in rest], *[v[i] / w for i in rest]),
+               [float(x0[i]) for i in rest] + [0.0] * len(rest))
+    elif key == "energy":
         # the energy above the start, the body back at rest: what is left is in the orbit, and it stays
         # (E is conserved once the inputs stop). Scaled by ΔE, but never below where E's own rounding
         # (ε_mach·|E|) would reach the tolerance (a 2e-8 target scaled by itself stalled IPOPT at 1.1e-8)
@@ -379,7 +462,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         rest = [i for i in range(1, model.n) if i not in idx_wheel]      # attitude and shape, back at rest
         tr.end(lambda x, v: ca.vertcat(*[x[i] for i in rest], *[v[i] / w for i in rest]),
                [float(x0[i]) for i in rest] + [0.0] * len(rest))
-        guess = _resonant_guess(tr, lambda x, v: float(energy(x, v)) - Es, val, w, us, bnd)
+        guess = _resonant_guess(tr, lambda x, v: float(energy(x, v)) - Es, val, w, us, bnd) or guess
     else:
         keep = [i for i in range(model.n) if i not in idx_wheel]
         Rx = ca.gradient(Rexpr, xs)
@@ -397,9 +480,18 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         xN, vN = sol.x[:, -1], sol.v_end
         planned["energy"] = float(energy(xN, vN)) - Es
         planned["orbit_energy"] = _orbit_energy(model, xN, vN, red.nu_dot(xN, vN)) - E0
+    elif key == "apse":
+        def turned(xN, vN, nuN):
+            ev = np.asarray(apse(xN, vN, nuN)).ravel()
+            return _wrap(math.atan2(ev[1], ev[0]) - pw0)
+        planned["apse"] = turned(sol.x[:, -1], sol.v_end, sol.nu_end)
+        planned["free_apse_change"] = turned(free["x"][:, -1], free["v_end"], free["nu_end"]) if free else None
+        planned["start_eccentricity"] = ecc
     else:
         planned["radius"] = float(sol.x[0, -1])
-    plan = Plan(model, x0.copy(), e.momentum, e.orbital_rate, names, G, times, sol.u.T.copy(), sol.x.T.copy(),
+    if ecc > 0:
+        planned["start_eccentricity"] = ecc
+    plan = Plan(model, x0.copy(), p_start, e.orbital_rate, names, G, times, sol.u.T.copy(), sol.x.T.copy(),
                 sol.v_end, get_method(method).name, {key: val},
                 {nm: float(b) for nm, b in zip(names, bnd) if np.isfinite(b)}, sol.cost, sol.success, sol.status,
                 sol.iterations, sol.seconds, sol.constraint_violation, planned)
