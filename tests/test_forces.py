@@ -113,6 +113,12 @@ def test_internal_torques_keep_the_momentum_exact():
     np.testing.assert_allclose(tu.work, tr.work, atol=1e-12)
 
 
+@njit
+def _nothing(t, x, v, out):
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+
+
 def test_open_loop_samples_held_and_linear():
     """A held torque pulse: only its window is felt (the run before it equals the free run
     bitwise), and a linear ramp sampled on the step grid equals the same ramp as a callable."""
@@ -133,9 +139,38 @@ def test_open_loop_samples_held_and_linear():
         out[0] = 0.0
         out[1] = 1e-6 * t
         out[2] = 0.0
-    a = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.02, method="midpoint", force=ramp)
     b = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.02, method="midpoint", force=forces.compiled(ramp_fn, 3))
-    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=1e-14)
+    # through the same page (a zero callable keeps the samples off the straight-line step): bit for bit
+    c = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.02, method="midpoint",
+                 force=ramp + forces.compiled(_nothing, 3))
+    np.testing.assert_array_equal(c.x, b.x)
+    # the straight-line forced step: the same equations in other arithmetic (measured 5.1e-13 over 200
+    # steps, as the unforced straight-line step against the page: 2.2e-13)
+    a = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=0.02, method="midpoint", force=ramp)
+    np.testing.assert_allclose(a.x, b.x, rtol=0, atol=2e-12)
+
+
+@pytest.mark.parametrize("method, dt", [("discrete_routh", 0.002), ("midpoint", 0.01), ("composition4", 0.01)])
+def test_the_straight_line_forced_steps_solve_the_pages_equations(method, dt):
+    """With N ≤ 4 an affine force (samples, linear feedback) runs in the generated straight-line step
+    (mechanics/scalarstep.py: evaluated once per step, carried exactly through the Newton iterates);
+    adding a compiled callable that returns zero sends the same force through the generic page. Both
+    solve the same discrete equations: the runs agree to rounding, the work too, and the fast run's
+    energy balance closes as the page's."""
+    affine = forces.feedback(np.diag([0.0, 1e-6, 2e-6]), [0.0, 0.0, np.pi], damping=[0.0, 1e-7, 1e-7]) + \
+        forces.piecewise([0.0, 1.0, T], [[0, 0, 0], [0, 2e-6, -1e-6], [0, -1e-6, 0]], hold="linear")
+    page = affine + forces.compiled(_nothing, 3)
+    a = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, force=affine)
+    b = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, force=page)
+    assert a.ok and b.ok
+    # measured (x, ẋ): DR 3.3e-12, 2.6e-11 (2000 steps); midpoint 7.7e-13, 7.1e-12; composition4 1.1e-12,
+    # 7.4e-12 — rounding: the unforced straight-line step and the page differ alike (2.2e-13 in 200 steps)
+    assert np.abs(a.x - b.x).max() < 1e-11 and np.abs(a.xdot - b.xdot).max() < 1e-10
+    assert not np.array_equal(a.x, b.x)         # two codes: through the page both runs would be bitwise
+    assert np.abs(a.work).max() > 1e-7                                  # the force is felt
+    assert np.abs(a.work - b.work).max() < 1e-10 * np.abs(a.work).max()    # measured ≤ 6e-12 relative
+    assert np.abs(a.energy - a.energy[0] - a.work).max() == pytest.approx(    # measured ≤ 1e-6 relative
+        np.abs(b.energy - b.energy[0] - b.work).max(), rel=1e-5)
 
 
 def test_forced_ensemble_is_its_members_bitwise():

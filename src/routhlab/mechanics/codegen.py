@@ -48,7 +48,7 @@ from .special import python_source as special_source
 __all__ = ["cache_dir", "kernel_module", "kernel_variant", "generate_source", "kernel_sources", "source_location",
            "CODEGEN_VERSION"]
 
-CODEGEN_VERSION = "29"
+CODEGEN_VERSION = "30"
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 #: the generic kernel folders, compiled into every model's module in this order
@@ -179,6 +179,16 @@ def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):
 
 @njit(cache=True, nogil=True)
 def step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work):
+    return -1, 0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def step_discrete_routh_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv, tmp):
+    return -1, 0, 0.0
+
+
+@njit(cache=True, nogil=True)
+def step_midpoint_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv, tmp):
     return -1, 0, 0.0
 
 
@@ -314,6 +324,8 @@ def generate_source(model: Model, symbolic=None) -> str:
     if n <= SCALAR_MAX_N:
         parts.append(scalarstep.python_source(S, S.slot_symbols))
         parts.append(scalarstep.midpoint_python_source(S, S.slot_symbols))
+        parts.append(scalarstep.python_source(S, S.slot_symbols, forced=True))
+        parts.append(scalarstep.midpoint_python_source(S, S.slot_symbols, forced=True))
         parts.append(scalarstep.point_terms_python_source(S, S.slot_symbols))
     else:   # the straight-line code grows like n⁴ (∂²M) and compiles for minutes at n = 6
         parts.append(_SCALAR_FALLBACK)

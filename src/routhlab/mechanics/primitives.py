@@ -76,3 +76,12 @@ def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):
 
 def step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work):
     """The variational midpoint rule, unforced, as straight-line code (mechanics/scalarstep.py)."""
+
+
+def step_discrete_routh_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv,
+                           tmp):
+    """The paper's scheme with a force (one member's data, ``kernels/forces.member``), straight-line."""
+
+
+def step_midpoint_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv, tmp):
+    """The variational midpoint rule with a force, as straight-line code (mechanics/scalarstep.py)."""

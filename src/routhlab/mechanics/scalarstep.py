@@ -129,8 +129,38 @@ def _py_emitters(L, sub, py):
     return emit_cse, let
 
 
-def statements(S):
-    """(kind, …) statements of the step for symbolic mechanics S (see module docstring)."""
+#: the force arguments of the forced straight-line kernels: one member's force data and work rows, as
+#: ``integrators/kernels/forces.member`` hands them on (the kernels call its ``force`` at their point)
+FORCE_ARGS = "kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv, tmp"
+
+
+def _force_start(n, ind, t, xf):
+    """Evaluate the force once, at time ``t``, point ``xf[i]`` (expressions) and the starting
+    velocity v_i: q0_i, the exact derivatives qx_i_j, qv_i_j (integrators/kernels/forces.force), and
+    v0_i. The kernels run only forces of the kinds ``forces.AFFINE`` (samples, linear feedback), affine
+    in (x, v) at fixed t, so Q at the Newton iterates is q0 + ∂Q/∂x δx + ∂Q/∂v δv exactly: one call
+    per step (called in every iteration it cost the discrete Routh step 1.63× the unforced step, and
+    once per step 1.56×; the midpoint 1.31× and 1.14×: bench/bench_control.py)."""
+    L = [f"{ind}xf[{i}] = {xf[i]}" for i in range(n)] + [f"{ind}vf[{i}] = v_{i}" for i in range(n)]
+    L.append(f"{ind}force(kind, T, U, K, D, ref, {t}, xf, vf, Q, Qx, Qv, tmp)")
+    L += [f"{ind}q0_{i} = Q[{i}]" for i in range(n)] + [f"{ind}v0_{i} = v_{i}" for i in range(n)]
+    L += [f"{ind}q{w}_{i}_{j} = Q{w}[{i}, {j}]" for w in "xv" for i in range(n) for j in range(n)]
+    return L
+
+
+def _force_at_iterate(n, ind, cx):
+    """q_i = Q at the current v_i: q0 + (qv + cx·qx)(v − v0), the point moving by cx·δv."""
+    L = [f"{ind}dv_{j} = v_{j} - v0_{j}" for j in range(n)]
+    for i in range(n):
+        terms = [f"(qv_{i}_{j} + {cx} * qx_{i}_{j}) * dv_{j}" if cx else f"qv_{i}_{j} * dv_{j}" for j in range(n)]
+        L.append(f"{ind}q_{i} = q0_{i} + " + " + ".join(terms))
+    return L
+
+
+def statements(S, forced=False):
+    """(kind, …) statements of the step for symbolic mechanics S (see module docstring); ``forced``:
+    with the force Q(t, x₀, v) of the discrete Lagrange–d'Alembert principle (as the generic page
+    integrators/kernels/discrete_routh.py: G −= Δt Q, the Jacobian −= Δt ∂Q/∂v)."""
     import sympy as sp
 
     n = len(S.x)
@@ -156,24 +186,30 @@ def statements(S):
     v = [sym(f"v_{i}") for i in range(n)]
     ys = [sym(f"y_{i}") for i in range(n)]
     loop_body, scale = [], []
+    q = [sym(f"q_{i}") if forced else 0 for i in range(n)]
     for k in range(n):
         ra, rb = _rx_parts(n, dA, dh, v, p, k)
         loop_body += [("set", f"ra_{k}", ra), ("set", f"rb_{k}", rb),
                       ("set", f"rx_{k}", sym(f"ra_{k}") + sym(f"rb_{k}") - g[k])]
         scale.append(("set", f"sc_{k}", _scale_expr(n, k, ys[k], h, A, v, p, dt, dVs, dMs, sym(f"ra_{k}"),
-                                                     sym(f"rb_{k}"))))
+                                                     sym(f"rb_{k}")) + sp.Abs(dt) * sp.Abs(q[k])))
+    if forced:      # Q(t, x₀, v): the point as stored (not reduced), as kernels/forces.force_at
+        out.append(("code", _force_start(n, "", "t", [f"x[{i}]" for i in range(n)])))
+        loop_body.append(("code", _force_at_iterate(n, "", None)))
     for i in range(n):
-        G = p * A[i] - dt * sym(f"rx_{i}") - ys[i] + sum(h[(i, j)] * v[j] for j in range(n))
+        G = p * A[i] - dt * (sym(f"rx_{i}") + q[i]) - ys[i] + sum(h[(i, j)] * v[j] for j in range(n))
         loop_body.append(("set", f"G_{i}", G))
     out.append(("newton", loop_body, n, scale))
     jac = []
     for k in range(n):
         for j in range(n):
             cexpr = p * dA[(j, k)] + sum(dh[(k, j, l)] * v[l] for l in range(n))
-            jac.append(("set", f"a_{k}_{j}", h[(k, j)] - dt * cexpr))
+            jac.append(("set", f"a_{k}_{j}", h[(k, j)] - dt * (cexpr + (sym(f"qv_{k}_{j}") if forced else 0))))
     out.append(("jacobian", jac))
     # 4. update
     upd = [("set", "nurate", (p - sum(Ms[(XQ[i], 1)] * v[i] for i in range(n))) * sym("ig"))]
+    if forced:      # the force's work Δt Q·v
+        upd.append(("set", "qv", sum(q[i] * v[i] for i in range(n))))
     for i in range(n):
         upd.append(("set", f"y_{i}", p * A[i] + sum(h[(i, j)] * v[j] for j in range(n))))
     out.append(("update", upd, [h[(i, j)] for i in range(n) for j in range(n)]))
@@ -192,9 +228,11 @@ def _printers():
     return python_printer(), c_printer()
 
 
-def python_source(S, slot_symbols) -> str:
-    """``step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work)`` for the generated module."""
-    return _emit(S, slot_symbols, "py")
+def python_source(S, slot_symbols, forced=False) -> str:
+    """``step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work)`` for the generated module;
+    ``forced``: ``step_discrete_routh_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, <FORCE_ARGS>)``,
+    the same step with a force (acc += Δt Q·v, the force's work)."""
+    return _emit(S, slot_symbols, "py", forced)
 
 
 def c_source(S, slot_symbols) -> str:
@@ -203,10 +241,10 @@ def c_source(S, slot_symbols) -> str:
     return _emit(S, slot_symbols, "c")
 
 
-def _emit(S, slot_symbols, lang) -> str:
+def _emit(S, slot_symbols, lang, forced=False) -> str:
     import sympy as sp
 
-    stmts, n = statements(S)
+    stmts, n = statements(S, forced)
     py, cp = _printers()
     pr = py if lang == "py" else cp
     sub = {s: sp.Symbol(f"x_{i}", real=True) for i, s in enumerate(S.x)}
@@ -223,7 +261,8 @@ def _emit(S, slot_symbols, lang) -> str:
             L.append(f"{ind * level}{'double ' if new else ''}{name} = {text};")
     if lang == "py":
         L.append(f"@njit({SCALAR_DECORATOR})")
-        L.append("def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):")
+        L.append(f"def step_discrete_routh_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, {FORCE_ARGS}):" if forced
+                 else "def step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work):")
         L.append(f'{ind}"""The paper\'s discrete Routh step as scalar code (routhlab.mechanics.scalarstep)."""')
         L += [f"{ind}x_{i} = x[{i}]" for i in range(n)] + _periodic_lines(n, ind)
         L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
@@ -246,6 +285,8 @@ def _emit(S, slot_symbols, lang) -> str:
                 assign(str(s_), e)
             for t, e in zip(tg, red):
                 assign(t, e)
+        elif kind == "code":        # Python only (the forced kernels)
+            L += [f"{ind}{line}" for line in st[1]]
         elif kind == "let":
             assign(st[1], st[2])
         elif kind == "newton":
@@ -256,8 +297,11 @@ def _emit(S, slot_symbols, lang) -> str:
                 L.append(f"{ind}it = 0")
                 L.append(f"{ind}conv = False")
                 L.append(f"{ind}while it < maxit:")
-                for _, name, e in body:
-                    assign(name, e, level=2)
+                for st_ in body:
+                    if st_[0] == "code":
+                        L += [f"{ind * 2}{line}" for line in st_[1]]
+                    else:
+                        assign(st_[1], st_[2], level=2)
                 L.append(f"{ind * 2}if it == 0:     # the residual scale, from the terms at the start")
                 for _, name, e in st[3]:
                     assign(name, e, level=3)
@@ -356,6 +400,8 @@ def _emit(S, slot_symbols, lang) -> str:
                 assign(name, e, new=(lang == "c" and name == "nurate"))
             if lang == "py":
                 L.append(f"{ind}nu[0] += dt * nurate")
+                if forced:
+                    L.append(f"{ind}acc[0] += dt * qv")
                 for i in range(n):
                     L.append(f"{ind}y[{i}] = y_{i}")
                     L.append(f"{ind}x[{i}] = x[{i}] + dt * v_{i}")
@@ -381,9 +427,11 @@ def _scalar_kernel_head(S, slot_symbols, pos, name, args, doc, decorator=SCALAR_
     return sub, [f"@njit({decorator})", f"def {name}({args}):", f'    """{doc}"""']
 
 
-def midpoint_python_source(S, slot_symbols) -> str:
+def midpoint_python_source(S, slot_symbols, forced=False) -> str:
     """``step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work)``: the variational midpoint step of
-    the Routhian (as integrators/kernels/midpoint.py, unforced) in straight-line scalar code."""
+    the Routhian (as integrators/kernels/midpoint.py, unforced) in straight-line scalar code;
+    ``forced``: ``step_midpoint_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, <FORCE_ARGS>)`` with
+    the force Q(t + Δt/2, x₀ + Δt/2 v, v) as the page has it (acc += Δt Q·v)."""
     import sympy as sp
 
     n = len(S.x)
@@ -392,13 +440,17 @@ def midpoint_python_source(S, slot_symbols) -> str:
     M = S.M
     sym = _sym
     py, _ = _printers()
-    sub, L = _scalar_kernel_head(S, slot_symbols, "m", "step_midpoint_s", "x, y, nu, P, p, dt, tol, maxit, work",
-                                 "The variational midpoint step as scalar code (routhlab.mechanics.scalarstep).")
+    sub, L = _scalar_kernel_head(
+        S, slot_symbols, "m", "step_midpoint_fs" if forced else "step_midpoint_s",
+        f"x, y, nu, acc, t, P, p, dt, tol, maxit, work, {FORCE_ARGS}" if forced else "x, y, nu, P, p, dt, tol, maxit, work",
+        "The variational midpoint step as scalar code (routhlab.mechanics.scalarstep)" + (", forced." if forced else "."))
     ind = "    "
     L += [f"{ind}x_{i} = x[{i}]" for i in range(n)] + _periodic_lines(n, ind)
     L += [f"{ind}y_{i} = y[{i}]" for i in range(n)]
     L += [f"{ind}v_{i} = work[{i}]" for i in range(n)]
     L += [f"{ind}P_{k} = P[{k}]" for k in range(len(slot_symbols))]
+    if forced:
+        L += _force_start(n, ind, "t + 0.5 * dt", [f"x[{i}] + 0.5 * dt * v_{i}" for i in range(n)])
     L += [f"{ind}cpp = 0.5 * p * p", f"{ind}res = np.inf", f"{ind}prev = np.inf", f"{ind}it = 0",
           f"{ind}conv = False", f"{ind}while it < maxit:"]
     lv = 2
@@ -419,12 +471,18 @@ def midpoint_python_source(S, slot_symbols) -> str:
         L.append(f"{ind * lv}ra_{k} = {py.doprint(sp.sympify(ra))}")
         L.append(f"{ind * lv}rb_{k} = {py.doprint(sp.sympify(rb))}")
         L.append(f"{ind * lv}rx_{k} = {py.doprint(sp.sympify(sym(f'ra_{k}') + sym(f'rb_{k}') - g[k]))}")
+    q = [sym(f"q_{i}") if forced else 0 for i in range(n)]
+    if forced:      # at the midpoint of the angles as stored (not reduced), as kernels/forces.force_at
+        L += _force_at_iterate(n, ind * lv, "0.5 * dt")
+        for i in range(n):
+            L.append(f"{ind * lv}rx_{i} += q_{i}")      # R_x + Q: in G and in the update of y
     for i in range(n):
         G = p * A[i] - dt / 2 * sym(f"rx_{i}") - ys[i] + sum(h[(i, j)] * v[j] for j in range(n))
         L.append(f"{ind * lv}G_{i} = {py.doprint(sp.sympify(G))}")
     L.append(f"{ind * lv}if it == 0:     # the residual scale, from the terms at the start")
     for i in range(n):
-        sc = _scale_expr(n, i, ys[i], h, A, v, p, dt / 2, dVs, dMs, sym(f"ra_{i}"), sym(f"rb_{i}"))
+        sc = _scale_expr(n, i, ys[i], h, A, v, p, dt / 2, dVs, dMs, sym(f"ra_{i}"), sym(f"rb_{i}")) \
+            + sp.Abs(dt / 2) * sp.Abs(q[i])
         L.append(f"{ind * (lv + 1)}sc_{i} = {py.doprint(sp.sympify(sc))}")
     L.append(f"{ind * lv}res = max(" + ", ".join(f"abs(G_{i}) / max(sc_{i}, 1e-300)" for i in range(n))
              + (", 0.0" if n == 1 else "") + ")")
@@ -470,7 +528,8 @@ def midpoint_python_source(S, slot_symbols) -> str:
         for k in range(n):
             cik = p * dA[(i, k)] + sum(dh[(k, i, j)] * v[j] for j in range(n))
             cki = p * dA[(k, i)] + sum(dh[(i, k, j)] * v[j] for j in range(n))
-            e = h[(i, k)] + dt / 2 * (cik - cki) - dt * dt / 4 * Sm[(i, k)]
+            qx, qv = (sym(f"qx_{i}_{k}"), sym(f"qv_{i}_{k}")) if forced else (0, 0)
+            e = h[(i, k)] + dt / 2 * (cik - cki - qv) - dt * dt / 4 * (Sm[(i, k)] + qx)
             L.append(f"{ind * lv}a_{i}_{k} = {py.doprint(sp.sympify(e))}")
     for cc in range(n):
         row = ", ".join(f"abs(a_{cc}_{j})" for j in range(cc, n))
@@ -499,6 +558,8 @@ def midpoint_python_source(S, slot_symbols) -> str:
             L.append(f"{ind}l_{i}_{j} = ({si}) / l_{j}_{j}")
     nur = (p - sum(Ms[(XQ[i], 1)] * v[i] for i in range(n))) * ig
     L.append(f"{ind}nu[0] += dt * ({py.doprint(sp.sympify(nur))})")
+    if forced:
+        L.append(f"{ind}acc[0] += dt * (" + " + ".join(f"q_{i} * v_{i}" for i in range(n)) + ")")
     for i in range(n):
         L += [f"{ind}x[{i}] = x[{i}] + dt * v_{i}", f"{ind}y[{i}] = y_{i} + dt * rx_{i}", f"{ind}work[{i}] = v_{i}"]
     L.append(f"{ind}return 0, it, res")

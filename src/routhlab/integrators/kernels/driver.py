@@ -14,7 +14,7 @@ A scheme page supplies ``prepare`` (what is fixed during the step: a geometry, a
 simplified-Newton matrix; returns a status), ``residual`` (fills ws.big[G_] and ws.big[SC_],
 returns the scaled residual), ``correct`` (one Newton correction of the unknowns; False if its
 matrix is singular), ``finish`` (the update of the state; returns a status) and ``fast`` (the
-straight-line generated step for unforced runs with N ≤ 4, or ``no_fast_step``). Compositions
+straight-line generated step for N ≤ 4, unforced or forced, or −1: none). Compositions
 are sub-steps γ_c·Δt of the base scheme. Status codes (routhlab.integrators.base.STATUS): 0 ok,
 1 Newton did not converge, 2 singular metric, 3 non-finite state.
 """
@@ -31,7 +31,7 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
     from .midpoint import midpoint_finish as SCHEME_finish
     from .midpoint import midpoint_prepare as SCHEME_prepare
     from .midpoint import midpoint_residual as SCHEME_residual
-    from .forces import FORCED
+    from .forces import AFFINE, FORCED
     from .newton import converged
     from .workspace import DV_, FRESH, FULL, NV, workspace
 
@@ -106,11 +106,13 @@ def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws):
 def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, k, ws):
     """nsteps steps from step number n0 (time n0·Δt), saving every save_every steps into X, Y,
     NU, W (row 0: the initial state). Returns (status, steps done, residual, rows written); on
-    failure the state and the rows before the failing step are kept. Unforced with N ≤ 4, a step
-    is first tried by the straight-line kernel (``SCHEME_fast``; −1: none, or a small pivot in its
-    unpivoted elimination) — called here, in the loop: through step_SCHEME's entry (a dozen
-    work arrays handed on) the same kernel cost 560 ns instead of 156 (measured)."""
-    fast = SCALAR and (not FORCED or frc.kind[k] == 0)     # a member without force: as an unforced run
+    failure the state and the rows before the failing step are kept. With N ≤ 4, a step is first
+    tried by the straight-line kernel (``SCHEME_fast``: unforced, or with the member's force when
+    it is affine (forces.AFFINE: no compiled callable); −1: none, or a small pivot in its unpivoted elimination) — called
+    here, in the loop: through step_SCHEME's entry (a dozen work arrays handed on) the same kernel
+    cost 560 ns instead of 156 (measured)."""
+    plain = not FORCED or frc.kind[k] == 0      # a member without force: as an unforced run
+    fast = SCALAR and (plain or (frc.kind[k] & ~AFFINE) == 0)     # a compiled callable: the page (forces.py)
     gammas = co.gammas
     for a in range(x.shape[0]):
         X[0, a] = x[a]
@@ -125,7 +127,7 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
             h = gammas[c] * dt
             st = -1
             if fast:
-                st, it, res = SCHEME_fast(x, y, nu, P, p, h, tol, maxit, work)
+                st, it, res = SCHEME_fast(x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, ws, plain)
             if st < 0:
                 st, it, res = step_SCHEME(co, x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, ws)
             if st != 0:

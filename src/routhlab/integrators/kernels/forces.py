@@ -30,6 +30,9 @@ HOLD = 1        # piecewise-constant samples
 LINEAR = 2      # piecewise-linear samples
 FEEDBACK = 4    # −K (x − x_ref) − D ẋ
 CALLABLE = 8    # force_callable(t, x, ẋ, out)
+#: the kinds whose sum is affine in (x, ẋ) at fixed t, with constant derivatives: the straight-line
+#: kernels (mechanics/scalarstep.py) evaluate such a force once per step and carry it exactly
+AFFINE = HOLD | LINEAR | FEEDBACK
 
 
 @njit(cache=True, nogil=True)

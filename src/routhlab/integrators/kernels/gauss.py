@@ -286,6 +286,6 @@ def gauss_finish(co, x, y, nu, acc, t, P, p, dt, v, frc, k, ws):
 
 
 @njit(cache=True, nogil=True, inline='always')
-def gauss_fast(x, y, nu, P, p, dt, tol, maxit, work):
+def gauss_fast(x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws, plain):
     """No straight-line version: the driver runs the page (−1 defers)."""
     return -1, 0, 0.0

@@ -110,6 +110,6 @@ def unreduced_finish(co, q, pi, nu, acc, t, P, p, dt, w, frc, k, ws):
 
 
 @njit(cache=True, nogil=True, inline='always')
-def unreduced_fast(x, y, nu, P, p, dt, tol, maxit, work):
+def unreduced_fast(x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws, plain):
     """No straight-line version: the driver runs the page (−1 defers)."""
     return -1, 0, 0.0
