@@ -4,12 +4,14 @@
 
 * a forced step against an unforced one, per method, on the printed-metric hinged pair near the
   stable x₂ (the LQR hinge torque at x₂ as the force; the same run without it: both complete), in
-  one process — the issue's target is ≤ 1.3×;
+  one process — the issue's target is ≤ 1.3×; a step's cost is the slope between runs of 20 and 80
+  orbits, so that simulate's fixed cost per call (larger for a forced call) is apart;
 * building the controller (equilibria, controllability, LQR) and the closed-loop run;
 * the region-of-attraction estimate (16 members × 5 amplitudes × 10 orbits);
 * DMOC with 400 nodes (the issue's target: ≤ 60 s on 2 cores): the energy manoeuvre of the bent hinged
   pair (ε = 0.05) over 2 and 4 orbits, and the wheel raising the dumbbell's circular orbit — IPOPT's
-  time, the whole call (program built, solved), iterations, and the target reached in the replay.
+  time, the whole call (program built, solved), iterations, and the target reached in the replay;
+  and the apse of an eccentric orbit turned by the hinge (the ν-carrying program).
   ``--jit`` adds the 4-orbit case with the step compiled in C (its compile time included).
 """
 
@@ -48,17 +50,24 @@ def main():
     ctl2 = rl.control.lqr(paper, x2, "hinge")
     T = 2 * math.pi / x2.orbital_rate
     x0 = x2.x + np.array([0.0, 1e-3, -5e-4])
-    print("== forced (LQR hinge torque) against unforced step, 20 orbits from a 1e-3 perturbation of x2")
+    print("== forced (LQR hinge torque) against unforced step, from a 1e-3 perturbation of x2: the cost of a step is "
+          "the slope between runs of 20 and 80 orbits (simulate's fixed cost per call apart; the forced call's is "
+          "larger: the force data and the force at the saved rows)")
     for method, spo in (("discrete_routh", 256), ("midpoint", 64), ("trapezoid", 64), ("composition6", 16),
                         ("gauss8", 8), ("gauss12", 8)):
-        n = 20 * spo
-        run = dict(momentum=x2.momentum, t_end=20 * T, dt=T / spo, method=method, save_every=n)
-        a = rl.simulate(paper, x0, np.zeros(3), **run)
-        b = rl.simulate(paper, x0, np.zeros(3), force=ctl2, **run)
-        tu = best(lambda: rl.simulate(paper, x0, np.zeros(3), **run))
-        tf = best(lambda: rl.simulate(paper, x0, np.zeros(3), force=ctl2, **run))
-        print(f"   {method:15s} T/{spo:<4d} unforced {tu / n * 1e6:7.3f} µs/step ({a.status}), forced "
-              f"{tf / n * 1e6:7.3f} µs/step ({b.status}): ratio {tf / tu:.2f} (target ≤ 1.3)")
+        cost = {}
+        for orbits in (20, 80):
+            n = orbits * spo
+            run = dict(momentum=x2.momentum, t_end=orbits * T, dt=T / spo, method=method, save_every=n)
+            a = rl.simulate(paper, x0, np.zeros(3), **run)
+            b = rl.simulate(paper, x0, np.zeros(3), force=ctl2, **run)
+            cost[orbits] = (n, best(lambda: rl.simulate(paper, x0, np.zeros(3), **run)),
+                            best(lambda: rl.simulate(paper, x0, np.zeros(3), force=ctl2, **run)), a.status, b.status)
+        (n1, u1, f1, _, _), (n2, u2, f2, sa, sb) = cost[20], cost[80]
+        su, sf = (u2 - u1) / (n2 - n1), (f2 - f1) / (n2 - n1)
+        print(f"   {method:15s} T/{spo:<4d} unforced {su * 1e6:7.3f} µs/step ({sa}), forced {sf * 1e6:7.3f} µs/step "
+              f"({sb}): ratio {sf / su:.2f} (target ≤ 1.3); whole 20-orbit calls {f1 / u1:.2f} "
+              f"(fixed cost per call {1e3 * (u1 - su * n1):.2f} / {1e3 * (f1 - sf * n1):.2f} ms)")
     t0 = time.perf_counter()
     ra = rl.control.region_of_attraction(ctl, amplitudes=(1e-3, 1e-2, 3e-2, 0.1, 0.3), members=16, orbits=10)
     print(f"== region of attraction (16 members × 5 amplitudes × 10 orbits): {time.perf_counter() - t0:.1f} s; "
@@ -77,13 +86,17 @@ def dmoc(jit=False):
     cases = [("bent pair, energy +1e-6, 2 orbits", bent, e3, {"energy": 1e-6}, 2, "hinge", False),
              ("bent pair, energy +1e-6, 4 orbits", bent, e3, {"energy": 1e-6}, 4, "hinge", False),
              ("dumbbell + wheel, radius 1 → 1.0002, 4 orbits", wheel, f1, {"radius": 1.0002}, 4, "wheel", False)]
+    cases = [c + (0.0,) for c in cases]
+    # the apse of an eccentric orbit (e₀ = 0.05) turned to +0.17 rad in 2 orbits (the free motion: +0.160)
+    cases.append(("bent pair, apse +0.17 from e0 = 0.05, 2 orbits", bent, e3, {"apse": 0.17}, 2, "hinge", False, 0.05))
     if jit:
-        cases.append(("bent pair, energy +1e-6, 4 orbits, jit", bent, e3, {"energy": 1e-6}, 4, "hinge", True))
-    for name, model, e, target, orbits, inp, j in cases:
+        cases.append(("bent pair, energy +1e-6, 4 orbits, jit", bent, e3, {"energy": 1e-6}, 4, "hinge", True, 0.0))
+    for name, model, e, target, orbits, inp, j, ecc in cases:
         t0 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            plan = rl.control.transfer(model, e, target, orbits=orbits, inputs=inp, nodes=400, jit=j)
+            plan = rl.control.transfer(model, e, target, orbits=orbits, inputs=inp, nodes=400, jit=j,
+                                       eccentricity=ecc)
         total = time.perf_counter() - t0
         key = next(iter(target))
         got = plan.replay().achieved.get(key, float("nan"))

@@ -150,13 +150,15 @@ def test_open_loop_samples_held_and_linear():
     np.testing.assert_allclose(a.x, b.x, rtol=0, atol=2e-12)
 
 
-@pytest.mark.parametrize("method, dt", [("discrete_routh", 0.002), ("midpoint", 0.01), ("composition4", 0.01)])
+@pytest.mark.parametrize("method, dt", [("discrete_routh", 0.002), ("midpoint", 0.01), ("composition4", 0.01),
+                                        ("gauss6", 0.05)])
 def test_the_straight_line_forced_steps_solve_the_pages_equations(method, dt):
     """With N ≤ 4 an affine force (samples, linear feedback) runs in the generated straight-line step
-    (mechanics/scalarstep.py: evaluated once per step, carried exactly through the Newton iterates);
-    adding a compiled callable that returns zero sends the same force through the generic page. Both
-    solve the same discrete equations: the runs agree to rounding, the work too, and the fast run's
-    energy balance closes as the page's."""
+    (mechanics/scalarstep.py: evaluated once per step, carried exactly through the Newton iterates;
+    the Gauss page likewise evaluates it at the step's first pass only, kernels/gauss.gauss_forces);
+    adding a compiled callable that returns zero makes the force be evaluated afresh at every
+    iterate, by the generic page. Both solve the same discrete equations: the runs agree to
+    rounding, the work too, and the energy balances close alike."""
     affine = forces.feedback(np.diag([0.0, 1e-6, 2e-6]), [0.0, 0.0, np.pi], damping=[0.0, 1e-7, 1e-7]) + \
         forces.piecewise([0.0, 1.0, T], [[0, 0, 0], [0, 2e-6, -1e-6], [0, -1e-6, 0]], hold="linear")
     page = affine + forces.compiled(_nothing, 3)
@@ -164,7 +166,8 @@ def test_the_straight_line_forced_steps_solve_the_pages_equations(method, dt):
     b = simulate(HINGE, X0, XD0, nu_dot0=ND0, t_end=T, dt=dt, method=method, force=page)
     assert a.ok and b.ok
     # measured (x, ẋ): DR 3.3e-12, 2.6e-11 (2000 steps); midpoint 7.7e-13, 7.1e-12; composition4 1.1e-12,
-    # 7.4e-12 — rounding: the unforced straight-line step and the page differ alike (2.2e-13 in 200 steps)
+    # 7.4e-12; gauss6 9.1e-14, 2.2e-12 — rounding: the unforced straight-line step and the page differ
+    # alike (2.2e-13 in 200 steps)
     assert np.abs(a.x - b.x).max() < 1e-11 and np.abs(a.xdot - b.xdot).max() < 1e-10
     assert not np.array_equal(a.x, b.x)         # two codes: through the page both runs would be bitwise
     assert np.abs(a.work).max() > 1e-7                                  # the force is felt

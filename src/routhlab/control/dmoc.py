@@ -18,12 +18,16 @@ their scale) — IPOPT's tolerances are then relative.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
 __all__ = ["casadi", "routhian", "Transcription", "Solution"]
+
+#: threads that evaluate the program's steps (CasADi ``map(..., "thread")``)
+THREADS = max(1, min(os.cpu_count() or 1, 8))
 
 
 def casadi():
@@ -190,7 +194,9 @@ class Transcription:
         opti_v = ca.MX.sym("V", n * s, N)
         opti_u = ca.MX.sym("U", m, N)
         v_end = ca.MX.sym("vN", n)
-        Fm = self.step.map(N, "serial")
+        # the steps evaluated on threads (their derivatives too): 400 gauss8 steps of the bent pair took
+        # 90 s serial, 55 s on 2 threads (casadi 3.8.2, this machine; the same iterations and result)
+        Fm = self.step.map(N, "thread", THREADS) if THREADS > 1 else self.step.map(N, "serial")
         Vr = ca.reshape(opti_v, n, s * N)         # columns (step k, stage i) -> reshape per step inside map
         res, x1, y1 = Fm(opti_x[:, :N], opti_y[:, :N], Vr, opti_u)
         g = [ca.vec(res), ca.vec(opti_x[:, 1:] - x1), ca.vec(opti_y[:, 1:] - y1)]

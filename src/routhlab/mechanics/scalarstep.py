@@ -139,10 +139,10 @@ def _force_start(n, ind, t, xf):
     velocity v_i: q0_i, the exact derivatives qx_i_j, qv_i_j (integrators/kernels/forces.force), and
     v0_i. The kernels run only forces of the kinds ``forces.AFFINE`` (samples, linear feedback), affine
     in (x, v) at fixed t, so Q at the Newton iterates is q0 + ∂Q/∂x δx + ∂Q/∂v δv exactly: one call
-    per step (called in every iteration it cost the discrete Routh step 1.63× the unforced step, and
-    once per step 1.56×; the midpoint 1.31× and 1.14×: bench/bench_control.py)."""
+    per step, inlined (:func:`force_inline`); evaluated in every iteration through a call it cost the
+    discrete Routh step 1.6× its unforced step, now 1.2–1.3× (bench/bench_control.py)."""
     L = [f"{ind}xf[{i}] = {xf[i]}" for i in range(n)] + [f"{ind}vf[{i}] = v_{i}" for i in range(n)]
-    L.append(f"{ind}force(kind, T, U, K, D, ref, {t}, xf, vf, Q, Qx, Qv, tmp)")
+    L.append(f"{ind}force_inline(kind, T, U, K, D, ref, {t}, xf, vf, Q, Qx, Qv, tmp)")
     L += [f"{ind}q0_{i} = Q[{i}]" for i in range(n)] + [f"{ind}v0_{i} = v_{i}" for i in range(n)]
     L += [f"{ind}q{w}_{i}_{j} = Q{w}[{i}, {j}]" for w in "xv" for i in range(n) for j in range(n)]
     return L

@@ -47,6 +47,14 @@ def force(kind, T, U, K, D, ref, t, x, v, Q, Qx, Qv, tmp):
     """Q(t, x, v) of one member (its arrays: :func:`member`) into Q and its exact derivatives
     ∂Q/∂x, ∂Q/∂v (the callable's are not known: its part enters the residual exactly and the
     Newton matrix not at all)."""
+    force_inline(kind, T, U, K, D, ref, t, x, v, Q, Qx, Qv, tmp)
+
+
+@njit(cache=True, nogil=True, inline='always')
+def force_inline(kind, T, U, K, D, ref, t, x, v, Q, Qx, Qv, tmp):
+    """:func:`force`, inlined where it is called: in the straight-line forced steps, where the call
+    (the member's twelve arrays handed on) cost the discrete Routh step 1.6× its unforced step, and
+    inlined 1.2–1.3× (bench/bench_control.py, marginal step costs)."""
     for i in range(N):
         Q[i] = 0.0
         for j in range(N):

@@ -28,10 +28,10 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky, complex_inverse
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, schur_terms, skew_c
     from ...mechanics.primitives import SCALAR, N, metric_d2, midpoint_base_terms, point_terms_s, potential_d2
-    from .forces import FORCED, force_at, member
+    from .forces import AFFINE, FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import (AJV, BS0, BS1, D2V, DV_, FQ, FRESH, FULL, G_, GZ, KC, LUM, MP, NUDS, PT, QVM, QVS, QX,
-                           NV, RS_, RX_, SC_, SJ, V0_, VM, VN_, XW, geometry)
+                           NV, QS0, RS_, RX_, SC_, SJ, V0_, VM, VN_, VS0, XS0, XW, geometry)
 
 
 @njit(cache=True, nogil=True, inline='always')
@@ -85,13 +85,19 @@ def gauss_prepare(co, x, y, t, P, p, dt, v, frc, k, ws):
     return 0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline='always')
 def gauss_forces(co, x, t, dt, v, frc, k, fresh, ws):
     """The stage forces Q_i = Q(t_i, X_i, V_i), added to the stage terms R_x,i (and their sizes
-    when ``fresh``), with Q_i·V_i in ws.sv[QVS]."""
+    when ``fresh``), with Q_i·V_i in ws.sv[QVS]. A force of the kinds forces.AFFINE (samples,
+    linear feedback: affine in (x, v) at fixed t, constant derivatives) is evaluated at the step's
+    first pass and carried exactly after, Q_i = Q_i⁰ + ∂Q/∂x (X_i − X_i⁰) + ∂Q/∂v (V_i − V_i⁰):
+    evaluated in every pass, it cost a gauss8 step 1.55× the unforced one, carried 1.41×, and inlined
+    into the residual (as a call, the workspace handed on cost ~200 ns a pass) 1.18× (bench/bench_control.py)."""
     a_, c_ = co.a, co.c
     s = a_.shape[0]
     xs, Q, RX, RS, qv = ws.vec[MP], ws.fvec[FQ], ws.stage[RX_], ws.stage[RS_], ws.sv[QVS]
+    Q0, X0, V0, Qx, Qv = ws.stage[QS0], ws.stage[XS0], ws.stage[VS0], ws.mat[QX], ws.mat[QVM]
+    again = not fresh and (frc.kind[k] & ~AFFINE) == 0
     fm = member(frc, k, ws)
     for i in range(s):
         for a in range(N):      # the stage point with the angles as stored (not reduced), for the force
@@ -99,7 +105,21 @@ def gauss_forces(co, x, t, dt, v, frc, k, fresh, ws):
             for j in range(s):
                 acc += a_[i, j] * v[j * N + a]
             xs[a] = x[a] + dt * acc
-        qv[i] = force_at(t + c_[i] * dt, xs, 0.0, v, i * N, *fm)
+        if again:
+            w = 0.0
+            for a in range(N):
+                q = Q0[i, a]
+                for b in range(N):
+                    q += Qx[a, b] * (xs[b] - X0[i, b]) + Qv[a, b] * (v[i * N + b] - V0[i, b])
+                Q[a] = q
+                w += q * v[i * N + a]
+            qv[i] = w
+        else:
+            qv[i] = force_at(t + c_[i] * dt, xs, 0.0, v, i * N, *fm)
+            for a in range(N):
+                Q0[i, a] = Q[a]
+                X0[i, a] = xs[a]
+                V0[i, a] = v[i * N + a]
         for a in range(N):
             RX[i, a] += Q[a]
             if fresh:

@@ -26,7 +26,7 @@ JM, LUM, D2V, SJ, KC, QX, QVM, BS0, BS1 = range(9)
 # rows of big (length max(sN, NQ)), stage (s×N), sv (s), pmat, pvec; jac (sN×sN: the full Newton
 # matrix of a collocation page and its factors)
 G_, SC_, DV_, VN_, V0_ = range(5)
-RX_, RS_ = range(2)
+RX_, RS_, QS0, XS0, VS0 = range(5)      # stage terms and sizes; an affine force's first stage values (gauss_forces)
 NUDS, QVS = range(2)
 H_, DA_ = range(2)
 DVP, A_, GP = range(3)
@@ -42,7 +42,7 @@ def workspace(s):
     scal = np.zeros(6)
     return Workspace(np.empty((2, NQ, NQ)), np.empty((2, N, NQ, NQ)), np.empty((2, N, N, N)), np.empty((2, 2, N, N)),
                      np.empty((2, 3, N)), np.zeros((12, nv)), np.zeros((4, N)), scal, np.zeros((9, N, N)), np.empty((2, NQ, NQ)),
-                     np.empty((5, ng)), np.empty((N, N, NQ, NQ)), np.zeros((2, s, N)), np.zeros((2, s)),
+                     np.empty((5, ng)), np.empty((N, N, NQ, NQ)), np.zeros((5, s, N)), np.zeros((2, s)),
                      np.empty((2, m, N, N)), np.empty((2, s * N, s * N)))
 
 
