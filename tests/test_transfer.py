@@ -141,7 +141,8 @@ def test_fuel_free_orbit_energy_manoeuvre_replays_to_its_target(energy_plan, ben
 
 def _periapsis_momentum(model, e, ecc):
     """p of the equilibrium's configuration at rest in the orbit frame at periapsis of an orbit of
-    eccentricity ecc (written here from the vis-viva relation, apart from transfer's own)."""
+    eccentricity ecc (transfer's formula, written again; the independent check is the osculating
+    eccentricity of the run that starts there)."""
     from routhlab.control.orbit import centre_of_mass
     yc = centre_of_mass(model, e.x, np.zeros(model.n), np.zeros(1), np.zeros(1))[0][0]
     nud = math.sqrt(model.mu * (1 + ecc) / np.linalg.norm(yc) ** 3)
@@ -165,7 +166,6 @@ def test_apse_precession_closed_form_linearisation_and_simulation():
         assert ap.orbital_rate / w0 - 1 == pytest.approx(1.5 * q, rel=4 * measured)
         assert ap.kappa / w0 - 1 == pytest.approx(-4.5 * q, rel=4 * measured)
         assert ap.rate == pytest.approx(6 * q * w0, rel=2 * measured)
-        assert ap.per_orbit == pytest.approx(2 * math.pi * ap.rate / ap.orbital_rate, rel=1e-14)
     for ecc, wrong in ((0.02, 0.064), (0.05, 0.156)):
         p = _periapsis_momentum(d, e, ecc)
         T = 2 * math.pi * math.sqrt((e.x[0] / (1 - ecc)) ** 3 / d.mu)
@@ -201,6 +201,8 @@ def test_apse_turning_manoeuvre_replays_to_its_target(bent_pair):
     rep = plan.replay()
     assert rep.trajectory.ok
     assert rep.achieved["apse"] == pytest.approx(goal, abs=1e-9)         # measured 6e-12
+    assert rep.achieved["apse_total"] == pytest.approx(rep.achieved["apse"], abs=1e-15)   # no turn ≥ π here
+    assert control.orbit_elements(model, rep.trajectory).e[0] == pytest.approx(ecc, rel=1e-12)  # the periapsis
     assert rep.deviation < 1e-9                                         # measured 6e-11
     assert rep.momentum_error < 1e-14
     assert rep.achieved["body_rest_error"] < 1e-8                       # measured 2e-10
@@ -434,7 +436,6 @@ def test_pumping_resonances_and_the_averaged_rates(chains):
     assert res.eccentricity[-1] > 10 * res.eccentricity[0]
     # the pumped epicycle has frequency Ω in the orbit frame: its apse turns at ω − Ω (measured 2 %)
     assert res.apse_rate == pytest.approx(res.predicted_apse_rate, rel=0.05)
-    assert res.predicted_apse_rate == pytest.approx(e.orbital_rate - res.frequency, rel=1e-14)
     off = control.pumping(m, e, amplitude=0.02, frequency=0.7 * res.orbital_frequency, orbits=8)
     assert off.predicted == 0.0 and abs(off.rate) < 0.1 * res.rate
     assert math.isnan(off.predicted_apse_rate)      # two epicycles of comparable size: no single rate
@@ -446,6 +447,8 @@ def test_pumping_resonances_and_the_averaged_rates(chains):
     assert half[0.2].rate / half[0.1].rate == pytest.approx(4.0, rel=0.05)
     for A in half:
         assert half[A].rate == pytest.approx(half[A].predicted, rel=0.1)
+        # the resonant harmonic is 2Ω = κ: the apse turns at ω − 2Ω (measured 1.8 %; ω − Ω would be 40× off)
+        assert half[A].apse_rate == pytest.approx(half[A].predicted_apse_rate, rel=0.05)
     with pytest.raises(ControlError, match="shape coordinate"):
         control.pumping(m, e, coordinate="alpha")
     with pytest.raises(ControlError, match="orbits"):

@@ -190,7 +190,7 @@ class Pumping:
     predicted: float
     coupling: float
     apse_rate: float = math.nan           # dϖ/dt of ⟨e⃗⟩ fitted over the second half (rad per time unit)
-    predicted_apse_rate: float = math.nan  # ω − Ω at a resonance (NaN elsewhere; see :func:`pumping`)
+    predicted_apse_rate: float = math.nan  # ω − kΩ at a resonance kΩ = κ (NaN elsewhere; see :func:`pumping`)
 
 
 @dataclass(frozen=True)
@@ -212,8 +212,8 @@ def apse_precession(model, equilibrium) -> ApsePrecession:
     ω) reaches periapsis every 2π/κ, each time 2π·ω/κ further on in inertial angle, so the apse
     turns at ω − κ (to O(e²)). Evaluate it at the relative equilibrium of the orbit's own momentum p
     (its guiding circle, radius ≈ a(1 − e²)), not at its periapsis radius: the rate scales as R^-3.5,
-    and the equilibrium at the periapsis radius of an e = 0.05 orbit overstates it by 18 % (measured,
-    dumbbell). For a point mass κ = ω and the orbit is a fixed ellipse; a rigid
+    and the equilibrium at the periapsis radius of an e = 0.05 orbit overstates it by 16 % (measured,
+    dumbbell; (1 + e)^3.5 − 1 = 19 % to first order). For a point mass κ = ω and the orbit is a fixed ellipse; a rigid
     dumbbell of length l, free to pitch, has κ = ω₀(1 − 9l²/(8R²)) and ω = ω₀(1 + 3l²/(8R²)), so the
     apse advances at 3ω₀l²/(2R²) (docs/control.md derives it; tests/test_transfer.py checks both
     against a simulated eccentric orbit)."""
@@ -293,10 +293,10 @@ def pumping(model, equilibrium, coordinate: str = "s1", amplitude: float = 0.01,
     the eccentricity of the centre of mass (the orbit-averaged eccentricity vector) and compares it
     with the averaged resonant prediction (:func:`_resonant_rate`): at a bent equilibrium the stroke
     pumps at Ω = κ (first order in A); at a symmetric one its quadrupole varies at 2Ω and it pumps at
-    Ω = κ/2 (∝ A²); elsewhere the eccentricity only oscillates. The pumped epicycle has the stroke's
-    frequency Ω in the orbit frame, so at a resonance its apse line turns at ω − Ω
-    (``predicted_apse_rate``; as in :func:`apse_precession`), against ``apse_rate`` fitted to the
-    orbit-averaged eccentricity vector over the second half of the run. Off resonance the small
+    Ω = κ/2 (∝ A²); elsewhere the eccentricity only oscillates. The pumped epicycle has the resonant
+    harmonic's frequency kΩ (= κ: k = 1 bent, 2 symmetric) in the orbit frame, so its apse line turns at
+    ω − kΩ (``predicted_apse_rate``; as in :func:`apse_precession`), against ``apse_rate`` fitted to
+    the orbit-averaged eccentricity vector over the second half of the run. Off resonance the small
     eccentricity is the sum of the forced epicycle (turning at ω − Ω) and the free one (ω − κ), of
     comparable sizes, and has no single apse rate: ``predicted_apse_rate`` is NaN there."""
     from ..mechanics import mechanics
@@ -346,4 +346,5 @@ def pumping(model, equilibrium, coordinate: str = "s1", amplitude: float = 0.01,
     apse_rate = float(np.polyfit(tm[h:] - tm[h:].mean(), apse[h:], 1)[0])
     w = float(e.orbital_rate)
     return Pumping(coordinate, float(amplitude), Om, kappa, int(orbits), tm, ebar, apse, abar, rate, float(predicted),
-                   float(coupling), apse_rate, math.copysign(abs(w) - Om, w) if predicted else math.nan)
+                   float(coupling), apse_rate, math.copysign(abs(w) - round(kappa / Om) * Om, w) if predicted
+                   else math.nan)

@@ -15,7 +15,8 @@ A manoeuvre starts at a relative equilibrium (at rest in the orbit frame) and en
   in the orbit frame with zero acceleration and zero input (wheels spinning at whatever rate takes
   the angular momentum the larger orbit needs: p is conserved, so a larger circle needs a wheel);
 * ``{"apse": Δϖ}``: the apse line of the centre of mass's osculating orbit turned by Δϖ (rad,
-  counter-clockwise, inertial) from where it starts, the attitude and every joint back at their start
+  counter-clockwise, inertial) from where it starts — the angle between the two lines, in (−π, π)
+  (the replay's ``achieved["apse_total"]`` is the cumulative turn, ``achieved["apse"]`` that angle) — the attitude and every joint back at their start
   angles and at rest in the orbit frame, as for the energy. From a circular orbit the apse is
   undefined: this needs an eccentric start (``eccentricity``). The body's quadrupole turns the apse
   by itself (the free precession ω − κ: :func:`routhlab.control.apse_precession`); Δϖ counts from
@@ -252,10 +253,11 @@ def _achieved(plan: Plan, tr) -> dict:
     key = next(iter(plan.target))
     rest = lambda: float(max(np.abs(tr.x[-1, 1:] - tr.x[0, 1:]).max(),     # noqa: E731
                              np.abs(tr.xdot[-1, 1:]).max() / abs(plan.orbital_rate)))
-    if key == "apse":
+    if key == "apse":       # the angle between the start's and the end's apse lines, in (−π, π], as the target
         from .orbit import orbit_elements
         el = orbit_elements(plan.model, tr)
-        return {"apse": float(el.apse[-1] - el.apse[0]), "eccentricity": float(el.e[-1]),
+        return {"apse": _wrap(el.apse[-1] - el.apse[0]), "apse_total": float(el.apse[-1] - el.apse[0]),
+                "eccentricity": float(el.e[-1]),
                 "energy": float(tr.energy[-1] - tr.energy[0]), "body_rest_error": rest()}
     if key == "energy":
         e0 = _orbit_energy(plan.model, tr.x[0], tr.xdot[0], tr.nu_dot[0])
@@ -265,7 +267,7 @@ def _achieved(plan: Plan, tr) -> dict:
     return {"radius": float(tr.x[-1, 0]), "radial_rate": float(tr.xdot[-1, 0])}
 
 
-def _target(target, model, e, wheels, inputs, eccentricity):
+def _target(target, model, p, wheels, inputs, eccentricity):
     if not isinstance(target, dict) or len(target) != 1 or next(iter(target)) not in TARGETS:
         raise ControlError(f"transfer(target={target!r}): give one target, {{'energy': ΔE}} (raise the orbital energy "
                            f"of the centre of mass by ΔE), {{'radius': R1}} (a circular orbit of radius R1) or "
@@ -292,7 +294,7 @@ def _target(target, model, e, wheels, inputs, eccentricity):
             Lc = float(sum(pm.mass for pm in model.masses)) * math.sqrt(model.mu * val)
             raise ControlError(
                 f"transfer(target={{'radius': {val:g}}}): a circular orbit of radius {val:g} carries orbital angular "
-                f"momentum ≈ M√(μR₁) = {Lc:.6g}, but the total p = {e.momentum:.6g} is conserved exactly by internal "
+                f"momentum ≈ M√(μR₁) = {Lc:.6g}, but the total p = {p:.6g} is conserved exactly by internal "
                 f"inputs and the body at rest cannot hold the difference; the momentum must be moved into a momentum "
                 f"wheel — give the model wheel=J and name the input 'wheel'")
     return key, val
@@ -385,7 +387,6 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
                            f"matrix on the inputs {list(names)}")
     wheels = _wheels(model)
     ecc = _eccentricity(eccentricity)
-    key, val = _target(target, model, e, wheels, names, ecc)
     mech = mechanics(model)
     x0 = e.x
     from .orbit import centre_of_mass
@@ -396,6 +397,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         p_start = float(mech.inertia(np.insert(x0, 1, 0.0))[1, 1] * nud0)
     else:
         p_start = e.momentum
+    key, val = _target(target, model, p_start, wheels, names, ecc)
     red = mech.reduce(p_start)
     h0 = red.metric(x0)
     if np.linalg.cond(h0) > 1e10:
@@ -486,7 +488,6 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
             return _wrap(math.atan2(ev[1], ev[0]) - pw0)
         planned["apse"] = turned(sol.x[:, -1], sol.v_end, sol.nu_end)
         planned["free_apse_change"] = turned(free["x"][:, -1], free["v_end"], free["nu_end"]) if free else None
-        planned["start_eccentricity"] = ecc
     else:
         planned["radius"] = float(sol.x[0, -1])
     if ecc > 0:
