@@ -310,6 +310,23 @@ def test_wheel_raises_a_circular_orbit(wheel_dumbbell):
     assert ref.momentum_error < 1e-12
 
 
+def test_wheel_circularises_an_eccentric_orbit(wheel_dumbbell):
+    """From the periapsis of an orbit of eccentricity 1e-4 to the steady circle of radius 1.0002 in 4
+    orbits (the wheel): the reference replay ends on the circle (ṙ = 0), and the osculating e of the
+    centre of mass falls from 1e-4 to the circle's own extended-body value ν̇²|y_C|³/μ − 1 = 3q =
+    3l²/(4R₁²) = 1.874e-5 (the equilibrium's ω² = ω₀²(1 + 3q); measured 1.8743e-5)."""
+    model, e = wheel_dumbbell
+    plan = control.transfer(model, e, {"radius": 1.0002}, orbits=4, inputs="wheel", eccentricity=1e-4)
+    assert plan.converged, plan.status                                   # measured: 20 iterations
+    ref = plan.replay("reference")
+    assert ref.achieved["radius"] == pytest.approx(1.0002, abs=1e-11)          # measured 2.4e-13
+    assert abs(ref.achieved["radial_rate"]) < 1e-11                           # measured 7e-13
+    el = control.orbit_elements(model, ref.trajectory)
+    assert el.e[0] == pytest.approx(1e-4, rel=1e-9)
+    assert el.e[-1] == pytest.approx(3 * 0.005 ** 2 / (4 * 1.0002 ** 2), rel=1e-3)
+    assert ref.momentum_error < 1e-12
+
+
 def test_ipopt_failure_is_reported_with_its_status(wheel_dumbbell):
     model, e = wheel_dumbbell
     with pytest.warns(RuntimeWarning, match="did not converge \\(Maximum_Iterations_Exceeded"):
