@@ -196,7 +196,9 @@ class Transcription:
         v_end = ca.MX.sym("vN", n)
         # the steps evaluated on threads (their derivatives too): 400 gauss8 steps of the bent pair took
         # 90 s serial, 55 s on 2 threads (casadi 3.8.2, this machine; the same iterations and result)
-        Fm = self.step.map(N, "thread", THREADS) if THREADS > 1 else self.step.map(N, "serial")
+        def mapped(f):
+            return f.map(N, "thread", THREADS) if THREADS > 1 else f.map(N, "serial")
+        Fm = mapped(self.step)
         Vr = ca.reshape(opti_v, n, s * N)         # columns (step k, stage i) -> reshape per step inside map
         res, x1, y1 = Fm(opti_x[:, :N], opti_y[:, :N], Vr, opti_u)
         g = [ca.vec(res), ca.vec(opti_x[:, 1:] - x1), ca.vec(opti_y[:, 1:] - y1)]
@@ -206,7 +208,7 @@ class Transcription:
         nuN = None
         if self.nu_step is not None:     # ν at the nodes as unknowns, tied step by step (a banded Jacobian: the
             opti_nu = ca.MX.sym("NU", 1, N + 1)   # sum Σ_k Δν_k written into the end target made its Hessian dense)
-            g.append(ca.vec(opti_nu[:, 1:] - opti_nu[:, :N] - self.nu_step.map(N, "serial")(opti_x[:, :N], Vr)))
+            g.append(ca.vec(opti_nu[:, 1:] - opti_nu[:, :N] - mapped(self.nu_step)(opti_x[:, :N], Vr)))
             lbg.append(np.zeros(N))
             nuN = opti_nu[0, N]
         g.append((self.Rv(xN, vN) - yN) / ca.DM(self.ys))

@@ -327,6 +327,14 @@ def _wrap(a: float) -> float:
     return float((a + math.pi) % (2 * math.pi) - math.pi)
 
 
+def _end_at_rest(ca, tr, x0, w, wheels):
+    """The attitude and every joint (not the wheels) back at their start angles and at rest in the
+    orbit frame at the end (the energy and apse targets)."""
+    rest = [i for i in range(1, len(x0)) if i not in wheels]
+    tr.end(lambda x, v: ca.vertcat(*[x[i] for i in rest], *[v[i] / w for i in rest]),
+           [float(x0[i]) for i in rest] + [0.0] * len(rest))
+
+
 def _resonant_guess(tr, gain, target, w, us, bnd):
     """A start for IPOPT: the energy is stationary at an equilibrium, so from u = 0 the target's
     gradient vanishes (IPOPT stalls at a degenerate point). Instead: a stroke u_j = a sin(ωt) at the
@@ -451,9 +459,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         ux, uy = math.cos(goal), math.sin(goal)
         # the angle from the goal's direction to e⃗(x_N, v_N, ν_N): atan2(û × e⃗, û · e⃗) = 0 (smooth near 0)
         tr.end(lambda x, v, nu: _turn(ca, apse(x, v, nu), ux, uy), [0.0], nu=True)
-        rest = [i for i in range(1, model.n) if i not in idx_wheel]
-        tr.end(lambda x, v: ca.vertcat(*[x[i] for i in rest], *[v[i] / w for i in rest]),
-               [float(x0[i]) for i in rest] + [0.0] * len(rest))
+        _end_at_rest(ca, tr, x0, w, idx_wheel)
     elif key == "energy":
         # the energy above the start, the body back at rest: what is left is in the orbit, and it stays
         # (E is conserved once the inputs stop). Scaled by ΔE, but never below where E's own rounding
@@ -461,9 +467,7 @@ def transfer(model, start, target: dict, orbits: float = 20.0, inputs="hinges", 
         Es = float(energy(x0, np.zeros(model.n)))
         tr.end(lambda x, v: energy(x, v), Es + val,
                scale=max(abs(val), 100 * np.finfo(float).eps * max(abs(Es), e_scale) / feasibility_tol))
-        rest = [i for i in range(1, model.n) if i not in idx_wheel]      # attitude and shape, back at rest
-        tr.end(lambda x, v: ca.vertcat(*[x[i] for i in rest], *[v[i] / w for i in rest]),
-               [float(x0[i]) for i in rest] + [0.0] * len(rest))
+        _end_at_rest(ca, tr, x0, w, idx_wheel)
         guess = _resonant_guess(tr, lambda x, v: float(energy(x, v)) - Es, val, w, us, bnd) or guess
     else:
         keep = [i for i in range(model.n) if i not in idx_wheel]
