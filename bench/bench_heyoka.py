@@ -93,8 +93,8 @@ def heyoka_system(model):
 
 
 def newton_corrections(model, x0, xd0, method, spo, orbits=20):
-    """Mean (and max) Newton corrections per step of a Gauss method, by its compiled step called step
-    by step (the loops do not report them), at the default tol 1e-15, max_newton 30."""
+    """Mean (and max) Newton corrections per step of a Gauss method, by its compiled Newton driver and
+    update called step by step (the loops do not report them), at the default tol 1e-15, max_newton 30."""
     import routhlab as rl
     from routhlab.integrators import get_method
     mech, m = rl.mechanics(model), get_method(method)
@@ -106,7 +106,9 @@ def newton_corrections(model, x0, xd0, method, spo, orbits=20):
     frc = rl.integrators.Force(len(x)).data(1)
     dt, its = ORBIT / spo, []
     for n in range(orbits * spo):
-        st, it, _ = k.step_gauss(co, x, y, nu, acc, n * dt, mech.P, p, dt, 1e-15, 30, work, frc, 0, ws)
+        st, it, _ = k.newton_gauss(co, x, y, n * dt, mech.P, p, dt, 1e-15, 30, work, frc, 0, ws)
+        if st == 0:
+            st = k.gauss_finish(co, x, y, nu, acc, n * dt, mech.P, p, dt, work, frc, 0, ws)
         if st != 0:
             break
         its.append(it)

@@ -115,6 +115,82 @@ print(repr(np.concatenate([tr.x.ravel(), tr.xdot.ravel(), tr.nu]).tolist()))
     np.testing.assert_array_equal(np.array(eval(out.stdout)), np.concatenate([tr.x.ravel(), tr.xdot.ravel(), tr.nu]))
 
 
+def test_a_callable_forces_kernels_are_cached_on_disk_and_reloaded(tmp_path):
+    """A run with a compiled callable force compiles the integrator kernels again with the callable
+    bound (a kernel variant). It is a file beside the model's module named by the callable's
+    fingerprint, so a second process loads Numba's machine code for it instead of compiling it again
+    (the point mass: 17 s cold, 0.6 s after, measured) and computes the same run, bit for bit."""
+    code = """
+import numpy as np, routhlab as rl
+from numba import njit
+from routhlab.integrators import forces
+G = np.array([0.3])
+@njit
+def pull(t, x, v, out):
+    out[0] = -G[0] * (x[0] - 1.0)
+F = forces.compiled(pull, 1)
+m = rl.models.point_mass()
+tr = rl.simulate(m, [1.05], [0.0], nu_dot0=1.0, t_end=6.0, dt=0.05, method="midpoint", force=F)
+st = forces.kernels_for(rl.mechanics(m), F).advance_midpoint_forced.stats
+print(repr([forces.fingerprint(pull), sum(st.cache_hits.values()), sum(st.cache_misses.values()),
+            np.concatenate([tr.x.ravel(), tr.xdot.ravel()]).tolist()]))
+"""
+    first = _fresh_process(code, tmp_path)
+    assert first.returncode == 0, first.stderr
+    fp, hits, misses, x1 = eval(first.stdout)
+    assert fp is not None and (hits, misses) == (0, 1)
+    (variant,) = (tmp_path / "kernels").glob(f"routhlab_kernels_*_v{fp}_*.py")
+    assert list((tmp_path / "kernels" / "__pycache__").glob(f"{variant.stem}.advance_midpoint_forced-*.nbi"))
+    second = _fresh_process(code, tmp_path)
+    assert second.returncode == 0, second.stderr
+    fp2, hits, misses, x2 = eval(second.stdout)
+    assert (fp2, hits, misses) == (fp, 1, 0)
+    assert x2 == x1
+
+
+def test_the_fingerprint_of_a_callable_names_every_value_numba_freezes():
+    """Numba compiles the values of a callable's closure cells and globals into its machine code, so a
+    cached variant is keyed by them: the same code over other values, a changed callee, another option
+    each give another fingerprint; a value that cannot be named soundly (a list, a user's module, whose
+    attribute Numba would freeze) gives None, and such a variant is compiled per process as before."""
+    import math
+    import types
+
+    from numba import njit
+
+    from routhlab.integrators.forces import fingerprint
+
+    def closure(g, fastmath=False):
+        G = np.array([g, 2.0])
+
+        @njit(fastmath=fastmath)
+        def f(t, x, v, out):
+            out[0] = -G[0] * math.sin(x[0])
+        return f
+    a, b = fingerprint(closure(0.3)), fingerprint(closure(0.3))
+    assert a is not None and a == b
+    assert fingerprint(closure(0.3000000001)) != a
+    assert fingerprint(closure(0.3, fastmath=True)) != a
+
+    def with_callee(k):
+        @njit
+        def inner(x):
+            return k * x
+
+        @njit
+        def f(t, x, v, out):
+            out[0] = inner(x[0])
+        return f
+    assert fingerprint(with_callee(2.0)) != fingerprint(with_callee(3.0)) and fingerprint(with_callee(2.0))
+    cfg = types.ModuleType("cfg")
+    cfg.GAIN = 1.0
+    LIST = [1.0]
+    namespace = {"cfg": cfg, "LIST": LIST, "njit": njit}
+    exec("@njit\ndef f(t, x, v, out):\n    out[0] = cfg.GAIN\n"
+         "@njit\ndef g(t, x, v, out):\n    out[0] = LIST[0]\n", namespace)
+    assert fingerprint(namespace["f"]) is None and fingerprint(namespace["g"]) is None
+
+
 def test_an_edited_or_empty_cached_module_is_regenerated_not_used(tmp_path):
     """Issue 17: a one-character edit of a cached kernel gave a different trajectory under exit 0. The
     module's checksum line is checked before import: an edited, an empty and a truncated file are

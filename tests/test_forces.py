@@ -312,7 +312,7 @@ def test_forced_kernels_differ_from_the_unforced_only_by_the_force(method):
     and both entry points exist."""
     mech = rl.mechanics(HINGE)
     m = get_method(method)
-    assert m.entry(mech.kernels) is not m.entry(mech.kernels, forced=True)
+    assert m.entry(mech.kernels, "advance") is not m.entry(mech.kernels, "advance", forced=True)
     zero = forces.feedback(np.zeros((3, 3)))
     x0, xd0 = [1.0, 0.0, math.pi], [0.0, 0.01, -0.01]
     a = simulate(HINGE, x0, xd0, nu_dot0=1.0000375, t_end=2.0, dt=0.05, method=method)

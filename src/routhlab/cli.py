@@ -149,7 +149,7 @@ def _console(stderr: bool = False) -> Console:
 
 def _compiled(m: Model, function: str | None = None) -> bool:
     """Whether the kernel cache holds machine code of ``m``'s kernels (its entry point ``function``,
-    e.g. ``integrate_gauss``, or any) — a first call that finds none compiles."""
+    e.g. ``advance_gauss``, or any) — a first call that finds none compiles."""
     from .mechanics.codegen import _module_key, cache_dir
     modname = f"routhlab_kernels_{_module_key(m).replace('-', '_')}"
     d = cache_dir() / "kernels"
@@ -755,7 +755,7 @@ def simulate(ctx: typer.Context, model: str = typer.Argument(..., help="builder 
         scheme = get_method(method).scheme
     except ValueError as exc:
         _fail(str(exc))
-    _compile_notice(m, f"integrate_{scheme}" if scheme != "reference" else None, f" for {method}")
+    _compile_notice(m, f"advance_{scheme}" if scheme != "reference" else None, f" for {method}")
     con = _console(stderr=True)
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
                   TimeRemainingColumn(), console=con, transient=True, disable=not con.is_terminal) as bar:

@@ -2,7 +2,7 @@
 coefficients.
 
 Every method is a :class:`Method`: the scheme it steps with (a page in ``integrators/kernels/``,
-compiled into ``integrate_<page>`` by ``kernels/driver.py``), its :class:`Coefficients` (composition sub-steps, a
+compiled into ``advance_<page>`` by ``kernels/driver.py``), its :class:`Coefficients` (composition sub-steps, a
 collocation tableau) and its declared order and geometry (tested). One Newton driver and one
 loop (compiled with the model's kernels) run them all; :func:`routhlab.integrators.simulate`
 owns saving, files and status.
@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numpy as np
 
 __all__ = ["Method", "Coefficients", "STATUS"]
+
+_MEMBER0 = np.int64(0)     # a single run is member 0 of its force data
 
 #: Status codes of the compiled loops.
 STATUS = {0: "ok", 1: "newton failed", 2: "singular metric", 3: "non-finite state",
@@ -89,10 +91,23 @@ class Method:
         return int(self.coefficients.b.shape[0]) if self.scheme == "gauss" else len(self.gammas)
 
     def entry(self, kernels, what: str = "integrate", forced: bool = False):
-        """The compiled entry point of this method's scheme in a model's kernel module:
-        ``integrate_<scheme>`` (a run) or ``ensemble_<scheme>`` (kernels/driver.py); with
-        ``forced``, the kernels compiled with the force hooks (``…_<scheme>_forced``)."""
-        return getattr(kernels, f"{what}_{self.scheme}{'_forced' if forced else ''}")
+        """The compiled entry point of this method's scheme in a model's kernel module
+        (kernels/driver.py): ``advance_<scheme>`` (the loop, called with a workspace and member 0)
+        or ``ensemble_<scheme>``; with ``forced``, the kernels compiled with the force hooks
+        (``…_<scheme>_forced``). ``"integrate"`` (a single run): the loop with a workspace of its
+        own, ``run(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit,
+        work, frc)``, as simulate calls it (a Python wrapper: a compiled one would cost as much
+        compilation as the loop, driver.py says why)."""
+        tail = f"_{self.scheme}{'_forced' if forced else ''}"
+        if what != "integrate":
+            return getattr(kernels, what + tail)
+        advance, stages = getattr(kernels, "advance" + tail), self.coefficients.b.shape[0]
+
+        def integrate(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc):
+            return advance(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc,
+                           _MEMBER0, kernels.workspace(stages))
+        integrate.advance = advance
+        return integrate
 
     def initial_work(self, xdot) -> np.ndarray:
         """The Newton start the loops carry (part of the resumable state): the velocity, or one

@@ -46,13 +46,92 @@ class ForceData(NamedTuple):
 def kernels_for(mech, force):
     """The compiled kernels that run ``force``: the model's cached module, or — for a force with a
     compiled callable — the integrator kernels compiled again with the callable bound
-    (``mechanics.codegen.kernel_variant``; once per process and callable)."""
+    (``mechanics.codegen.kernel_variant``; once per process and callable). Such a variant is kept
+    on disk beside the model's module when :func:`fingerprint` can name everything Numba compiles
+    from the callable; otherwise it is compiled in each process (20–30 s, cold or not)."""
     if force is None or force.function is None:
         return mech.kernels
     from ..mechanics.codegen import kernel_variant
 
     f = force.function
-    return kernel_variant(mech.kernels, ("force_callable", id(f)), {"force_callable": f, "_keep": f})
+    return kernel_variant(mech.kernels, ("force_callable", id(f)), {"force_callable": f, "_keep": f, "AFFINE_STEPS": False},
+                          fingerprint=fingerprint(f))
+
+
+#: modules whose attributes a callable may read and still be fingerprinted: their contents are fixed
+#: for a given installation (a user's own module is not: Numba freezes the value of ``cfg.GAIN`` into
+#: the machine code, and a later process with another value must not load it)
+_FIXED_MODULES = {"math", "cmath", "numpy", "numba"}
+
+
+def fingerprint(f) -> str | None:
+    """A hash of everything Numba compiles from the ``@njit`` function ``f``: its bytecode (nested
+    functions included), defaults, the values of its closure cells and of the globals it names
+    (numbers, strings, NumPy arrays and scalars, tuples of these, other ``@njit`` functions by their
+    own fingerprint, the modules of ``_FIXED_MODULES``) and its compile options. None when any of
+    them is something else (then a variant running it is not cached): Numba freezes those values into
+    the machine code, so a cache keyed by less could load code compiled for other values."""
+    import hashlib
+    import types
+
+    from numba.core.registry import CPUDispatcher
+
+    h = hashlib.sha256()
+    seen = set()
+
+    def value(v) -> bool:
+        if v is None or isinstance(v, (bool, int, float, complex, str, bytes)):
+            h.update(f"{type(v).__name__}:{v!r};".encode())
+        elif isinstance(v, np.ndarray):
+            if v.dtype.hasobject:
+                return False
+            h.update(f"array:{v.dtype.str}:{v.shape};".encode())
+            h.update(np.ascontiguousarray(v).tobytes())
+        elif isinstance(v, np.generic):
+            h.update(f"{type(v).__name__}:{v!r};".encode())
+        elif isinstance(v, tuple):
+            h.update(f"tuple{len(v)}(".encode())
+            return all(value(e) for e in v)
+        elif isinstance(v, types.ModuleType):
+            if v.__name__.split(".")[0] not in _FIXED_MODULES:
+                return False
+            h.update(f"module:{v.__name__};".encode())
+        elif isinstance(v, CPUDispatcher):
+            return function(v)
+        elif isinstance(v, (types.BuiltinFunctionType, np.ufunc)) and \
+                (getattr(v, "__module__", None) or "numpy").split(".")[0] in _FIXED_MODULES | {"builtins"}:
+            h.update(f"builtin:{getattr(v, '__module__', None)}.{v.__name__};".encode())
+        else:
+            return False
+        return True
+
+    def code(c: types.CodeType, glb: dict) -> bool:
+        h.update(c.co_code)
+        h.update(repr((c.co_names, c.co_varnames, c.co_freevars, c.co_cellvars)).encode())
+        for k in c.co_consts:
+            if isinstance(k, types.CodeType):
+                if not code(k, glb):
+                    return False
+            elif not value(k):
+                return False
+        for name in c.co_names:     # attribute names too; only those bound as globals are values
+            if name in glb and not value(glb[name]):
+                return False
+        return True
+
+    def function(d) -> bool:
+        if id(d) in seen:
+            return True
+        seen.add(id(d))
+        fn = d.py_func
+        h.update(f"njit:{fn.__qualname__}:{sorted(d.targetoptions.items())!r};".encode())
+        return (code(fn.__code__, fn.__globals__) and value(fn.__defaults__)
+                and all(value(c.cell_contents) for c in (fn.__closure__ or ())))
+
+    try:
+        return h.hexdigest()[:16] if function(f) else None
+    except (ValueError, AttributeError):     # an empty cell, a dispatcher without py_func
+        return None
 
 
 def _matrix(name, v, n, where):

@@ -365,19 +365,36 @@ def generate_source(model: Model, symbolic=None) -> str:
     return (text if _no_nrt_supported() else text.replace(NO_NRT, "")) + "\n\n" + _kernel_text()
 
 
-def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/kernels",)) -> ModuleType:
+def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/kernels",),
+                   fingerprint: str | None = None) -> ModuleType:
     """The kernel files of ``dirs`` compiled again beside ``module``'s primitives with some of
-    their globals rebound (``overrides``: e.g. ``force_callable`` = a user's ``@njit`` force), in
-    this process only (not cached: the binding is a Python object). Memoised per ``key``."""
+    their globals rebound (``overrides``: e.g. ``force_callable`` = a user's ``@njit`` force).
+    Memoised per ``key`` in this process. With a ``fingerprint`` (a hash of everything the
+    overrides make Numba compile: integrators/forces.fingerprint) the variant is a file beside
+    ``module`` named by it, and Numba's machine code for it is cached as the module's is; without
+    one it is compiled in this process only (the binding is a Python object)."""
     variants = module.__dict__.setdefault("_routhlab_variants", {})
     if key in variants:
         return variants[key]
-    name = f"{module.__name__}_variant{len(variants)}"
+    # the file's name: the callable's fingerprint, the folders, and the overrides that are plain values
+    plain = sorted((k, repr(v)) for k, v in overrides.items() if isinstance(v, (bool, int, float, str)))
+    name = f"{module.__name__}_variant{len(variants)}" if fingerprint is None else \
+        f"{module.__name__}_v{fingerprint}_{hashlib.sha256(repr((dirs, plain)).encode()).hexdigest()[:6]}"
     mod = ModuleType(name)
     mod.__dict__.update({k: v for k, v in module.__dict__.items() if k != "_routhlab_variants"})
     mod.__name__ = name
-    src = _kernel_text(dirs).replace("cache=True", "cache=False")
-    exec(compile(src, f"<routhlab kernels: {name}>", "exec"), mod.__dict__)
+    src = _kernel_text(dirs)
+    if fingerprint is None:
+        exec(compile(src.replace("cache=True", "cache=False"), f"<routhlab kernels: {name}>", "exec"), mod.__dict__)
+    else:       # the module's globals first, then the file's kernels over them (a file: Numba caches it)
+        path = Path(module.__file__).parent / f"{name}.py"
+        if not _verified(path):
+            for stale in (path.parent / "__pycache__").glob(f"{name}.*"):
+                stale.unlink(missing_ok=True)
+            write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
+        mod.__file__ = str(path)
+        sys.modules[name] = mod     # Numba names a cached function's module, and imports it on loading
+        exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), mod.__dict__)
     mod.__dict__.update(overrides)      # after the files: their placeholders are replaced
     variants[key] = mod
     return mod

@@ -130,7 +130,7 @@ def _py_emitters(L, sub, py):
 
 
 #: the force arguments of the forced straight-line kernels: one member's force data and work rows, as
-#: ``integrators/kernels/forces.member`` hands them on (the kernels call its ``force`` at their point)
+#: ``integrators/kernels/forces.member`` hands them on (the kernels inline its ``force_inline`` at their point)
 FORCE_ARGS = "kind, T, U, K, D, ref, xf, vf, Q, Qx, Qv, tmp"
 
 

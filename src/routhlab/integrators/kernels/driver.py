@@ -5,10 +5,18 @@ scheme (compiled in each model's module).
 mechanics/codegen.py compiles this file once per scheme page: every ``SCHEME`` in it becomes the
 page's name (``midpoint``, ``gauss``…; a page is a kernel file that defines ``<name>_prepare``,
 ``<name>_residual``, ``<name>_correct``, ``<name>_finish`` and ``<name>_fast``). So each scheme
-gets its own ``integrate_<name>`` and ``ensemble_<name>`` with its functions called directly:
-no run-time dispatch, and a model compiles only the schemes it runs (a cached module holds all).
-Each is instantiated twice: unforced, and with the force hooks of the pages (``FORCED`` True:
-``integrate_<name>_forced``; kernels/forces.py says why the flag is fixed at compile time).
+gets its own ``advance_<name>`` (a single run: called from Python with a workspace, by
+``Method.entry``) and ``ensemble_<name>`` with its functions called directly: no run-time
+dispatch, and a model compiles only the schemes it runs (a cached module holds all). Each is
+instantiated twice: unforced, and with the force hooks of the pages (``FORCED`` True:
+``advance_<name>_forced``; kernels/forces.py says why the flag is fixed at compile time).
+
+Two layers only (the loop and Newton), on purpose: Numba links every callee's code into each
+caller's module and optimises and emits it again, so a thin compiled wrapper costs as much
+compilation as what it wraps. A ``step_<name>`` (Newton + finish) and an ``integrate_<name>``
+(the workspace + the loop) cost 2.7 s and 4 s of the 27 s that gauss8's first run of the hinged
+pair compiled (session 14, measured); the loop calls Newton and ``finish`` itself, and Python
+allocates the workspace.
 
 A scheme page supplies ``prepare`` (what is fixed during the step: a geometry, a factored
 simplified-Newton matrix; returns a status), ``residual`` (fills ws.big[G_] and ws.big[SC_],
@@ -31,7 +39,7 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
     from .midpoint import midpoint_finish as SCHEME_finish
     from .midpoint import midpoint_prepare as SCHEME_prepare
     from .midpoint import midpoint_residual as SCHEME_residual
-    from .forces import AFFINE, FORCED
+    from .forces import AFFINE, AFFINE_STEPS, FORCED
     from .newton import converged
     from .workspace import DV_, FRESH, FULL, NV, workspace
 
@@ -92,27 +100,19 @@ def newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, v, frc, k, ws):
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def step_SCHEME(co, x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws):
-    """One step from time t by the scheme page; updates x, y, nu, acc (the work of the force)
-    and work (the unknowns' start) in place only on success. Returns (status, iterations,
-    residual)."""
-    st, it, res = newton_SCHEME(co, x, y, t, P, p, dt, tol, maxit, work, frc, k, ws)
-    if st == 0:
-        st = SCHEME_finish(co, x, y, nu, acc, t, P, p, dt, work, frc, k, ws)
-    return st, it, res
-
-
-@njit(cache=True, nogil=True, _nrt=False)
 def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc, k, ws):
     """nsteps steps from step number n0 (time n0·Δt), saving every save_every steps into X, Y,
     NU, W (row 0: the initial state). Returns (status, steps done, residual, rows written); on
     failure the state and the rows before the failing step are kept. With N ≤ 4, a step is first
     tried by the straight-line kernel (``SCHEME_fast``: unforced, or with the member's force when
-    it is affine (forces.AFFINE: no compiled callable); −1: none, or a small pivot in its unpivoted elimination) — called
-    here, in the loop: through step_SCHEME's entry (a dozen work arrays handed on) the same kernel
-    cost 560 ns instead of 156 (measured)."""
+    it is affine (forces.AFFINE: no compiled callable); −1: none, or a small pivot in its unpivoted
+    elimination) — called here, in the loop: through a step function's entry (a dozen work arrays
+    handed on) the same kernel cost 560 ns instead of 156 (measured); otherwise Newton on the page,
+    then its ``finish`` (the state is updated only on success). ``k`` is the member of ``frc``
+    (0 for a single run), ``ws`` a workspace (``workspace(stages)``)."""
     plain = not FORCED or frc.kind[k] == 0      # a member without force: as an unforced run
-    fast = SCALAR and (plain or (frc.kind[k] & ~AFFINE) == 0)     # a compiled callable: the page (forces.py)
+    # a compiled callable, or any forced member in a kernel variant: the page (forces.py)
+    fast = SCALAR and (plain or (AFFINE_STEPS and (frc.kind[k] & ~AFFINE) == 0))
     gammas = co.gammas
     for a in range(x.shape[0]):
         X[0, a] = x[a]
@@ -129,7 +129,9 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
             if fast:
                 st, it, res = SCHEME_fast(x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, ws, plain)
             if st < 0:
-                st, it, res = step_SCHEME(co, x, y, nu, acc, t, P, p, h, tol, maxit, work, frc, k, ws)
+                st, it, res = newton_SCHEME(co, x, y, t, P, p, h, tol, maxit, work, frc, k, ws)
+                if st == 0:
+                    st = SCHEME_finish(co, x, y, nu, acc, t, P, p, h, work, frc, k, ws)
             if st != 0:
                 return st, n, res, row
             t += h
@@ -143,14 +145,6 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
             W[row] = acc[0]
             row += 1
     return 0, nsteps, 0.0, row
-
-
-@njit(cache=True, nogil=True)
-def integrate_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc):
-    """A single run: :func:`advance_SCHEME` with its own workspace (member 0 of frc)."""
-    ws = workspace(co.b.shape[0])
-    return advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc,
-                          np.int64(0), ws)
 
 
 @njit(cache=True, parallel=True)

@@ -33,6 +33,11 @@ CALLABLE = 8    # force_callable(t, x, ẋ, out)
 #: the kinds whose sum is affine in (x, ẋ) at fixed t, with constant derivatives: the straight-line
 #: kernels (mechanics/scalarstep.py) evaluate such a force once per step and carry it exactly
 AFFINE = HOLD | LINEAR | FEEDBACK
+#: whether the driver may send an affine forced member to the straight-line forced steps. False in a
+#: kernel variant (a run with a compiled callable: integrators/forces.kernels_for), whose members take
+#: the page, so that it neither compiles those steps nor links them into its uncached loop (5–9 s per
+#: structure, cold). A global constant: Numba prunes the branch it guards before typing it.
+AFFINE_STEPS = True
 
 
 @njit(cache=True, nogil=True)
