@@ -24,9 +24,9 @@ def test_kernels_are_cached_on_disk_and_reused_without_sympy(cache_root):
     files = list(kdir.glob(f"routhlab_kernels_{_module_key(model).replace('-', '_')}.py"))
     assert len(files) == 1
     assert not list(kdir.glob("*.tmp"))
-    assert list((kdir / "__pycache__").glob(f"{files[0].stem}*.nbi")), "numba machine-code cache missing"
     q = [1.0, 0.0, 0.3, 2.0]
-    expected = mech.accelerations(q, [0.0, 1.0, 0.1, 0.2])
+    expected = mech.accelerations(q, [0.0, 1.0, 0.1, 0.2])     # compiles (kernels compile on first use)
+    assert list((kdir / "__pycache__").glob(f"{files[0].stem}*.nbi")), "numba machine-code cache missing"
     code = f"""
 import sys
 from routhlab.mechanics import codegen as cg
@@ -98,10 +98,13 @@ def _fresh_process(code: str, cache: Path) -> subprocess.CompletedProcess:
 def test_a_fresh_cache_derives_and_compiles_from_scratch(tmp_path):
     """The suite shares one warm kernel cache (conftest.py); here one model is derived, generated and
     compiled in a new process from an empty private cache, and its run equals, bit for bit, the same
-    run from the shared cache."""
+    run from the shared cache. That process compiles without the typing memo (mechanics/typing_memo.py)
+    and the suite's kernels were compiled with it: the memo changes nothing in what is compiled."""
     code = """
 import numpy as np, routhlab as rl
-from routhlab.mechanics import codegen as cg
+from routhlab.mechanics import codegen as cg, typing_memo
+typing_memo.uninstall()
+assert not typing_memo.installed()
 tr = rl.simulate(rl.models.hinged_pair(length=0.01, hinge_mass=0.1), [1.0, 0.4, 2.5], [0.0, 0.1, -0.1], nu_dot0=1.0,
                  t_end=2.0, dt=0.05, method="midpoint")
 print(repr(np.concatenate([tr.x.ravel(), tr.xdot.ravel(), tr.nu]).tolist()))

@@ -35,12 +35,14 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
     q0 = np.insert(np.asarray(x0, float), 1, nu0)
     qd0 = np.insert(np.asarray(xd0, float), 1, nud0)
     k, P = mech.kernels, mech.P
-    out = np.empty(n + 1)
+    dz = np.empty(2 * n + 3)            # the derivative, filled in place (copied out: solve_ivp keeps it)
+    Q = np.zeros(n)                     # the generalised force (zero without one)
     xq = np.array([0] + list(range(2, n + 1)))
     if force is not None:
         from .forces import kernels_for
         frc, kf = force.data(1), kernels_for(mech, force)
         Qrow, XDrow, Trow = np.empty((1, n)), np.empty((1, n)), np.empty(1)
+        Q = Qrow[0]                     # a view: force_rows fills it
 
     budget = EVALS_BASE + EVALS_PER_STEP * max(int(nsteps), 1)
     seen = {"evals": 0, "singular": None, "over": False}
@@ -49,7 +51,7 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
         pass
 
     def rhs(t, z):
-        # a failure is a NaN derivative, not an exception: DOP853 rejects the step, shrinks it to nothing
+        # M q̈ = f + Q in one compiled call (full_accel_q); a failure is a NaN derivative, not an exception: DOP853 rejects the step, shrinks it to nothing
         # and stops, returning every saved row it had reached
         seen["evals"] += 1
         if seen["evals"] > budget:
@@ -57,23 +59,18 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
             if seen["evals"] > budget + 10_000:     # DOP853 did not stop on NaN derivatives: stop it
                 raise _Stop
             return np.full_like(z, np.nan)
-        q, qd = z[: n + 1], z[n + 1: 2 * n + 2]
-        x = np.ascontiguousarray(np.delete(q, 1))
-        if not k.full_accel(x, P, qd, out, mech.singular_tol):
-            seen["singular"] = t if seen["singular"] is None else seen["singular"]
-            return np.full_like(z, np.nan)
-        acc = out.copy()
-        w = 0.0
+        qd = z[n + 1: 2 * n + 2]
+        x = z[xq]
         if force is not None:
             Trow[0] = t
             XDrow[0] = qd[xq]
             kf.force_rows(frc, 0, Trow, x[None, :], XDrow, Qrow)
-            # M q̈ = … + Q on the reduced rows: q̈ += M⁻¹ Q
-            Qq = np.zeros(n + 1)
-            Qq[xq] = Qrow[0]
-            acc += np.linalg.solve(mech.inertia(q), Qq)
-            w = float(Qrow[0] @ qd[xq])
-        return np.concatenate([qd, acc, [w]])
+        if not k.full_accel_q(x, P, qd, Q, dz[n + 1: 2 * n + 2], mech.singular_tol):
+            seen["singular"] = t if seen["singular"] is None else seen["singular"]
+            return np.full_like(z, np.nan)
+        dz[: n + 1] = qd
+        dz[-1] = Q @ XDrow[0] if force is not None else 0.0
+        return dz.copy()
 
     times = np.arange(0, nsteps // save_every + 1) * (save_every * dt)
     z0 = np.concatenate([q0, qd0, [0.0]])

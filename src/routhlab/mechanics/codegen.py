@@ -41,9 +41,11 @@ from pathlib import Path
 from types import ModuleType
 
 from ..model.core import Model
-from . import scalarstep
+from . import scalarstep, typing_memo
 from .printing import python_printer
 from .special import python_source as special_source
+
+typing_memo.install()       # faster compiles of the same code (typing_memo.py)
 
 __all__ = ["cache_dir", "kernel_module", "kernel_variant", "generate_source", "kernel_sources", "source_location",
            "CODEGEN_VERSION"]

@@ -108,6 +108,14 @@ def routh_accel(x, P, xdot, p, out, tol):
 def full_accel(x, P, qdot, out, tol):
     """Euler-Lagrange accelerations of the unreduced system, q = (r, nu, attitude, shape...):
     M qdd = -Mdot qd + 1/2 d_q(qd M qd) - grad V. Returns False when M is singular."""
+    return full_accel_q(x, P, qdot, np.zeros(N), out, tol)
+
+
+@njit(cache=True, nogil=True)
+def full_accel_q(x, P, qdot, Q, out, tol):
+    """:func:`full_accel` with a generalised force Q on the reduced coordinates (q without ν):
+    M qdd = -Mdot qd + 1/2 d_q(qd M qd) - grad V + Q (the reference integrator's right-hand side,
+    one call where a Python sum of three took 95 µs)."""
     M = np.empty((NQ, NQ))
     dM = np.empty((N, NQ, NQ))
     metric(x, P, M)
@@ -128,7 +136,7 @@ def full_accel(x, P, qdot, out, tol):
         for i in range(NQ):
             for j in range(NQ):
                 s += dM[k, i, j] * qdot[i] * qdot[j]
-        rhs[qk] += 0.5 * s - dV[k]
+        rhs[qk] += 0.5 * s - dV[k] + Q[k]
     return chol_solve(M, rhs, out, tol)
 
 
