@@ -40,9 +40,16 @@ class _System:
         that coordinate (|k·c|·π: a spring-dominated shape row rounds relative to k, not to gravity)."""
         M = np.empty((self.n + 1, self.n + 1))
         self.mech.kernels.metric(x, self.mech.P, M)
-        gxx = np.abs(np.delete(np.delete(M, 1, 0), 1, 1).diagonal())
-        mt = self.mech.model.total_mass
-        return np.sqrt(np.maximum(gxx, 1e-300) * mt) * self.mech.model.mu / x[0] ** 2 + self._spring_scale
+        gxx = np.abs(M.diagonal()[self._xq])     # the diagonal without ν's entry
+        return np.sqrt(np.maximum(gxx, 1e-300) * self._total_mass) * self.mech.model.mu / x[0] ** 2 + self._spring_scale
+
+    @functools.cached_property
+    def _xq(self) -> np.ndarray:
+        return np.array([0] + list(range(2, self.n + 1)))
+
+    @functools.cached_property
+    def _total_mass(self) -> float:
+        return self.mech.model.total_mass
 
     @functools.cached_property
     def _spring_scale(self) -> np.ndarray:
