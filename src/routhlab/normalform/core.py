@@ -73,8 +73,13 @@ class NormalForm:
 
     def real_to_complex(self, w) -> np.ndarray:
         """Real normal coordinates (Q, P) → ζ."""
-        C = pair_complexification(self.kinds)
-        return np.asarray(w, dtype=complex) @ np.linalg.inv(C).T
+        return np.asarray(w, dtype=complex) @ self._complexify
+
+    @cached_property
+    def _complexify(self):
+        """inv(C)ᵀ of :func:`pair_complexification` (built and inverted once: Corollary 1's sphere search
+        calls real_to_complex ~10⁴ times, and the inversion was half its time)."""
+        return np.linalg.inv(pair_complexification(self.kinds)).T
 
     @cached_property
     def _T(self):
