@@ -132,10 +132,11 @@ G = np.array([0.3])
 def pull(t, x, v, out):
     out[0] = -G[0] * (x[0] - 1.0)
 F = forces.compiled(pull, 1)
+fp = forces.fingerprint(pull)       # before the run compiles it (after, it is None: values frozen then)
 m = rl.models.point_mass()
 tr = rl.simulate(m, [1.05], [0.0], nu_dot0=1.0, t_end=6.0, dt=0.05, method="midpoint", force=F)
 st = forces.kernels_for(rl.mechanics(m), F).advance_midpoint_forced.stats
-print(repr([forces.fingerprint(pull), sum(st.cache_hits.values()), sum(st.cache_misses.values()),
+print(repr([fp, sum(st.cache_hits.values()), sum(st.cache_misses.values()),
             np.concatenate([tr.x.ravel(), tr.xdot.ravel()]).tolist()]))
 """
     first = _fresh_process(code, tmp_path)
@@ -192,6 +193,24 @@ def test_the_fingerprint_of_a_callable_names_every_value_numba_freezes():
     exec("@njit\ndef f(t, x, v, out):\n    out[0] = cfg.GAIN\n"
          "@njit\ndef g(t, x, v, out):\n    out[0] = LIST[0]\n", namespace)
     assert fingerprint(namespace["f"]) is None and fingerprint(namespace["g"]) is None
+    # named tuples by their class and fields, record arrays by their full dtype (review, session 14)
+    from collections import namedtuple
+
+    def with_global(value):
+        ns = {"njit": njit, "P": value}
+        exec("@njit\ndef f(t, x, v, out):\n    out[0] = P[0]\n", ns)
+        return ns["f"]
+    assert fingerprint(with_global(namedtuple("P", "a b")(1.0, 2.0))) != \
+        fingerprint(with_global(namedtuple("P", "b a")(1.0, 2.0)))
+    assert fingerprint(with_global(np.zeros(1, dtype=[("a", "f8"), ("b", "f8")]))) != \
+        fingerprint(with_global(np.zeros(1, dtype=[("b", "f8"), ("a", "f8")])))
+    # compiled already (its machine code holds the values of then), or explicit signatures: None
+    f = closure(0.3)
+    f(0.0, np.zeros(1), np.zeros(1), np.zeros(1))
+    assert fingerprint(f) is None
+    ns = {"njit": njit}
+    exec("@njit('void(f8, f8[::1], f8[::1], f8[::1])')\ndef e(t, x, v, out):\n    out[0] = t\n", ns)
+    assert fingerprint(ns["e"]) is None
 
 
 def test_an_edited_or_empty_cached_module_is_regenerated_not_used(tmp_path):

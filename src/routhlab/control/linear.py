@@ -230,7 +230,8 @@ class LinearControl:
         (``model.actuators``); none finite: the plain linear feedback. Saturation is the linear
         feedback plus a compiled correction G(clip(u) − u), zero while no input saturates — so the
         Newton matrix keeps the feedback's exact derivatives there (the integrators are compiled
-        again with the correction bound: ~15 s once per process and controller). ``saturate=False``:
+        again with the correction bound: 20–30 s once per controller, kept on disk for the next
+        process: integrators/forces.fingerprint). ``saturate=False``:
         the linear feedback whatever the bounds."""
         if self.gain is None:
             raise ControlError("as_force(): no gain yet; use routhlab.control.lqr(...) for a stabilising feedback")

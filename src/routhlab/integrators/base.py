@@ -106,7 +106,6 @@ class Method:
         def integrate(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc):
             return advance(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU, W, tol, maxit, work, frc,
                            _MEMBER0, kernels.workspace(stages))
-        integrate.advance = advance
         return integrate
 
     def initial_work(self, xdot) -> np.ndarray:

@@ -7,7 +7,8 @@ A :class:`Force` is a sum of parts, each optional:
 * linear state feedback Q = −K (x − x_ref) − D ẋ; joint dampers are feedback with K = 0 and a
   diagonal D (:func:`damper`);
 * a compiled callable ``f(t, x, xdot, out)`` (a Numba ``@njit`` function) for anything else: the
-  integrator kernels are compiled again with it bound (once per process and callable, ~15 s;
+  integrator kernels are compiled again with it bound (20–30 s; kept on disk for the next process
+  when :func:`fingerprint` can name the callable, otherwise once per process and callable;
   samples and feedback need no compilation).
 
 Forces enter the discrete Euler–Lagrange equations by the discrete Lagrange–d'Alembert principle
@@ -54,23 +55,27 @@ def kernels_for(mech, force):
     from ..mechanics.codegen import kernel_variant
 
     f = force.function
-    return kernel_variant(mech.kernels, ("force_callable", id(f)), {"force_callable": f, "_keep": f, "AFFINE_STEPS": False},
-                          fingerprint=fingerprint(f))
+    return kernel_variant(mech.kernels, ("force_callable", id(f)), {"force_callable": f, "_keep": f},
+                          fingerprint=lambda: fingerprint(f))
 
 
 #: modules whose attributes a callable may read and still be fingerprinted: their contents are fixed
 #: for a given installation (a user's own module is not: Numba freezes the value of ``cfg.GAIN`` into
-#: the machine code, and a later process with another value must not load it)
-_FIXED_MODULES = {"math", "cmath", "numpy", "numba"}
+#: the machine code, and a later process with another value must not load it; nor is numba.config,
+#: which the environment sets)
+_FIXED_MODULES = {"math", "cmath", "numpy"}
 
 
 def fingerprint(f) -> str | None:
     """A hash of everything Numba compiles from the ``@njit`` function ``f``: its bytecode (nested
     functions included), defaults, the values of its closure cells and of the globals it names
-    (numbers, strings, NumPy arrays and scalars, tuples of these, other ``@njit`` functions by their
-    own fingerprint, the modules of ``_FIXED_MODULES``) and its compile options. None when any of
-    them is something else (then a variant running it is not cached): Numba freezes those values into
-    the machine code, so a cache keyed by less could load code compiled for other values."""
+    (numbers, strings, NumPy arrays with their full dtype, NumPy scalars, tuples of these and named
+    tuples with their class and fields, other ``@njit`` functions by their own fingerprint, the
+    modules of ``_FIXED_MODULES`` and the plain values read from them) and its compile options. None
+    when any of them is something else, and when ``f`` or a function it calls is compiled already or
+    has explicit signatures (its machine code may hold values frozen before today's, or argument
+    types this hash does not see): then a variant running it is not kept on disk. Numba freezes those
+    values into the machine code, so a cache keyed by less could load code compiled for other values."""
     import hashlib
     import types
 
@@ -78,6 +83,8 @@ def fingerprint(f) -> str | None:
 
     h = hashlib.sha256()
     seen = set()
+    modules = []
+    attrs = set()
 
     def value(v) -> bool:
         if v is None or isinstance(v, (bool, int, float, complex, str, bytes)):
@@ -85,29 +92,37 @@ def fingerprint(f) -> str | None:
         elif isinstance(v, np.ndarray):
             if v.dtype.hasobject:
                 return False
-            h.update(f"array:{v.dtype.str}:{v.shape};".encode())
+            h.update(f"array:{v.dtype.descr!r}:{v.dtype.str}:{v.shape};".encode())
             h.update(np.ascontiguousarray(v).tobytes())
         elif isinstance(v, np.generic):
-            h.update(f"{type(v).__name__}:{v!r};".encode())
+            h.update(f"{type(v).__name__}:{v.dtype.descr!r}:{v!r};".encode())
         elif isinstance(v, tuple):
-            h.update(f"tuple{len(v)}(".encode())
+            cls = type(v)
+            h.update(f"tuple{len(v)}:{cls.__module__}.{cls.__qualname__}:{getattr(cls, '_fields', None)!r}(".encode())
             return all(value(e) for e in v)
         elif isinstance(v, types.ModuleType):
             if v.__name__.split(".")[0] not in _FIXED_MODULES:
                 return False
             h.update(f"module:{v.__name__};".encode())
+            modules.append(v)
         elif isinstance(v, CPUDispatcher):
             return function(v)
-        elif isinstance(v, (types.BuiltinFunctionType, np.ufunc)) and \
-                (getattr(v, "__module__", None) or "numpy").split(".")[0] in _FIXED_MODULES | {"builtins"}:
-            h.update(f"builtin:{getattr(v, '__module__', None)}.{v.__name__};".encode())
+        elif isinstance(v, np.ufunc):
+            h.update(f"ufunc:{v.__name__};".encode())
+        elif isinstance(v, types.BuiltinFunctionType) and \
+                (getattr(v, "__module__", None) or "").split(".")[0] in _FIXED_MODULES | {"builtins"}:
+            h.update(f"builtin:{v.__module__}.{v.__name__};".encode())
         else:
             return False
         return True
 
+    def option(v):
+        return sorted(map(repr, v)) if isinstance(v, (set, frozenset)) else v
+
     def code(c: types.CodeType, glb: dict) -> bool:
+        attrs.update(c.co_names)
         h.update(c.co_code)
-        h.update(repr((c.co_names, c.co_varnames, c.co_freevars, c.co_cellvars)).encode())
+        h.update(repr((c.co_names, c.co_varnames, c.co_freevars, c.co_cellvars, c.co_argcount, c.co_flags)).encode())
         for k in c.co_consts:
             if isinstance(k, types.CodeType):
                 if not code(k, glb):
@@ -123,14 +138,24 @@ def fingerprint(f) -> str | None:
         if id(d) in seen:
             return True
         seen.add(id(d))
+        if d.overloads or not d._can_compile:   # compiled already (values frozen then), or explicit signatures
+            return False
         fn = d.py_func
-        h.update(f"njit:{fn.__qualname__}:{sorted(d.targetoptions.items())!r};".encode())
+        h.update(f"njit:{fn.__qualname__}:{sorted((k, option(v)) for k, v in d.targetoptions.items())!r};".encode())
         return (code(fn.__code__, fn.__globals__) and value(fn.__defaults__)
                 and all(value(c.cell_contents) for c in (fn.__closure__ or ())))
 
     try:
-        return h.hexdigest()[:16] if function(f) else None
-    except (ValueError, AttributeError):     # an empty cell, a dispatcher without py_func
+        if not function(f):
+            return None
+        # plain values read as attributes of the fixed modules (np.pi; a value monkeypatched onto numpy)
+        for m in modules:
+            for name in sorted(attrs):
+                a = getattr(m, name, None)
+                if isinstance(a, (bool, int, float, complex, np.ndarray, np.generic)) and not value(a):
+                    return None
+        return h.hexdigest()[:16]
+    except (ValueError, AttributeError, TypeError):     # an empty cell, a dispatcher without py_func
         return None
 
 

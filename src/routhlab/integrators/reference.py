@@ -51,8 +51,8 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
         pass
 
     def rhs(t, z):
-        # M q̈ = f + Q in one compiled call (full_accel_q); a failure is a NaN derivative, not an exception: DOP853 rejects the step, shrinks it to nothing
-        # and stops, returning every saved row it had reached
+        # M q̈ = f + Q in one compiled call (full_accel_q). A failure is a NaN derivative, not an exception:
+        # DOP853 rejects the step, shrinks it to nothing and stops, returning every saved row it had reached
         seen["evals"] += 1
         if seen["evals"] > budget:
             seen["over"] = True

@@ -367,39 +367,70 @@ def generate_source(model: Model, symbolic=None) -> str:
     return (text if _no_nrt_supported() else text.replace(NO_NRT, "")) + "\n\n" + _kernel_text()
 
 
+#: the most variant files kept beside one model's module: a new one beyond it removes the oldest (each is
+#: ~0.2 MB of source and 1–4 MB of machine code, and a sweep over saturating controllers makes one each)
+MAX_VARIANTS = 16
+
+
 def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/kernels",),
-                   fingerprint: str | None = None) -> ModuleType:
+                   fingerprint=None) -> ModuleType:
     """The kernel files of ``dirs`` compiled again beside ``module``'s primitives with some of
     their globals rebound (``overrides``: e.g. ``force_callable`` = a user's ``@njit`` force).
-    Memoised per ``key`` in this process. With a ``fingerprint`` (a hash of everything the
-    overrides make Numba compile: integrators/forces.fingerprint) the variant is a file beside
-    ``module`` named by it, and Numba's machine code for it is cached as the module's is; without
-    one it is compiled in this process only (the binding is a Python object)."""
+    Memoised per ``key`` in this process. With a ``fingerprint`` (a function returning a hash of
+    everything the overrides make Numba compile, or None: integrators/forces.fingerprint; called
+    only when ``key`` is new) the variant is a file beside ``module`` named by it, and Numba's
+    machine code for it is cached as the module's is; without one, or where that file cannot be
+    written, it is compiled in this process only (the binding is a Python object)."""
     variants = module.__dict__.setdefault("_routhlab_variants", {})
     if key in variants:
         return variants[key]
+    fp = fingerprint() if fingerprint is not None else None
     # the file's name: the callable's fingerprint, the folders, and the overrides that are plain values
     plain = sorted((k, repr(v)) for k, v in overrides.items() if isinstance(v, (bool, int, float, str)))
-    name = f"{module.__name__}_variant{len(variants)}" if fingerprint is None else \
-        f"{module.__name__}_v{fingerprint}_{hashlib.sha256(repr((dirs, plain)).encode()).hexdigest()[:6]}"
+    name = f"{module.__name__}_variant{len(variants)}" if fp is None else \
+        f"{module.__name__}_v{fp}_{hashlib.sha256(repr((dirs, plain)).encode()).hexdigest()[:6]}"
+    same = next((v for v in variants.values() if v.__name__ == name), None)
+    if same is not None:        # another callable with the same fingerprint: the same compiled code
+        variants[key] = same
+        return same
     mod = ModuleType(name)
     mod.__dict__.update({k: v for k, v in module.__dict__.items() if k != "_routhlab_variants"})
     mod.__name__ = name
     src = _kernel_text(dirs)
-    if fingerprint is None:
-        exec(compile(src.replace("cache=True", "cache=False"), f"<routhlab kernels: {name}>", "exec"), mod.__dict__)
-    else:       # the module's globals first, then the file's kernels over them (a file: Numba caches it)
-        path = Path(module.__file__).parent / f"{name}.py"
-        if not _verified(path):
+    path = Path(module.__file__).parent / f"{name}.py"
+    if fp is not None and not _verified(path):
+        try:
             for stale in (path.parent / "__pycache__").glob(f"{name}.*"):
                 stale.unlink(missing_ok=True)
             write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
+            _prune_variants(module, keep=path)
+        except OSError:         # a read-only or full cache: compiled in this process only
+            fp = None
+    if fp is None:
+        exec(compile(src.replace("cache=True", "cache=False"), f"<routhlab kernels: {name}>", "exec"), mod.__dict__)
+    else:       # the module's globals first, then the file's kernels over them (a file: Numba caches it)
         mod.__file__ = str(path)
         sys.modules[name] = mod     # Numba names a cached function's module, and imports it on loading
-        exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), mod.__dict__)
+        try:
+            exec(compile(path.read_text(encoding="utf-8"), str(path), "exec"), mod.__dict__)
+        except BaseException:
+            del sys.modules[name]
+            raise
     mod.__dict__.update(overrides)      # after the files: their placeholders are replaced
     variants[key] = mod
     return mod
+
+
+def _prune_variants(module: ModuleType, keep: Path) -> None:
+    """Keep the MAX_VARIANTS newest variant files of ``module`` (``keep`` among them), with their
+    machine code; a process still using a removed one has its text already, and Numba recompiles
+    what it no longer finds."""
+    d = keep.parent
+    files = sorted(d.glob(f"{module.__name__}_v*.py"), key=lambda f: f.stat().st_mtime, reverse=True)
+    for old in [f for f in files if f != keep][MAX_VARIANTS - 1:]:
+        old.unlink(missing_ok=True)
+        for c in (d / "__pycache__").glob(f"{old.stem}.*"):
+            c.unlink(missing_ok=True)
 
 
 _FALLBACK: list = []

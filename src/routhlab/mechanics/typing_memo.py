@@ -6,7 +6,9 @@ tries each typing template of ``operator.mul`` in turn (the array ones match Num
 about 0.5 ms a call, with no cache (its dispatchers have one; builtin functions do not). The answer
 depends only on the function and the argument types, so this module remembers it per typing context,
 for functions of the ``operator``, ``math``, ``builtins`` and ``numpy`` modules called with numbers,
-booleans, arrays, None or tuples of these and no keywords. Measured (session 14, 2 cores): the
+booleans, arrays, None or tuples of these and no keywords, whose typing templates are Numba's own
+(not ``@overload`` ones: there Numba records an implementation key per typing, and a memo would skip
+the record). Measured (session 14, 2 cores): the
 straight-line midpoint step of the hinged pair compiles in 3.2 s instead of 6.6, a first midpoint
 ``simulate`` in 22.1 s instead of 25.4, with bitwise equal results; gauss8's first run is unchanged
 (24 s), its compile being elsewhere.
@@ -47,7 +49,8 @@ def install() -> bool:
     original = context.BaseContext.resolve_function_type
 
     def resolve_function_type(self, func, args, kws):
-        if not kws and isinstance(func, types.Function) and all(_argument_ok(a, types) for a in args):
+        if not kws and isinstance(func, types.Function) and all(_argument_ok(a, types) for a in args) and \
+                not any(hasattr(t, "_overload_func") for t in func.templates):
             key = func.typing_key
             module = "numpy" if isinstance(key, np.ufunc) else getattr(key, "__module__", None)
             if module in _MODULES:
@@ -67,7 +70,7 @@ def install() -> bool:
 
 
 def uninstall() -> None:
-    """Restore Numba's own typing (the memos already filled are dropped with it)."""
+    """Restore Numba's own typing (the memos already filled stay in their contexts, unused)."""
     from numba.core.typing import context
 
     if _ORIGINAL:

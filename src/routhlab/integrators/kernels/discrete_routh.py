@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, schur_terms, velocity_terms
     from ...mechanics.primitives import step_discrete_routh_s, step_discrete_routh_fs, N, midpoint_base_terms
-    from .forces import AFFINE_STEPS, FORCED, force_at, member
+    from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import DA_, DV_, FQ, FULL, G_, H_, JM, LUM, NUD0, PT, QV0, QVM, RR, SC_, XW, geometry
 
@@ -81,9 +81,7 @@ def discrete_routh_fast(x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws
     """The straight-line version of this page (mechanics/scalarstep.py): unforced (``plain``: also a
     member without force in a forced run), or with the member's force, affine (the driver sends no
     compiled callable here: the generated kernel calls this module's ``force_inline``, which a kernel
-    variant does not rebind; a variant sends no forced member at all: ``AFFINE_STEPS``)."""
+    variant does not rebind)."""
     if FORCED and not plain:
-        if not AFFINE_STEPS:
-            return -1, 0, 0.0
         return step_discrete_routh_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, *member(frc, k, ws))
     return step_discrete_routh_s(x, y, nu, P, p, dt, tol, maxit, work)

@@ -39,7 +39,7 @@ if TYPE_CHECKING:   # the template is read against the midpoint page
     from .midpoint import midpoint_finish as SCHEME_finish
     from .midpoint import midpoint_prepare as SCHEME_prepare
     from .midpoint import midpoint_residual as SCHEME_residual
-    from .forces import AFFINE, AFFINE_STEPS, FORCED
+    from .forces import AFFINE, FORCED
     from .newton import converged
     from .workspace import DV_, FRESH, FULL, NV, workspace
 
@@ -111,8 +111,7 @@ def advance_SCHEME(co, x, y, nu, acc, P, p, n0, dt, nsteps, save_every, X, Y, NU
     then its ``finish`` (the state is updated only on success). ``k`` is the member of ``frc``
     (0 for a single run), ``ws`` a workspace (``workspace(stages)``)."""
     plain = not FORCED or frc.kind[k] == 0      # a member without force: as an unforced run
-    # a compiled callable, or any forced member in a kernel variant: the page (forces.py)
-    fast = SCALAR and (plain or (AFFINE_STEPS and (frc.kind[k] & ~AFFINE) == 0))
+    fast = SCALAR and (plain or (frc.kind[k] & ~AFFINE) == 0)     # a compiled callable: the page (forces.py)
     gammas = co.gammas
     for a in range(x.shape[0]):
         X[0, a] = x[a]

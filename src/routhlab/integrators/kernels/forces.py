@@ -4,10 +4,10 @@ member k, open-loop samples (held or linear), linear feedback −K(x − x_ref) 
 compiled callable, summed.
 
 The callable is the global ``force_callable``: here a placeholder (zero). A run with a user's
-callable compiles these kernel files again with ``force_callable`` bound to it (not cached:
-``mechanics.codegen.kernel_variant``), so it is a direct, inlinable call — a first-class
-function argument instead cost ~40 ns on entry of every function that handed it on (measured:
-gauss8 twice as slow per orbit)."""
+callable compiles these kernel files again with ``force_callable`` bound to it (a file of its own
+named by the callable's fingerprint, else in the process only: ``mechanics.codegen.kernel_variant``),
+so it is a direct, inlinable call — a first-class function argument instead cost ~40 ns on entry
+of every function that handed it on (measured: gauss8 twice as slow per orbit)."""
 
 from typing import TYPE_CHECKING
 
@@ -33,11 +33,6 @@ CALLABLE = 8    # force_callable(t, x, ẋ, out)
 #: the kinds whose sum is affine in (x, ẋ) at fixed t, with constant derivatives: the straight-line
 #: kernels (mechanics/scalarstep.py) evaluate such a force once per step and carry it exactly
 AFFINE = HOLD | LINEAR | FEEDBACK
-#: whether the driver may send an affine forced member to the straight-line forced steps. False in a
-#: kernel variant (a run with a compiled callable: integrators/forces.kernels_for), whose members take
-#: the page, so that it neither compiles those steps nor links them into its uncached loop (5–9 s per
-#: structure, cold). A global constant: Numba prunes the branch it guards before typing it.
-AFFINE_STEPS = True
 
 
 @njit(cache=True, nogil=True)

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
     from ...mechanics.kernels.linalg import cholesky
     from ...mechanics.kernels.reduced import periodic_reduce, point_terms, rx_jacobian, skew_c
     from ...mechanics.primitives import step_midpoint_s, step_midpoint_fs, N, metric_d2, potential_d2
-    from .forces import AFFINE_STEPS, FORCED, force_at, member
+    from .forces import FORCED, force_at, member
     from .newton import newton_correction, scaled_max
     from .workspace import (AJV, D2V, DV_, FQ, FULL, G_, H_, JM, KC, LUM, MP, NUD0, PT, QV0, QVM, QX, RR, SC_, SJ, XW,
                            geometry)
@@ -83,9 +83,7 @@ def midpoint_fast(x, y, nu, acc, t, P, p, dt, tol, maxit, work, frc, k, ws, plai
     """The straight-line version of this page (mechanics/scalarstep.py): unforced (``plain``: also a
     member without force in a forced run), or with the member's force, affine (the driver sends no
     compiled callable here: the generated kernel calls this module's ``force_inline``, which a kernel
-    variant does not rebind; a variant sends no forced member at all: ``AFFINE_STEPS``)."""
+    variant does not rebind)."""
     if FORCED and not plain:
-        if not AFFINE_STEPS:
-            return -1, 0, 0.0
         return step_midpoint_fs(x, y, nu, acc, t, P, p, dt, tol, maxit, work, *member(frc, k, ws))
     return step_midpoint_s(x, y, nu, P, p, dt, tol, maxit, work)
