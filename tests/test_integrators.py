@@ -691,3 +691,19 @@ def test_the_straight_line_kernels_never_converge_on_a_nan_component(kernel):
     bad[1] = np.nan
     st, it, _ = f(x3, bad, np.zeros(1), mech.P, p, 0.01, 1e-15, 30, w.copy())
     assert st == 3 and np.array_equal(x3, x)
+
+
+def test_gauss_nodes_by_newton_are_the_polynomial_roots():
+    """The Gauss–Legendre nodes (methods.legendre_nodes: Newton at 50 digits from NumPy's double nodes)
+    are mpmath's polyroots of P_s(2t − 1) — the former computation, 0.2 s of every import — to 1e-40
+    and give the same doubles, so every tableau and every result is unchanged (s = 1…12)."""
+    import mpmath as mp
+
+    from routhlab.integrators.methods import legendre_nodes
+    for s in range(1, 13):
+        with mp.workdps(50):
+            coef = [(-1) ** (s + k) * mp.binomial(s, k) * mp.binomial(s + k, k) for k in range(s, -1, -1)]
+            a = legendre_nodes(s, coef)
+            b = sorted(mp.re(r) for r in mp.polyroots(coef, maxsteps=500, extraprec=300))
+            assert max(abs(x - y) for x, y in zip(a, b)) < mp.mpf(10) ** -40, s
+            assert [float(x) for x in a] == [float(x) for x in b], s

@@ -57,6 +57,26 @@ def Composition(order: int = 4) -> Method:
                   Coefficients.composition(g))
 
 
+def legendre_nodes(s: int, coef):
+    """The zeros of P_s(2t − 1) (``coef``: its coefficients, highest degree first) at the working
+    precision: Newton's method from NumPy's double-precision Gauss nodes, three or four steps each.
+    mpmath's ``polyroots`` gave the same doubles but took 0.2 s of every import for seven methods
+    (tests/test_integrators.py compares the two)."""
+    import mpmath as mp
+
+    out = []
+    for t0 in sorted((np.polynomial.legendre.leggauss(s)[0] + 1.0) / 2.0):
+        t = mp.mpf(float(t0))
+        for _ in range(60):
+            p, dp = mp.polyval(coef, t, derivative=True)
+            d = p / dp
+            t -= d
+            if abs(d) <= mp.mpf(10) ** (8 - mp.mp.dps):
+                break
+        out.append(t)
+    return out
+
+
 @lru_cache(maxsize=None)
 def gauss_legendre_tableau(s: int):
     """(c, A, b, A², E) of the s-stage Gauss–Legendre collocation method (Butcher 1964; Hairer,
@@ -68,7 +88,7 @@ def gauss_legendre_tableau(s: int):
     with mp.workdps(50):
         # P_s(2t − 1) = Σ_k (−1)^{s+k} C(s, k) C(s+k, k) t^k (Rodrigues), highest degree first
         coef = [(-1) ** (s + k) * mp.binomial(s, k) * mp.binomial(s + k, k) for k in range(s, -1, -1)]
-        c = sorted(mp.re(r) for r in mp.polyroots(coef, maxsteps=500, extraprec=300))
+        c = legendre_nodes(s, coef)
         A = [[None] * s for _ in range(s)]
         b = [None] * s
         for j in range(s):
