@@ -40,12 +40,8 @@ class _System:
         that coordinate (|k·c|·π: a spring-dominated shape row rounds relative to k, not to gravity)."""
         M = np.empty((self.n + 1, self.n + 1))
         self.mech.kernels.metric(x, self.mech.P, M)
-        gxx = np.abs(M.diagonal()[self._xq])     # the diagonal without ν's entry
+        gxx = np.abs(M.diagonal()[self.mech.kernels.XQ])     # the diagonal without ν's entry
         return np.sqrt(np.maximum(gxx, 1e-300) * self._total_mass) * self.mech.model.mu / x[0] ** 2 + self._spring_scale
-
-    @functools.cached_property
-    def _xq(self) -> np.ndarray:
-        return np.array([0] + list(range(2, self.n + 1)))
 
     @functools.cached_property
     def _total_mass(self) -> float:

@@ -37,7 +37,7 @@ def integrate_reference(mech, x0, xd0, nu0, nud0, p, dt, nsteps, save_every, rto
     k, P = mech.kernels, mech.P
     dz = np.empty(2 * n + 3)            # the derivative, filled in place (copied out: solve_ivp keeps it)
     Q = np.zeros(n)                     # the generalised force (zero without one)
-    xq = np.array([0] + list(range(2, n + 1)))
+    xq = k.XQ                           # q's entries without ν: the reduced coordinates
     if force is not None:
         from .forces import kernels_for
         frc, kf = force.data(1), kernels_for(mech, force)
