@@ -9,7 +9,7 @@ import pytest
 
 import routhlab as rl
 from routhlab.equilibria import relative_equilibria
-from routhlab.report import errata, reproduce
+from routhlab.report import metric_errata, reproduce
 
 
 @pytest.fixture(scope="module")
@@ -113,9 +113,13 @@ def test_errata_follow_the_evidence(report):
     assert m4 and float(m4.group(1)) == pytest.approx(0.502, abs=5e-4)
     m5 = re.search(r"x5 \(paper metric, α = π/6\) has the real pair s = ±([0-9.]+)", text)
     assert m5 and float(m5.group(1)) == pytest.approx(0.606, abs=5e-4)
-    # with a model for which the printed metric is right, the entry reports agreement
-    ok = {e.key: e for e in errata(metric_model=rl.models.hinged_pair(length=0.005, metric="paper"))}
+    # the report's first six entries are metric_errata's for the physical pair; with a model for which the
+    # printed metric is right (metric_model, which errata() passes to metric_errata), those entries agree
+    phys = metric_errata()
+    assert [(e.key, e.agrees) for e in phys] == [(e["key"], e["agrees"]) for e in res["errata"][:6]]
+    ok = {e.key: e for e in metric_errata(metric_model=rl.models.hinged_pair(length=0.005, metric="paper"))}
     assert ok["inertia-factor-2"].agrees and ok["collinear-chart"].agrees and ok["factor-2-64-66"].agrees
+    assert ok["factor-2-82"].agrees and not any(e.agrees for e in phys[:4])
 
 
 def test_report_figures_and_links(report):

@@ -70,9 +70,29 @@ def _printed_66(r, a, b, m=1.0, l=EPS):
 
 def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Erratum]:
     """The findings of docs/audit.md, each decided by a computation on the given hinged-pair length.
-    ``metric_model`` (a hinged-pair model) replaces the physical model in the metric check, so
-    that a model for which the printed metric is right yields an entry that agrees.
+    ``metric_model`` (a hinged-pair model) replaces the physical model in the metric check
+    (``metric_errata``), so that a model for which the printed metric is right yields entries that agree.
     ``normal_forms``: the rows of ``props_7_8(length)`` when the caller has them already."""
+    out = metric_errata(length, metric_model)
+    rows = {r_["equilibrium"]: r_ for r_ in paper_comparison(length=length)}
+    x4 = rows["x4"]["lagrangian"]
+    out.append(Erratum("prop1-gyroscopic", "Propositions 1, 5", "x₄ is unstable because K has a negative eigenvalue",
+                       f"physical metric: {x4['verdict']} — {x4['why']}",
+                       {"hessian_eigenvalues": x4.get("hessian_eigenvalues"), "spectrum": x4.get("spectrum")},
+                       x4["verdict"] == "unstable"))
+    out += manifold_errata(length)
+    out.append(appendix_erratum(length))
+    out.append(energy_48_erratum(length))
+    out += normal_form_errata(length, rows=normal_forms)
+    out += nonintegrability_errata(length)
+    out += section7_errata(length)
+    return out
+
+
+def metric_errata(length: float = EPS, metric_model=None) -> list[Erratum]:
+    """The six findings decided by the metric alone — (49), (64)/(66), (82), the collinear chart, Prop. 3's
+    K_ββ and (68)'s B₂₁ — on the physical hinged pair of the given length, or on ``metric_model`` (a
+    hinged-pair model) in its place."""
     out = []
     phys = metric_model if metric_model is not None else hinged_pair(length=length)
     lag = mechanics(phys)
@@ -133,18 +153,6 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Er
                        f"B is antisymmetric: B₁₂ = {B[0, 1]:.6g}, B₂₁ = {B[1, 0]:.6g} (printed B₂₁ = {b12:.6g})",
                        {"B12": float(B[0, 1]), "B21": float(B[1, 0]), "printed B21": b12},
                        abs(B[1, 0] - b12) < 1e-9 * abs(b12)))
-    rows = {r_["equilibrium"]: r_ for r_ in paper_comparison(length=length)}
-    x4 = rows["x4"]["lagrangian"]
-    out.append(Erratum("prop1-gyroscopic", "Propositions 1, 5", "x₄ is unstable because K has a negative eigenvalue",
-                       f"physical metric: {x4['verdict']} — {x4['why']}",
-                       {"hessian_eigenvalues": x4.get("hessian_eigenvalues"), "spectrum": x4.get("spectrum")},
-                       x4["verdict"] == "unstable"))
-    out += manifold_errata(length)
-    out.append(appendix_erratum(length))
-    out.append(energy_48_erratum(length))
-    out += normal_form_errata(length, rows=normal_forms)
-    out += nonintegrability_errata(length)
-    out += section7_errata(length)
     return out
 
 
