@@ -180,7 +180,7 @@ def test_plot_of_a_bad_or_empty_file_is_one_line(tmp_path):
         assert res.exit_code == 2 and "not a routhlab run or atlas file" in " ".join(res.output.split()), res.output
 
 
-def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path):
+def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path, monkeypatch):
     """Issue 17: a sweep of 10⁹ points took 7 GB in 30 s; an unanswering --scheduler hung; two sweeps
     with the same --out deleted each other's chunks."""
     m = rl.models.hinged_pair(length=0.005, hinge_mass=0.1)
@@ -188,8 +188,20 @@ def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path):
         sweep(m, ["hinge_mass=0.01:0.1:1000000000"], "equilibria", tmp_path / "a.nc", scheduler="serial")
     with pytest.raises(SweepError, match=r"the grid has 2000000 points \(1000 × 2000\)"):
         sweep(m, ["hinge_mass=0.01:0.1:1000", "length=0.001:0.01:2000"], "equilibria", tmp_path / "a.nc")
-    with pytest.raises(SweepError, match=r"no Dask scheduler answers there"):
+    # a port where nothing listens is refused at once (Dask's Client would retry it for 20 s) ...
+    with pytest.raises(SweepError, match=r"no Dask scheduler answers there \(127.0.0.1:9 refuses the connection"):
         sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc", scheduler="tcp://127.0.0.1:9", radius=1.0)
+    # ... and one that accepts but never answers Dask's handshake (Dask's Client hung there for good: its
+    # handshake read has no timeout) fails after SCHEDULER_TIMEOUT (20 s, 1 s here)
+    import importlib
+    import socket
+    sweep_module = importlib.import_module("routhlab.analysis.sweep")      # the package's sweep is the function
+    with socket.create_server(("127.0.0.1", 0)) as silent:
+        monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT", 1.0)
+        with pytest.raises(SweepError, match=r"no Dask scheduler answers there \(it accepts a connection but gives "
+                                             r"no Dask handshake within 1 s"):
+            sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc",
+                  scheduler=f"tcp://127.0.0.1:{silent.getsockname()[1]}", radius=1.0)
     with lock_held_by_a_live_process(tmp_path / "c.nc") as pid:
         with pytest.raises(ValueError, match=rf"sweep\(out=.*another run \(process {pid}"):
             sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "c.nc", scheduler="serial", radius=1.0)

@@ -355,6 +355,56 @@ def _spawned_reimport() -> bool:
     return False
 
 
+SCHEDULER_TIMEOUT = 20.0     # seconds a --scheduler address has to answer Dask's handshake
+
+
+def _refused(address: str) -> str | None:
+    """Why nothing can answer at a ``tcp://host:port`` (or tls) scheduler address at once — the host
+    refuses the connection or has no such name — else None. Dask's Client would retry a refused
+    connection until its timeout (SCHEDULER_TIMEOUT) before saying the same."""
+    import socket
+    from urllib.parse import urlsplit
+    try:
+        u = urlsplit(address)
+        host, port = u.hostname, u.port
+    except ValueError:
+        return None
+    if u.scheme not in ("tcp", "tls") or not host or port is None:
+        return None
+    try:
+        with socket.create_connection((host, port), timeout=2.0):
+            return None
+    except ConnectionRefusedError:
+        return f"{host}:{port} refuses the connection: nothing listens on that port"
+    except socket.gaierror as exc:
+        return f"no host named {host!r} ({exc})"
+    except OSError:             # a timeout or an unreachable network: let Client wait and decide
+        return None
+
+
+def _silent(address: str, timeout: float) -> str | None:
+    """Why the address gives no Dask handshake within ``timeout`` seconds, else None. Dask's Client
+    (distributed 2026.11) bounds the connection by its timeout but not the handshake read after it, so
+    a listener that accepts and never answers — a dashboard port, any other server — hung it for good."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
+    from distributed.comm import connect
+
+    async def shake():
+        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    with ThreadPoolExecutor(1) as pool:         # its own event loop, also where the caller's runs (Jupyter)
+        try:
+            pool.submit(asyncio.run, shake()).result()
+        except (asyncio.TimeoutError, TimeoutError):
+            return f"it accepts a connection but gives no Dask handshake within {timeout:g} s"
+        except (OSError, ValueError):
+            return None         # Client reports these itself, as before
+    return None
+
+
 def sweep(model: Model, params, task: str = "equilibria", out: str | Path = "atlas.nc", *,
           chunk_size: int | None = None, scheduler: str | None = None, workers: int | None = None,
           resume: bool = False, progress=None, **options):
@@ -448,10 +498,14 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
                                  f"If you called sweep() from a script: {GUARD}") from None
             client = Client(cluster)
         else:
+            silent = _refused(scheduler) or _silent(scheduler, SCHEDULER_TIMEOUT)
+            if silent:
+                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there ({silent}); start one "
+                                 "(dask scheduler) or use --scheduler serial / leave it out for a local cluster")
             try:
-                client = Client(scheduler, timeout="20s")
+                client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT:g}s")
             except (OSError, TimeoutError) as exc:
-                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there within 20 s "
+                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there within {SCHEDULER_TIMEOUT:g} s "
                                  f"({type(exc).__name__}: {exc}); start one (dask scheduler) or use --scheduler "
                                  "serial / leave it out for a local cluster") from None
         try:
