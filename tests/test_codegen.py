@@ -216,11 +216,13 @@ def test_the_fingerprint_of_a_callable_names_every_value_numba_freezes():
 def test_an_edited_or_empty_cached_module_is_regenerated_not_used(tmp_path):
     """Issue 17: a one-character edit of a cached kernel gave a different trajectory under exit 0. The
     module's checksum line is checked before import: an edited, an empty and a truncated file are
-    each regenerated (and the result is the clean one)."""
+    each regenerated (and the result is the clean one). The processes print the energy, which calls the
+    potential kernel the edit doubles (it compiles in 1.7 s from an empty cache where the accelerations
+    took 4.4 s, measured)."""
     code = """
 import routhlab as rl
 m = rl.mechanics(rl.models.point_mass())
-print(repr(m.accelerations([1.3, 0.0], [0.1, 0.9]).tolist()))
+print(repr(m.energy([1.3, 0.0], [0.1, 0.9])))
 """
     first = _fresh_process(code, tmp_path)
     assert first.returncode == 0, first.stderr
@@ -229,6 +231,8 @@ print(repr(m.accelerations([1.3, 0.0], [0.1, 0.9]).tolist()))
     i = clean.index("def potential(")
     j = clean.index("return", i)
     edited = clean[:j] + "return 2.0 * " + clean[j + len("return "):]     # V → 2V in the potential kernel
+    # E = ½(ṙ² + r²ν̇²) − μ/r (μ = 1): the clean kernel's value
+    assert float(first.stdout) == pytest.approx(0.5 * (0.01 + 1.69 * 0.81) - 1 / 1.3, rel=1e-15)
     for bad in (edited, "", clean[: len(clean) // 2]):
         mod.write_text(bad)
         again = _fresh_process(code, tmp_path)

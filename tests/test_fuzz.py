@@ -182,7 +182,7 @@ def test_a_broken_kernel_cache_is_repaired_or_bypassed(tmp_path_factory, cache_s
     else:
         (cache / "kernels").mkdir(parents=True)
     code = ("import routhlab as rl; m = rl.mechanics(rl.models.point_mass()); "
-            "print(repr(m.accelerations([1.3, 0.0], [0.1, 0.9]).tolist()))")
+            "print(repr(m.energy([1.3, 0.0], [0.1, 0.9])))")        # the energy compiles in 1.7 s, the accelerations 4.4
     env = {**os.environ, "ROUTHLAB_CACHE": str(cache)}
     if cache_state in ("empty_module", "garbage_module"):
         first = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=600)
@@ -199,8 +199,7 @@ def test_a_broken_kernel_cache_is_repaired_or_bypassed(tmp_path_factory, cache_s
             os.chmod(cache, 0o700)
             os.chmod(cache / "kernels", 0o700)
     assert out.returncode == 0, out.stderr
-    a = eval(out.stdout)
-    # Kepler: r̈ = r ν̇² − μ/r² at r = 1.3, ν̇ = 0.9 (μ = 1); ν̈ = −2ṙν̇/r
-    np.testing.assert_allclose(a, [1.3 * 0.81 - 1 / 1.69, -2 * 0.1 * 0.9 / 1.3], rtol=1e-12)
+    # Kepler: E = ½(ṙ² + r²ν̇²) − μ/r at r = 1.3, ṙ = 0.1, ν̇ = 0.9 (μ = 1)
+    assert float(out.stdout) == pytest.approx(0.5 * (0.01 + 1.69 * 0.81) - 1 / 1.3, rel=1e-15)
     if cache_state in ("file",) or (cache_state == "readonly" and os.geteuid() != 0):
         assert "cannot use the kernel cache" in out.stderr
