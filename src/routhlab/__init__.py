@@ -15,15 +15,31 @@ from .model import (Angle, Lamina, Model, ModelError, ModelFileError, PointMass,
 from .mechanics import (ConfigurationError, Mechanics, Reduced, SingularConfigurationError, SingularDirection,
                         mechanics)
 
-# equilibria and stability layers
-from . import stability
-from .equilibria import EquilibriumError, EquilibriumFamily, EquilibriumSet, RelativeEquilibrium, relative_equilibria
-
 # integrators
 from . import integrators
 from .integrators import Trajectory, load_trajectory, simulate, simulate_ensemble
-from . import control
-from . import examples
+
+# the layers above the integrators load on first use (``rl.stability``, ``rl.relative_equilibria``, …):
+# they bring SciPy's linear algebra, and a simulation needs neither (a warm run's start, issue 15)
+_LAZY = {"stability": ("stability", None), "control": ("control", None), "examples": ("examples", None),
+         **{name: ("equilibria", name) for name in ("EquilibriumError", "EquilibriumFamily", "EquilibriumSet",
+                                                     "RelativeEquilibrium", "relative_equilibria")}}
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'routhlab' has no attribute {name!r}")
+    import importlib
+    sub, attr = _LAZY[name]
+    mod = importlib.import_module(f".{sub}", __name__)
+    value = mod if attr is None else getattr(mod, attr)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
     "__version__",

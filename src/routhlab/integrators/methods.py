@@ -5,7 +5,8 @@ reference. Each is a scheme page in ``kernels/`` plus its coefficients."""
 
 from __future__ import annotations
 
-from functools import lru_cache
+from collections.abc import Mapping
+from functools import lru_cache, partial
 
 import numpy as np
 
@@ -151,16 +152,41 @@ UnreducedMidpoint = Method("unreduced_midpoint", "UnreducedMidpoint", "full", "u
 #: SciPy DOP853 on the unreduced Euler–Lagrange equations (test oracle).
 Reference = Method("reference", "Reference", "reference", "", 8, False, False, "Hairer, Nørsett & Wanner, DOP853")
 
-METHODS = {
-    "discrete_routh": DiscreteRouth, "paper": DiscreteRouth,
-    "midpoint": Midpoint,
-    "trapezoid": Trapezoid,
-    "composition4": Composition(4), "composition6": Composition(6), "composition8": Composition(8),
+class _Registry(Mapping):
+    """Name → Method, each built on first use: a Gauss tableau is computed in 50-digit arithmetic
+    (mpmath), which a process that uses no Gauss method should not pay for at import (issue 15)."""
+
+    def __init__(self, makers: dict):
+        self._makers, self._made = makers, {}
+
+    def __getitem__(self, name: str) -> Method:
+        if name not in self._made:
+            self._made[name] = self._makers[name]()
+        return self._made[name]
+
+    def __contains__(self, name) -> bool:
+        return name in self._makers
+
+    def __iter__(self):
+        return iter(self._makers)
+
+    def __len__(self) -> int:
+        return len(self._makers)
+
+    def __repr__(self) -> str:
+        return f"METHODS({', '.join(self._makers)})"
+
+
+METHODS = _Registry({
+    "discrete_routh": lambda: DiscreteRouth, "paper": lambda: DiscreteRouth,
+    "midpoint": lambda: Midpoint,
+    "trapezoid": lambda: Trapezoid,
+    **{f"composition{k}": partial(Composition, k) for k in (4, 6, 8)},
     # named by order, as the compositions: gaussN has N/2 stages (gauss2 is the midpoint rule)
-    **{f"gauss{2 * s}": GaussLegendre(s) for s in (1, 2, 3, 4, 5, 6, 8)},
-    "unreduced_midpoint": UnreducedMidpoint,
-    "reference": Reference,
-}
+    **{f"gauss{2 * s}": partial(GaussLegendre, s) for s in (1, 2, 3, 4, 5, 6, 8)},
+    "unreduced_midpoint": lambda: UnreducedMidpoint,
+    "reference": lambda: Reference,
+})
 
 
 def get_method(method) -> Method:
