@@ -16,6 +16,7 @@ import json
 import math
 import numbers
 from dataclasses import dataclass, field
+from functools import cached_property
 from types import MappingProxyType
 from typing import Any, Mapping
 
@@ -541,10 +542,11 @@ class Model:
     def total_mass(self) -> float:
         return float(sum(pm.mass for pm in self.masses))
 
-    @property
+    @cached_property
     def extent(self) -> float:
         """An upper bound on the distance of any mass from the base point (sum of its path, plus half a rod;
-        for a lamina, known only by its moments, its radius of gyration — a lower bound on its reach)."""
+        for a lamina, known only by its moments, its radius of gyration — a lower bound on its reach).
+        Computed once per model (a frozen dataclass), as :attr:`key`: simulate asked for both ~30 times a call."""
         return max((sum(s.length for s in pm.path) + _reach(pm) for pm in self.masses
                     if pm.expression is None), default=0.0)
 
@@ -580,7 +582,7 @@ class Model:
                    dict(data.get("coordinate_inertia", {})), dict(parameters or {}),
                    {k: ang(v) for k, v in (hinges or {}).items()}, dict(actuators or {}))
 
-    @property
+    @cached_property
     def key(self) -> str:
         """A content hash of every number that defines the dynamics."""
         blob = json.dumps(self.to_data(), sort_keys=True, separators=(",", ":"), default=repr)
