@@ -126,6 +126,14 @@ def write_atomic(path: Path, text: str) -> None:
         raise
 
 
+def _write_module(path: Path, src: str) -> None:
+    """Write a kernel module with its checksum line, atomically, after dropping Numba's machine code
+    for the file's old text (so that nothing compiled from it is reused)."""
+    for stale in (path.parent / "__pycache__").glob(f"{path.stem}.*"):
+        stale.unlink(missing_ok=True)
+    write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
+
+
 def source_location(path, line: int) -> tuple[str, int]:
     """Map a line of a generated kernel module back to (file in the tree, line) — for the
     generic kernels; a generated primitive maps to the module itself."""
@@ -400,9 +408,7 @@ def kernel_variant(module: ModuleType, key, overrides: dict, dirs=("integrators/
     path = Path(module.__file__).parent / f"{name}.py"
     if fp is not None and not _verified(path):
         try:
-            for stale in (path.parent / "__pycache__").glob(f"{name}.*"):
-                stale.unlink(missing_ok=True)
-            write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
+            _write_module(path, src)
             _prune_variants(module, keep=path)
         except OSError:         # a read-only or full cache: compiled in this process only
             fp = None
@@ -467,10 +473,7 @@ def kernel_module(model: Model, symbolic=None) -> ModuleType:
     if not _verified(path):
         # absent, or empty / truncated / edited (its checksum line does not match): (re)generate, and
         # drop Numba's machine code for the old text so that nothing compiled from it is reused
-        for stale in (d / "__pycache__").glob(f"{modname}.*"):
-            stale.unlink(missing_ok=True)
-        src = generate_source(model, symbolic)
-        write_atomic(path, f"{_CHECKSUM}{_checksum(src)}\n{src}")
+        _write_module(path, generate_source(model, symbolic))
         write_atomic(d / f"{modname}.json", json.dumps(model.to_data(), indent=1, default=repr))
     spec = importlib.util.spec_from_file_location(modname, path)
     mod = importlib.util.module_from_spec(spec)

@@ -8,10 +8,9 @@ depends only on the function and the argument types, so this module remembers it
 for functions of the ``operator``, ``math``, ``builtins`` and ``numpy`` modules called with numbers,
 booleans, arrays, None or tuples of these and no keywords, whose typing templates are Numba's own
 (not ``@overload`` ones: there Numba records an implementation key per typing, and a memo would skip
-the record). Measured (session 14, 2 cores): the
-straight-line midpoint step of the hinged pair compiles in 3.2 s instead of 6.6, a first midpoint
-``simulate`` in 22.1 s instead of 25.4, with bitwise equal results; gauss8's first run is unchanged
-(24 s), its compile being elsewhere.
+the record). Measured (session 14, 2 cores, ``bench/bench_compile.py``, without and with it): a first
+``simulate`` of the hinge-mass pair from an empty cache, midpoint 19.6 → 17.7 s (1.10×), gauss8 24.2 →
+22.8 s (1.06×: its compile is mostly LLVM's), with bitwise equal results.
 
 Installed by ``mechanics/codegen.py`` on import, for the Numba versions it was measured on; elsewhere
 it is not installed (slower, not wrong). ``tests/test_codegen.py::test_a_fresh_cache_derives_and_
