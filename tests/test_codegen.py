@@ -232,7 +232,7 @@ print(repr(m.energy([1.3, 0.0], [0.1, 0.9])))
     j = clean.index("return", i)
     edited = clean[:j] + "return 2.0 * " + clean[j + len("return "):]     # V → 2V in the potential kernel
     # E = ½(ṙ² + r²ν̇²) − μ/r (μ = 1): the clean kernel's value
-    assert float(first.stdout) == pytest.approx(0.5 * (0.01 + 1.69 * 0.81) - 1 / 1.3, rel=1e-15)
+    assert float(first.stdout) == pytest.approx(0.5 * (0.01 + 1.69 * 0.81) - 1 / 1.3, rel=1e-14, abs=0)
     for bad in (edited, "", clean[: len(clean) // 2]):
         mod.write_text(bad)
         again = _fresh_process(code, tmp_path)

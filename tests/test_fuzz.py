@@ -200,6 +200,6 @@ def test_a_broken_kernel_cache_is_repaired_or_bypassed(tmp_path_factory, cache_s
             os.chmod(cache / "kernels", 0o700)
     assert out.returncode == 0, out.stderr
     # Kepler: E = ½(ṙ² + r²ν̇²) − μ/r at r = 1.3, ṙ = 0.1, ν̇ = 0.9 (μ = 1)
-    assert float(out.stdout) == pytest.approx(0.5 * (0.01 + 1.69 * 0.81) - 1 / 1.3, rel=1e-15)
+    assert float(out.stdout) == pytest.approx(0.5 * (0.01 + 1.69 * 0.81) - 1 / 1.3, rel=1e-14, abs=0)
     if cache_state in ("file",) or (cache_state == "readonly" and os.geteuid() != 0):
         assert "cannot use the kernel cache" in out.stderr

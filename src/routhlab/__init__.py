@@ -21,7 +21,7 @@ from .integrators import Trajectory, load_trajectory, simulate, simulate_ensembl
 
 # the layers above the integrators load on first use (``rl.stability``, ``rl.relative_equilibria``, …):
 # they bring SciPy's linear algebra, and a simulation needs neither (a warm run's start, issue 15)
-_LAZY = {"stability": ("stability", None), "control": ("control", None), "examples": ("examples", None),
+_LAZY = {**{name: (name, None) for name in ("stability", "control", "examples", "equilibria", "paper")},
          **{name: ("equilibria", name) for name in ("EquilibriumError", "EquilibriumFamily", "EquilibriumSet",
                                                      "RelativeEquilibrium", "relative_equilibria")}}
 

@@ -358,22 +358,28 @@ def _spawned_reimport() -> bool:
 SCHEDULER_TIMEOUT = 20.0     # seconds a --scheduler address has to answer Dask's handshake
 
 
-def _refused(address: str) -> str | None:
-    """Why nothing can answer at a ``tcp://host:port`` (or tls) scheduler address at once — the host
-    refuses the connection or has no such name — else None. Dask's Client would retry a refused
-    connection until its timeout (SCHEDULER_TIMEOUT) before saying the same."""
+def _unanswered(address: str, timeout: float) -> str | None:
+    """Why no Dask scheduler can answer at a ``tcp://host:port`` (or ``tls://``) address, else None:
+    the host refuses the connection or has no such name (at once: Dask's Client would retry a refused
+    connection for its whole timeout), or it accepts a TCP connection but gives no Dask handshake within
+    ``timeout`` seconds (Dask's Client, distributed 2026.11, bounds the connection by its timeout but not
+    the handshake read after it, so a listener that never answers — a dashboard port, any other server —
+    hung it for good). Any other address, or a connection that times out or fails otherwise: None, and
+    Client reports it as before."""
+    import asyncio
     import socket
+    from concurrent.futures import ThreadPoolExecutor
     from urllib.parse import urlsplit
+
     try:
-        u = urlsplit(address)
+        u = urlsplit(address if "://" in address else f"tcp://{address}")     # Dask's default protocol
         host, port = u.hostname, u.port
     except ValueError:
         return None
     if u.scheme not in ("tcp", "tls") or not host or port is None:
         return None
     try:
-        with socket.create_connection((host, port), timeout=2.0):
-            return None
+        socket.create_connection((host, port), timeout=2.0).close()
     except ConnectionRefusedError:
         return f"{host}:{port} refuses the connection: nothing listens on that port"
     except socket.gaierror as exc:
@@ -381,18 +387,11 @@ def _refused(address: str) -> str | None:
     except OSError:             # a timeout or an unreachable network: let Client wait and decide
         return None
 
-
-def _silent(address: str, timeout: float) -> str | None:
-    """Why the address gives no Dask handshake within ``timeout`` seconds, else None. Dask's Client
-    (distributed 2026.11) bounds the connection by its timeout but not the handshake read after it, so
-    a listener that accepts and never answers — a dashboard port, any other server — hung it for good."""
-    import asyncio
-    from concurrent.futures import ThreadPoolExecutor
-
-    from distributed.comm import connect
-
-    async def shake():
-        comm = await asyncio.wait_for(connect(address, timeout=timeout), timeout)
+    async def shake():      # the TCP connection is there: only the handshake can take the time
+        from distributed.comm import connect
+        from distributed.security import Security
+        comm = await asyncio.wait_for(connect(address, timeout=timeout,
+                                              **Security().get_connection_args("client")), timeout)
         await comm.close()
 
     with ThreadPoolExecutor(1) as pool:         # its own event loop, also where the caller's runs (Jupyter)
@@ -400,8 +399,8 @@ def _silent(address: str, timeout: float) -> str | None:
             pool.submit(asyncio.run, shake()).result()
         except (asyncio.TimeoutError, TimeoutError):
             return f"it accepts a connection but gives no Dask handshake within {timeout:g} s"
-        except (OSError, ValueError):
-            return None         # Client reports these itself, as before
+        except Exception:       # anything else (TLS settings, a connection closed early): Client reports it
+            return None
     return None
 
 
@@ -498,7 +497,7 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
                                  f"If you called sweep() from a script: {GUARD}") from None
             client = Client(cluster)
         else:
-            silent = _refused(scheduler) or _silent(scheduler, SCHEDULER_TIMEOUT)
+            silent = _unanswered(scheduler, SCHEDULER_TIMEOUT)
             if silent:
                 raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there ({silent}); start one "
                                  "(dask scheduler) or use --scheduler serial / leave it out for a local cluster")
