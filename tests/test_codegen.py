@@ -289,20 +289,20 @@ def test_models_differing_only_in_values_share_kernels(rng):
 
 
 def _generic_step(mech, method, state, p, dt):
-    """One step of the generic scheme page (integrators/kernels/), as the loop runs it for forced
-    runs and N > 4: a force that is present (feedback) but zero takes that path, and adds
-    exactly nothing."""
-    from routhlab.integrators import forces, get_method
+    """One step of the generic scheme page (integrators/kernels/): its compiled Newton driver and its
+    ``finish`` called directly, as the loop runs them for N > 4 and for callable forces. Not through an
+    entry point: the loop tries the straight-line kernel first, unforced and (since session 13) with an
+    affine force too — a zero feedback force took the mutated scalar code itself, and a midpoint
+    evaluated at 0.45·dt passed (tools/mutate.py, session 15)."""
+    from routhlab.integrators import Force, get_method
 
-    n = mech.model.n
-    m = get_method(method)
-    zero = forces.feedback(np.zeros((n, n)))
+    m, k = get_method(method), mech.kernels
     x, y, nu, work = state
-    # the forced entry (a mutation run found the unforced one here: it takes the scalar kernel itself)
-    st, step, res, rows = m.entry(mech.kernels, forced=True)(m.coefficients, x, y, nu, np.zeros(1), mech.P, p, 0, dt, 1, 1,
-                                                np.empty((2, n)), np.empty((2, n)), np.empty(2), np.empty(2), 1e-15, 30,
-                                                work, zero.data(1))
-    return st, step, res
+    co, frc, ws = m.coefficients, Force(mech.model.n).data(1), k.workspace(m.stages)
+    st, it, res = getattr(k, f"newton_{m.scheme}")(co, x, y, 0.0, mech.P, p, dt, 1e-15, 30, work, frc, 0, ws)
+    if st == 0:
+        st = getattr(k, f"{m.scheme}_finish")(co, x, y, nu, np.zeros(1), 0.0, mech.P, p, dt, work, frc, 0, ws)
+    return st, it, res
 
 
 @pytest.mark.parametrize("which", ["paper", "hinge_mass", "chain3"])

@@ -111,10 +111,13 @@ M = [
              "the non-kernel directions not eliminated (at x₁ the coupling is below 1e-8 of V_c: only the "
              "toy test sees it)"),
     Mutation("triple-jump-coefficient",
-             (("src/routhlab/integrators/methods.py", "_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))",
-               "_TRIPLE = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0)) * (1 + 1e-4)"),),
+             (("src/routhlab/integrators/methods.py", "4: ((_TRIPLE, -(2.0 ** (1.0 / 3.0)) * _TRIPLE, _TRIPLE),",
+               "4: ((_TRIPLE * (1 + 1e-2), 1.0 - 2.0 * _TRIPLE * (1 + 1e-2), _TRIPLE * (1 + 1e-2)),"),),
              ("tests/test_integrators.py::test_declared_order",),
-             "the triple jump's coefficient 1e-4 off (composition4 falls to order 2)"),
+             "the triple jump's outer coefficients 1 % off, the middle one keeping the sum 1 and the symmetry: "
+             "composition4 falls to order 2 (slope 2.66 on the paper problem, measured; 1e-4 off left 3.97 at "
+             "the test's steps). Session 15: the former mutation, _TRIPLE alone 1e-4 off, broke the sum and was "
+             "'killed' by Method's own check at import, not by the order test"),
 ]
 BY_NAME = {m.name: m for m in M}
 
