@@ -257,8 +257,15 @@ def main():
                     tb.propagate_until(T)
             t_h, _ = timed(batch)
             per_r, per_h = t_r / (K * orbits), t_h / (Kb * orbits)
+            # the members' own single runs (the perturbed members take more Newton passes than the x₂ start:
+            # session 15 measured 148 µs per orbit for them against 88 for the start, and 142 in the ensemble)
+            good = np.nonzero(np.asarray(ens.ok))[0][:20]
+            t_s, _ = timed(lambda: [simulate(model, X[j], XD[j], nu_dot0=ND0, t_end=T, dt=ORBIT / r[2], method=r[1],
+                                             save_every=10**6) for j in good])
+            per_s = t_s / (len(good) * orbits)
             print(f"   ensemble {K} × {orbits} orbits, one core: routhlab {per_r * 1e6:.1f} µs per trajectory-orbit "
-                  f"({int(np.sum(~ens.ok))} of {K} failed; single run {r[0] * 1e6:.1f}), heyoka batch ({B} lanes) "
+                  f"({int(np.sum(~ens.ok))} of {K} failed; single runs of {len(good)} members {per_s * 1e6:.1f}, of "
+                  f"the unperturbed start {r[0] * 1e6:.1f}), heyoka batch ({B} lanes) "
                   f"{per_h * 1e6:.1f} (single {h[0] * 1e6:.1f}); routhlab/heyoka {per_r / per_h:.2f}")
     print("\n== summary: routhlab/heyoka cost per orbit at matched accuracy (goal ≤ 0.5)")
     for name, target, ratio in summary:
