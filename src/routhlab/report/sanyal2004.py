@@ -68,13 +68,14 @@ def _printed_66(r, a, b, m=1.0, l=EPS):
                      [hrb, hab, m * l * l * (2 - (l + r * cb) ** 2 / f)]])
 
 
-def errata(length: float = EPS, metric_model=None, normal_forms=None) -> list[Erratum]:
+def errata(length: float = EPS, metric_model=None, normal_forms=None, comparison=None) -> list[Erratum]:
     """The findings of docs/audit.md, each decided by a computation on the given hinged-pair length.
     ``metric_model`` (a hinged-pair model) replaces the physical model in the metric check
     (``metric_errata``), so that a model for which the printed metric is right yields entries that agree.
-    ``normal_forms``: the rows of ``props_7_8(length)`` when the caller has them already."""
+    ``normal_forms``, ``comparison``: the rows of ``props_7_8(length)`` and ``paper_comparison(length)``
+    when the caller has them already."""
     out = metric_errata(length, metric_model)
-    rows = {r_["equilibrium"]: r_ for r_ in paper_comparison(length=length)}
+    rows = {r_["equilibrium"]: r_ for r_ in (comparison if comparison is not None else paper_comparison(length=length))}
     x4 = rows["x4"]["lagrangian"]
     out.append(Erratum("prop1-gyroscopic", "Propositions 1, 5", "x₄ is unstable because K has a negative eigenvalue",
                        f"physical metric: {x4['verdict']} — {x4['why']}",
@@ -746,7 +747,7 @@ def reproduce(out: str | Path, quick: bool = False, progress=None) -> dict:
     nf_rows = props_7_8(length=EPS)
     result["tables"]["normal_forms"] = [{k: v for k, v in r_.items() if k != "result"} for r_ in nf_rows]
     say("errata")
-    result["errata"] = [e.__dict__ for e in errata(normal_forms=nf_rows)]
+    result["errata"] = [e.__dict__ for e in errata(normal_forms=nf_rows, comparison=result["tables"]["propositions"])]
     say("simulations")
     model = hinged_pair(length=EPS, metric="paper")
     sims = {}
