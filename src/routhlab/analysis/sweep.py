@@ -497,16 +497,15 @@ def _sweep(model: Model, params, task: str = "equilibria", out: str | Path = "at
                                  f"If you called sweep() from a script: {GUARD}") from None
             client = Client(cluster)
         else:
+            remedy = "start one (dask scheduler) or use --scheduler serial / leave it out for a local cluster"
             silent = _unanswered(scheduler, SCHEDULER_TIMEOUT)
             if silent:
-                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there ({silent}); start one "
-                                 "(dask scheduler) or use --scheduler serial / leave it out for a local cluster")
+                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there ({silent}); {remedy}")
             try:
                 client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT:g}s")
             except (OSError, TimeoutError) as exc:
-                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there within {SCHEDULER_TIMEOUT:g} s "
-                                 f"({type(exc).__name__}: {exc}); start one (dask scheduler) or use --scheduler "
-                                 "serial / leave it out for a local cluster") from None
+                raise SweepError(f"--scheduler {scheduler}: no Dask scheduler answers there within "
+                                 f"{SCHEDULER_TIMEOUT:g} s ({type(exc).__name__}: {exc}); {remedy}") from None
         try:
             dist_def = dict(definition)
             dist_def["options"] = dict(definition["options"]) | {"threads": 1}

@@ -75,7 +75,8 @@ def errata(length: float = EPS, metric_model=None, normal_forms=None, comparison
     ``normal_forms``, ``comparison``: the rows of ``props_7_8(length)`` and ``paper_comparison(length)``
     when the caller has them already."""
     out = metric_errata(length, metric_model)
-    rows = {r_["equilibrium"]: r_ for r_ in (comparison if comparison is not None else paper_comparison(length=length))}
+    comparison = comparison if comparison is not None else paper_comparison(length=length)
+    rows = {r_["equilibrium"]: r_ for r_ in comparison}
     x4 = rows["x4"]["lagrangian"]
     out.append(Erratum("prop1-gyroscopic", "Propositions 1, 5", "x₄ is unstable because K has a negative eigenvalue",
                        f"physical metric: {x4['verdict']} — {x4['why']}",
