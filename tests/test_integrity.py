@@ -191,6 +191,9 @@ def test_sweep_guards_the_grid_the_scheduler_and_its_output(tmp_path, monkeypatc
     # a port where nothing listens is refused at once (Dask's Client would retry it for 20 s) ...
     with pytest.raises(SweepError, match=r"no Dask scheduler answers there \(127.0.0.1:9 refuses the connection"):
         sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc", scheduler="tcp://127.0.0.1:9", radius=1.0)
+    with pytest.raises(SweepError, match=r"\(its port is not a number 0–65535: give tcp://HOST:PORT\)"):
+        sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc", scheduler="tcp://127.0.0.1:notaport",
+              radius=1.0)
     # ... so is a host that does not exist (.invalid never resolves; offline, the lookup fails the same way)
     with pytest.raises(SweepError, match=r"no Dask scheduler answers there \(no host named 'nosuchhost.invalid'"):
         sweep(m, ["hinge_mass=0.01:0.1:2"], "equilibria", tmp_path / "b.nc", scheduler="tcp://nosuchhost.invalid:8786",

@@ -374,8 +374,8 @@ def _unanswered(address: str, timeout: float) -> str | None:
     try:
         u = urlsplit(address if "://" in address else f"tcp://{address}")     # Dask's default protocol
         host, port = u.hostname, u.port
-    except ValueError:
-        return None
+    except ValueError:      # Client raised a bare "invalid literal for int()" here
+        return "its port is not a number 0–65535: give tcp://HOST:PORT"
     if u.scheme not in ("tcp", "tls") or not host or port is None:
         return None
     try:
